@@ -1,0 +1,711 @@
+//! Furnishing: what stands in each room type, and where. Items go against walls (backs to the
+//! wall, facing in), on walls (tvs, pictures), in the open (tables, rugs, armchairs) or in
+//! groups (chairs around a dining table, an office chair at its desk, a standing tv on its
+//! console). Every floor item stays inside its room, clear of the other items and of a walkway
+//! in front of each doorway; a failed try is redrawn a bounded number of times, then skipped.
+
+use glam::{Quat, Vec2, Vec3};
+use ieve_assets::furniture::{self, Furniture, FurnitureKind, Mount};
+use ieve_assets::texture::{Family, TextureSpec};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+use super::layout::{Plan, Rect};
+use super::{HouseMaterial, HouseSpec, Object, Primitive, RoomContent};
+use crate::annotation::{Category, Instance, Obb, RoomType};
+
+/// Depth of the walkway kept free in front of each doorway, m.
+const DOOR_WALKWAY_M: f32 = 0.9;
+/// Depth of the strip kept free in front of beds, couches, toilets, counters, desks …, m.
+const FRONT_CLEARANCE_M: f32 = 0.45;
+/// Tries per item before it is skipped.
+const TRIES: usize = 60;
+
+/// The goal category of a furniture kind, if any.
+pub fn category_of(kind: FurnitureKind) -> Option<Category> {
+    match kind {
+        FurnitureKind::Chair => Some(Category::Chair),
+        FurnitureKind::Couch => Some(Category::Couch),
+        FurnitureKind::Plant => Some(Category::Plant),
+        FurnitureKind::Bed => Some(Category::Bed),
+        FurnitureKind::Toilet => Some(Category::Toilet),
+        FurnitureKind::Tv => Some(Category::Tv),
+        _ => None,
+    }
+}
+
+/// An oriented rectangle on the floor with a height interval: the space an item takes.
+#[derive(Clone, Copy, Debug)]
+struct Footprint {
+    center: Vec2,
+    half: Vec2,
+    yaw: f32,
+    y0: f32,
+    y1: f32,
+}
+
+impl Footprint {
+    fn axes(&self) -> [Vec2; 2] {
+        // Local x and local z of an object rotated by yaw about +y, in (x, z).
+        let (s, c) = self.yaw.sin_cos();
+        [Vec2::new(c, -s), Vec2::new(s, c)]
+    }
+
+    fn corners(&self) -> [Vec2; 4] {
+        let [ax, az] = self.axes();
+        let (hx, hz) = (ax * self.half.x, az * self.half.y);
+        [
+            self.center - hx - hz,
+            self.center + hx - hz,
+            self.center + hx + hz,
+            self.center - hx + hz,
+        ]
+    }
+
+    /// Separating-axis overlap test in plan, then the height intervals.
+    fn overlaps(&self, other: &Footprint) -> bool {
+        if self.y1 <= other.y0 || other.y1 <= self.y0 {
+            return false;
+        }
+        let (ca, cb) = (self.corners(), other.corners());
+        for axis in self.axes().into_iter().chain(other.axes()) {
+            let pa = ca.iter().map(|p| p.dot(axis));
+            let pb = cb.iter().map(|p| p.dot(axis));
+            let (amin, amax) = pa.fold((f32::MAX, f32::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+            let (bmin, bmax) = pb.fold((f32::MAX, f32::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+            if amax <= bmin + 1e-4 || bmax <= amin + 1e-4 {
+                return false;
+            }
+        }
+        true
+    }
+
+    fn inside(&self, r: &Rect, margin: f32) -> bool {
+        self.corners().iter().all(|p| {
+            p.x >= r.x0 + margin && p.x <= r.x1 - margin && p.y >= r.z0 + margin && p.y <= r.z1 - margin
+        })
+    }
+
+    /// The strip of `depth` in front of the item (local +z side).
+    fn front_strip(&self, depth: f32) -> Footprint {
+        let [_, az] = self.axes();
+        Footprint {
+            center: self.center + az * (self.half.y + depth * 0.5),
+            half: Vec2::new(self.half.x, depth * 0.5),
+            y0: 0.0,
+            y1: 2.0,
+            ..*self
+        }
+    }
+}
+
+/// A wall of a room's interior: from `start` along `dir` for `len`, facing `inward`.
+#[derive(Clone, Copy, Debug)]
+struct Wall {
+    start: Vec2,
+    dir: Vec2,
+    inward: Vec2,
+    len: f32,
+}
+
+fn walls_of(r: &Rect) -> [Wall; 4] {
+    let (w, d) = (r.width(), r.depth());
+    [
+        Wall { start: Vec2::new(r.x0, r.z0), dir: Vec2::X, inward: Vec2::Y, len: w },
+        Wall { start: Vec2::new(r.x1, r.z0), dir: Vec2::Y, inward: -Vec2::X, len: d },
+        Wall { start: Vec2::new(r.x1, r.z1), dir: -Vec2::X, inward: -Vec2::Y, len: w },
+        Wall { start: Vec2::new(r.x0, r.z1), dir: -Vec2::Y, inward: Vec2::X, len: d },
+    ]
+}
+
+/// Yaw that turns local +z (an item's front) towards `facing` (x, z).
+fn yaw_towards(facing: Vec2) -> f32 {
+    facing.x.atan2(facing.y)
+}
+
+/// Per-room placement state.
+struct RoomState {
+    interior: Rect,
+    /// Item volumes placed so far (floor and wall items).
+    taken: Vec<Footprint>,
+    /// Floor areas no floor item may cover: the walkways in front of doorways.
+    walkways: Vec<Footprint>,
+    /// Strips in front of placed items, kept free except for their companions (a desk's chair).
+    fronts: Vec<Footprint>,
+    /// Door intervals along walls (wall index, lo, hi) that wall items must avoid.
+    doors: Vec<(usize, f32, f32)>,
+}
+
+impl RoomState {
+    /// Whether a floor item fits (`companion`: it may stand in front strips).
+    fn fits(&self, fp: &Footprint, companion: bool) -> bool {
+        fp.inside(&self.interior, 0.01)
+            && !self.taken.iter().any(|t| t.overlaps(fp))
+            && !self.walkways.iter().any(|k| k.overlaps(fp))
+            && (companion || !self.fronts.iter().any(|k| k.overlaps(fp)))
+    }
+
+    /// Whether a wall item fits: clear of other items only.
+    fn fits_on_wall(&self, fp: &Footprint) -> bool {
+        fp.inside(&self.interior, 0.0) && !self.taken.iter().any(|t| t.overlaps(fp))
+    }
+}
+
+/// Everything needed to add items while furnishing.
+struct Furnisher<'a> {
+    spec: &'a HouseSpec,
+    materials: &'a mut Vec<HouseMaterial>,
+    instances: Vec<Instance>,
+    rng: &'a mut ChaCha8Rng,
+}
+
+impl Furnisher<'_> {
+    /// Records a placed item as an instance and an object of `room`.
+    fn commit(
+        &mut self,
+        content: &mut RoomContent,
+        room: u32,
+        item: &Furniture,
+        fp: &Footprint,
+    ) -> u32 {
+        let id = self.instances.len() as u32 + 1;
+        let class = item.kind.name();
+        let name = format!("{class}_{id}");
+        let category = category_of(item.kind);
+        let size_px = if category.is_some() {
+            self.spec.goal_texture_px
+        } else {
+            self.spec.texture_px
+        };
+        let base = self.materials.len() as u32;
+        for m in &item.materials {
+            self.materials.push(HouseMaterial {
+                name: format!("{name}_{}", m.name),
+                texture: m.texture.clone(),
+                size_px,
+            });
+        }
+        let rotation = Quat::from_rotation_y(fp.yaw);
+        let translation = Vec3::new(fp.center.x, fp.y0, fp.center.y);
+        let size = Vec3::from(item.size_m);
+        let primitives: Vec<Primitive> = item
+            .parts
+            .iter()
+            .map(|p| Primitive {
+                mesh: p.mesh.clone(),
+                material: base + p.material as u32,
+            })
+            .collect();
+        let area: f32 = item.parts.iter().map(|p| p.mesh.surface_area()).sum();
+        self.instances.push(Instance {
+            id,
+            name: name.clone(),
+            class: class.to_string(),
+            category,
+            variant: Some(item.variant.clone()),
+            room: Some(room),
+            obb: Obb {
+                center: translation + rotation * Vec3::new(0.0, size.y * 0.5, 0.0),
+                half_extents: size * 0.5,
+                rotation,
+            },
+            surface_area_m2: area,
+        });
+        content.objects.push(Object {
+            name,
+            instance: id,
+            translation,
+            rotation,
+            primitives,
+        });
+        id
+    }
+
+    fn sample(&mut self, kind: FurnitureKind) -> Furniture {
+        furniture::generate(kind, self.rng)
+    }
+}
+
+fn footprint_of(item: &Furniture, center: Vec2, yaw: f32, y0: f32) -> Footprint {
+    Footprint {
+        center,
+        half: Vec2::new(item.size_m[0] * 0.5, item.size_m[2] * 0.5),
+        yaw,
+        y0,
+        y1: y0 + item.size_m[1],
+    }
+}
+
+/// Kinds that need a free strip in front of them to be usable.
+fn needs_front(kind: FurnitureKind) -> bool {
+    matches!(
+        kind,
+        FurnitureKind::Bed
+            | FurnitureKind::Couch
+            | FurnitureKind::Toilet
+            | FurnitureKind::Counter
+            | FurnitureKind::Cabinet
+            | FurnitureKind::Shelf
+            | FurnitureKind::Desk
+            | FurnitureKind::Sink
+            | FurnitureKind::Wardrobe
+    )
+}
+
+/// Tries to put `item` against (or on) one of the room's walls. Returns its footprint.
+fn try_wall(
+    st: &RoomState,
+    item: &Furniture,
+    rng: &mut ChaCha8Rng,
+    prefer: Option<usize>,
+) -> Option<Footprint> {
+    let walls = walls_of(&st.interior);
+    let (w, d) = (item.size_m[0], item.size_m[2]);
+    for _ in 0..TRIES {
+        let wi = match prefer {
+            Some(p) if rng.random_bool(0.7) => p,
+            _ => rng.random_range(0..4),
+        };
+        let wall = walls[wi];
+        if wall.len < w + 0.04 {
+            continue;
+        }
+        let along = rng.random_range(w * 0.5 + 0.02..=wall.len - w * 0.5 - 0.02);
+        let (y0, gap) = match item.mount {
+            Mount::Floor => (0.0, 0.02),
+            Mount::Wall { bottom_m } => (bottom_m, 0.005),
+        };
+        // Wall items must not cover a door opening; floor items are kept off by walkways.
+        if let Mount::Wall { .. } = item.mount {
+            let blocked = st.doors.iter().any(|&(dw, lo, hi)| {
+                dw == wi && along + w * 0.5 > lo - 0.1 && along - w * 0.5 < hi + 0.1
+            });
+            if blocked {
+                continue;
+            }
+        }
+        let center = wall.start + wall.dir * along + wall.inward * (d * 0.5 + gap);
+        let fp = footprint_of(item, center, yaw_towards(wall.inward), y0);
+        let fits = match item.mount {
+            Mount::Floor => {
+                st.fits(&fp, false)
+                    && (!needs_front(item.kind) || st.fits(&fp.front_strip(FRONT_CLEARANCE_M), true))
+            }
+            Mount::Wall { .. } => st.fits_on_wall(&fp),
+        };
+        if fits {
+            return Some(fp);
+        }
+    }
+    None
+}
+
+/// Tries to put `item` somewhere in the open, facing one of the four directions (or any yaw).
+fn try_open(st: &RoomState, item: &Furniture, rng: &mut ChaCha8Rng, any_yaw: bool) -> Option<Footprint> {
+    let r = st.interior;
+    let reach = item.size_m[0].max(item.size_m[2]) * 0.5 + 0.05;
+    if r.width() < 2.0 * reach || r.depth() < 2.0 * reach {
+        return None;
+    }
+    for _ in 0..TRIES {
+        let c = Vec2::new(
+            rng.random_range(r.x0 + reach..=r.x1 - reach),
+            rng.random_range(r.z0 + reach..=r.z1 - reach),
+        );
+        let yaw = if any_yaw {
+            rng.random_range(-std::f32::consts::PI..std::f32::consts::PI)
+        } else {
+            rng.random_range(0..4) as f32 * std::f32::consts::FRAC_PI_2
+        };
+        let fp = footprint_of(item, c, yaw, 0.0);
+        if st.fits(&fp, false) {
+            return Some(fp);
+        }
+    }
+    None
+}
+
+/// What to place in a room, in order; `true` marks items worth retrying with a new sample.
+fn program(room_type: RoomType, rng: &mut ChaCha8Rng) -> Vec<(Slot, bool)> {
+    use Slot::*;
+    let mut p = Vec::new();
+    let chance = |rng: &mut ChaCha8Rng, pr: f64| rng.random_bool(pr);
+    match room_type {
+        RoomType::Bedroom => {
+            // The bed is already placed.
+            p.push((Nightstands, false));
+            if chance(rng, 0.6) {
+                p.push((Against(FurnitureKind::Wardrobe), false));
+            }
+            if chance(rng, 0.5) {
+                p.push((Tv, false));
+            }
+            if chance(rng, 0.5) {
+                p.push((Against(FurnitureKind::Chair), false));
+            }
+            if chance(rng, 0.6) {
+                p.push((Anywhere(FurnitureKind::Plant), false));
+            }
+            p.push((OnWall(FurnitureKind::Picture), false));
+            if chance(rng, 0.5) {
+                p.push((Anywhere(FurnitureKind::Rug), false));
+            }
+        }
+        RoomType::Bathroom => {
+            p.push((Against(FurnitureKind::Toilet), true));
+            p.push((Against(FurnitureKind::Sink), false));
+            if chance(rng, 0.5) {
+                p.push((Anywhere(FurnitureKind::Plant), false));
+            }
+        }
+        RoomType::LivingRoom => {
+            p.push((Against(FurnitureKind::Couch), true));
+            if chance(rng, 0.6) {
+                p.push((Against(FurnitureKind::Couch), false));
+            }
+            p.push((Tv, true));
+            p.push((Open(FurnitureKind::Table), false));
+            for _ in 0..rng.random_range(1..=2) {
+                p.push((Armchair, false));
+            }
+            for _ in 0..rng.random_range(1..=3) {
+                p.push((Anywhere(FurnitureKind::Plant), false));
+            }
+            p.push((Against(FurnitureKind::Shelf), false));
+            if chance(rng, 0.6) {
+                p.push((Anywhere(FurnitureKind::Lamp), false));
+            }
+            p.push((OnWall(FurnitureKind::Picture), false));
+            p.push((Anywhere(FurnitureKind::Rug), false));
+        }
+        RoomType::Kitchen => {
+            p.push((Against(FurnitureKind::Counter), true));
+            p.push((Dining, false));
+            if chance(rng, 0.6) {
+                p.push((Anywhere(FurnitureKind::Plant), false));
+            }
+            if chance(rng, 0.3) {
+                p.push((Tv, false));
+            }
+        }
+        RoomType::Office => {
+            p.push((DeskSet, true));
+            p.push((Against(FurnitureKind::Shelf), false));
+            if chance(rng, 0.5) {
+                p.push((Against(FurnitureKind::Couch), false));
+            }
+            if chance(rng, 0.4) {
+                p.push((Tv, false));
+            }
+            p.push((Anywhere(FurnitureKind::Plant), false));
+            p.push((OnWall(FurnitureKind::Picture), false));
+        }
+        RoomType::Hall | RoomType::Other => {
+            p.push((Anywhere(FurnitureKind::Plant), false));
+            if chance(rng, 0.6) {
+                p.push((Against(FurnitureKind::Cabinet), false));
+            }
+            if chance(rng, 0.5) {
+                p.push((Against(FurnitureKind::Chair), false));
+            }
+            p.push((OnWall(FurnitureKind::Picture), false));
+            if chance(rng, 0.4) {
+                p.push((Anywhere(FurnitureKind::Plant), false));
+            }
+        }
+    }
+    p
+}
+
+/// Placement patterns.
+#[derive(Clone, Copy, Debug)]
+enum Slot {
+    /// Back to a wall, facing in (or on a wall for wall-mounted items).
+    Against(FurnitureKind),
+    /// In the open, axis-aligned.
+    Open(FurnitureKind),
+    /// Against a wall or in the open, any way round.
+    Anywhere(FurnitureKind),
+    /// On a wall only.
+    OnWall(FurnitureKind),
+    /// Headboard to the wall with the fewest doors.
+    Bed,
+    /// Nightstands beside the room's bed.
+    Nightstands,
+    /// A wall-hung tv, or a standing tv on a console.
+    Tv,
+    /// An armchair in the open, turned at any angle.
+    Armchair,
+    /// A table with chairs around it.
+    Dining,
+    /// A desk against a wall with an office chair at it.
+    DeskSet,
+}
+
+/// Furnishes every room; returns the annotation instances.
+pub fn furnish(
+    plan: &mut Plan,
+    spec: &HouseSpec,
+    materials: &mut Vec<HouseMaterial>,
+    rooms: &mut [RoomContent],
+    rng: &mut ChaCha8Rng,
+) -> Vec<Instance> {
+    let mut f = Furnisher {
+        spec,
+        materials,
+        instances: Vec::new(),
+        rng,
+    };
+    for (r, content) in rooms.iter_mut().enumerate() {
+        let interior = plan.interior(r);
+        let mut st = RoomState {
+            interior,
+            taken: Vec::new(),
+            walkways: Vec::new(),
+            fronts: Vec::new(),
+            doors: Vec::new(),
+        };
+        let walls = walls_of(&interior);
+        for dw in plan.doorways.iter().filter(|d| d.rooms.contains(&(r as u32))) {
+            let c = Vec2::new(dw.center.x, dw.center.z);
+            for (wi, wall) in walls.iter().enumerate() {
+                let rel = c - wall.start;
+                let behind = rel.dot(wall.inward);
+                if (behind + plan.wall_thickness_m * 0.5).abs() < 1e-3 {
+                    let along = rel.dot(wall.dir);
+                    st.doors.push((wi, along - dw.width_m * 0.5, along + dw.width_m * 0.5));
+                    st.walkways.push(Footprint {
+                        center: wall.start + wall.dir * along + wall.inward * (DOOR_WALKWAY_M * 0.5),
+                        half: Vec2::new(dw.width_m * 0.5 + 0.1, DOOR_WALKWAY_M * 0.5),
+                        yaw: yaw_towards(wall.inward),
+                        y0: 0.0,
+                        y1: 3.0,
+                    });
+                }
+            }
+        }
+        let mut room_type = plan.rooms[r].room_type;
+        // A bedroom is a room with a bed: where none fits, the room becomes an office.
+        if room_type == RoomType::Bedroom && !(0..8).any(|_| place(&mut f, &mut st, content, r as u32, Slot::Bed)) {
+            room_type = RoomType::Office;
+            plan.rooms[r].room_type = room_type;
+        }
+        for (slot, retry) in program(room_type, f.rng) {
+            let attempts = if retry { 6 } else { 2 };
+            for _ in 0..attempts {
+                if place(&mut f, &mut st, content, r as u32, slot) {
+                    break;
+                }
+            }
+        }
+    }
+    f.instances
+}
+
+/// The wall with the fewest door intervals (ties: the longest).
+fn quiet_wall(st: &RoomState) -> usize {
+    let walls = walls_of(&st.interior);
+    (0..4)
+        .min_by(|&a, &b| {
+            let da = st.doors.iter().filter(|d| d.0 == a).count();
+            let db = st.doors.iter().filter(|d| d.0 == b).count();
+            da.cmp(&db).then(walls[b].len.total_cmp(&walls[a].len))
+        })
+        .unwrap_or(0)
+}
+
+/// Places one slot; false when it did not fit.
+fn place(f: &mut Furnisher, st: &mut RoomState, content: &mut RoomContent, room: u32, slot: Slot) -> bool {
+    let mut put = |f: &mut Furnisher, st: &mut RoomState, item: &Furniture, fp: Footprint| {
+        st.taken.push(fp);
+        if needs_front(item.kind) {
+            st.fronts.push(fp.front_strip(FRONT_CLEARANCE_M));
+        }
+        f.commit(content, room, item, &fp)
+    };
+    match slot {
+        Slot::Against(kind) | Slot::OnWall(kind) => {
+            let item = f.sample(kind);
+            if let Some(fp) = try_wall(st, &item, f.rng, None) {
+                put(f, st, &item, fp);
+                return true;
+            }
+            false
+        }
+        Slot::Open(kind) => {
+            let item = f.sample(kind);
+            if let Some(fp) = try_open(st, &item, f.rng, false) {
+                put(f, st, &item, fp);
+                return true;
+            }
+            false
+        }
+        Slot::Anywhere(kind) => {
+            let item = f.sample(kind);
+            let fp = if f.rng.random_bool(0.5) || matches!(kind, FurnitureKind::Rug) {
+                try_open(st, &item, f.rng, false).or_else(|| try_wall(st, &item, f.rng, None))
+            } else {
+                try_wall(st, &item, f.rng, None).or_else(|| try_open(st, &item, f.rng, false))
+            };
+            if let Some(fp) = fp {
+                put(f, st, &item, fp);
+                return true;
+            }
+            false
+        }
+        Slot::Armchair => {
+            let item = f.sample(FurnitureKind::Chair);
+            if let Some(fp) = try_open(st, &item, f.rng, true) {
+                put(f, st, &item, fp);
+                return true;
+            }
+            false
+        }
+        Slot::Bed => {
+            let item = f.sample(FurnitureKind::Bed);
+            let wall = quiet_wall(st);
+            if let Some(fp) = try_wall(st, &item, f.rng, Some(wall)) {
+                put(f, st, &item, fp);
+                return true;
+            }
+            false
+        }
+        Slot::Nightstands => {
+            let Some(bed) = f
+                .instances
+                .iter()
+                .rev()
+                .find(|i| i.room == Some(room) && i.category == Some(Category::Bed))
+                .map(|i| i.obb)
+            else {
+                return true;
+            };
+            let yaw = yaw_of(bed.rotation);
+            let fwd = Vec2::new(yaw.sin(), yaw.cos());
+            let side = Vec2::new(fwd.y, -fwd.x);
+            let back = Vec2::new(bed.center.x, bed.center.z) - fwd * bed.half_extents.z;
+            for s in [-1.0f32, 1.0] {
+                let item = f.sample(FurnitureKind::Nightstand);
+                let c = back
+                    + fwd * (item.size_m[2] * 0.5 + 0.02)
+                    + side * s * (bed.half_extents.x + item.size_m[0] * 0.5 + 0.05);
+                let fp = footprint_of(&item, c, yaw, 0.0);
+                if st.fits(&fp, false) {
+                    put(f, st, &item, fp);
+                }
+            }
+            true
+        }
+        Slot::Tv => {
+            let tv = f.sample(FurnitureKind::Tv);
+            match tv.mount {
+                Mount::Wall { .. } => {
+                    if let Some(fp) = try_wall(st, &tv, f.rng, None) {
+                        put(f, st, &tv, fp);
+                        return true;
+                    }
+                    false
+                }
+                Mount::Floor => {
+                    let mut console = f.sample(FurnitureKind::Cabinet);
+                    for _ in 0..8 {
+                        if console.size_m[0] >= tv.size_m[0] + 0.1
+                            && console.size_m[1] < 0.9
+                            && console.size_m[2] >= tv.size_m[2]
+                        {
+                            break;
+                        }
+                        console = f.sample(FurnitureKind::Cabinet);
+                    }
+                    if console.size_m[0] < tv.size_m[0] + 0.1
+                        || console.size_m[1] >= 0.9
+                        || console.size_m[2] < tv.size_m[2]
+                    {
+                        return false;
+                    }
+                    let Some(cfp) = try_wall(st, &console, f.rng, None) else {
+                        return false;
+                    };
+                    let tv_fp = footprint_of(&tv, cfp.center, cfp.yaw, cfp.y1);
+                    put(f, st, &console, cfp);
+                    put(f, st, &tv, tv_fp);
+                    true
+                }
+            }
+        }
+        Slot::Dining => {
+            let table = f.sample(FurnitureKind::Table);
+            let Some(tfp) = try_open(st, &table, f.rng, false) else {
+                return false;
+            };
+            put(f, st, &table, tfp);
+            let fwd = Vec2::new(tfp.yaw.sin(), tfp.yaw.cos());
+            let side = Vec2::new(fwd.y, -fwd.x);
+            // Two sides along the table's width, one or two chairs each.
+            let per_side = if tfp.half.x * 2.0 > 1.3 { 2 } else { 1 };
+            for s in [-1.0f32, 1.0] {
+                for k in 0..per_side {
+                    let chair = f.sample(FurnitureKind::Chair);
+                    let offset = if per_side == 1 {
+                        0.0
+                    } else {
+                        (k as f32 - 0.5) * tfp.half.x
+                    };
+                    let c = tfp.center + side * offset + fwd * s * (tfp.half.y + chair.size_m[2] * 0.5 + 0.03);
+                    let fp = footprint_of(&chair, c, yaw_towards(-fwd * s), 0.0);
+                    if st.fits(&fp, false) {
+                        put(f, st, &chair, fp);
+                    }
+                }
+            }
+            true
+        }
+        Slot::DeskSet => {
+            let desk = f.sample(FurnitureKind::Desk);
+            let Some(dfp) = try_wall(st, &desk, f.rng, None) else {
+                return false;
+            };
+            put(f, st, &desk, dfp);
+            let chair = f.sample(FurnitureKind::Chair);
+            let fwd = Vec2::new(dfp.yaw.sin(), dfp.yaw.cos());
+            let c = dfp.center + fwd * (dfp.half.y + chair.size_m[2] * 0.5 + 0.05);
+            let fp = footprint_of(&chair, c, yaw_towards(-fwd), 0.0);
+            if st.fits(&fp, true) {
+                put(f, st, &chair, fp);
+            }
+            true
+        }
+    }
+}
+
+/// Yaw of a rotation about +y.
+fn yaw_of(q: Quat) -> f32 {
+    let z = q * Vec3::Z;
+    z.x.atan2(z.z)
+}
+
+/// The floor material of a room type: tiles in wet rooms, wooden boards elsewhere (now and then
+/// tiles in halls).
+pub fn floor_texture(room_type: RoomType, rng: &mut ChaCha8Rng) -> TextureSpec {
+    let family = match room_type {
+        RoomType::Bathroom | RoomType::Kitchen => Family::Tiles,
+        RoomType::Hall if rng.random_bool(0.4) => Family::Tiles,
+        _ => Family::Wood,
+    };
+    TextureSpec::random(family, rng)
+}
+
+/// Wall finish: tiles in bathrooms, else paint (plaster) or now and then wallpaper (print).
+pub fn wall_texture(room_type: RoomType, rng: &mut ChaCha8Rng) -> TextureSpec {
+    let family = match room_type {
+        RoomType::Bathroom => Family::Tiles,
+        _ if rng.random_bool(0.3) => Family::Print,
+        _ => Family::Plaster,
+    };
+    TextureSpec::random(family, rng)
+}
+
+/// Ceilings are painted plaster.
+pub fn ceiling_texture(rng: &mut ChaCha8Rng) -> TextureSpec {
+    TextureSpec::random(Family::Plaster, rng)
+}

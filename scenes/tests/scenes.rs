@@ -1,0 +1,332 @@
+//! Integration tests of the scenes crate: generator determinism and sanity, glTF round trip,
+//! the HM3D-Semantics path, and errors that name their file.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+
+use glam::{Quat, Vec2, Vec3};
+use ieve_scenes::annotation::Obb;
+use ieve_scenes::gltf_io::{glb_container, render_textures, write_glb};
+use ieve_scenes::house::{self, HouseSpec};
+use ieve_scenes::{Category, RoomType, SceneError, Split, load_scene};
+
+fn tmp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ieve-scenes-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Houses checked for sanity: the smoke split and a sample of the others.
+fn sample_houses() -> Vec<house::House> {
+    let mut out = Vec::new();
+    for i in 0..Split::Smoke.house_count() {
+        out.push(house::generate(&Split::Smoke.house_name(i), Split::Smoke.seed(i), &Split::Smoke.spec()));
+    }
+    for split in [Split::Train, Split::Val, Split::Test] {
+        for i in 0..8 {
+            out.push(house::generate(&split.house_name(i), split.seed(i), &split.spec()));
+        }
+    }
+    out
+}
+
+#[test]
+fn same_seed_gives_byte_identical_glb_and_annotation() {
+    let spec = HouseSpec::smoke();
+    let a = house::generate("x", 7, &spec);
+    let b = house::generate("x", 7, &spec);
+    assert_eq!(a, b);
+    let (ga, gb) = (write_glb(&a, &render_textures(&a)), write_glb(&b, &render_textures(&b)));
+    assert_eq!(ga, gb, "glb bytes differ for the same seed");
+    assert_eq!(
+        serde_json::to_vec(&a.annotation).unwrap(),
+        serde_json::to_vec(&b.annotation).unwrap()
+    );
+    let c = house::generate("x", 8, &spec);
+    assert_ne!(a.annotation, c.annotation, "different seeds gave the same house");
+}
+
+#[test]
+fn texture_bytes_do_not_depend_on_thread_count() {
+    let h = house::generate("x", 3, &HouseSpec::smoke());
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let a = one.install(|| render_textures(&h));
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let b = two.install(|| render_textures(&h));
+    assert_eq!(a, b);
+}
+
+#[test]
+fn every_room_is_reachable_through_doorways() {
+    for h in sample_houses() {
+        let a = &h.annotation;
+        assert!((3..=10).contains(&a.rooms.len()), "{}: {} rooms", a.scene, a.rooms.len());
+        let mut reached = BTreeSet::from([0u32]);
+        loop {
+            let before = reached.len();
+            for d in &a.doorways {
+                if reached.contains(&d.rooms[0]) || reached.contains(&d.rooms[1]) {
+                    reached.extend(d.rooms);
+                }
+            }
+            if reached.len() == before {
+                break;
+            }
+        }
+        assert_eq!(reached.len(), a.rooms.len(), "{}: rooms unreachable", a.scene);
+        for d in &a.doorways {
+            assert!(d.width_m >= 0.9 - 1e-4, "{}: doorway {} m wide", a.scene, d.width_m);
+            assert!(d.height_m < a.rooms[0].ceiling_y_m);
+        }
+        for r in &a.rooms {
+            assert!((2.4 - 1e-4..=3.0 + 1e-4).contains(&r.ceiling_y_m), "{}: wall height {}", a.scene, r.ceiling_y_m);
+        }
+    }
+}
+
+/// Separating-axis overlap of two boxes rotated about +y only (the generator's), with `tol_m`
+/// of allowed contact.
+fn obbs_overlap(a: &Obb, b: &Obb, tol_m: f32) -> bool {
+    let (ay0, ay1) = (a.center.y - a.half_extents.y, a.center.y + a.half_extents.y);
+    let (by0, by1) = (b.center.y - b.half_extents.y, b.center.y + b.half_extents.y);
+    if ay1 <= by0 + tol_m || by1 <= ay0 + tol_m {
+        return false;
+    }
+    let axes = |o: &Obb| {
+        let x = o.rotation * Vec3::X;
+        let z = o.rotation * Vec3::Z;
+        [Vec2::new(x.x, x.z), Vec2::new(z.x, z.z)]
+    };
+    let corners = |o: &Obb| {
+        let [ax, az] = axes(o);
+        let c = Vec2::new(o.center.x, o.center.z);
+        let (hx, hz) = (ax * o.half_extents.x, az * o.half_extents.z);
+        [c - hx - hz, c + hx - hz, c + hx + hz, c - hx + hz]
+    };
+    let (ca, cb) = (corners(a), corners(b));
+    for axis in axes(a).into_iter().chain(axes(b)) {
+        let proj = |cs: &[Vec2; 4]| cs.iter().map(|p| p.dot(axis)).fold((f32::MAX, f32::MIN), |(l, h), v| (l.min(v), h.max(v)));
+        let ((al, ah), (bl, bh)) = (proj(&ca), proj(&cb));
+        if ah <= bl + tol_m || bh <= al + tol_m {
+            return false;
+        }
+    }
+    true
+}
+
+#[test]
+fn furniture_stays_in_its_room_clear_of_walls_and_each_other() {
+    for h in sample_houses() {
+        let a = &h.annotation;
+        for (i, x) in a.instances.iter().enumerate() {
+            let room = &a.rooms[x.room.unwrap() as usize];
+            let (lo, hi) = room.polygon.iter().fold((Vec2::MAX, Vec2::MIN), |(l, h), p| (l.min(*p), h.max(*p)));
+            for c in x.obb.corners() {
+                assert!(
+                    c.x >= lo.x - 1e-3 && c.x <= hi.x + 1e-3 && c.z >= lo.y - 1e-3 && c.z <= hi.y + 1e-3,
+                    "{}: {} pokes into a wall at {c}",
+                    a.scene,
+                    x.name
+                );
+                assert!(c.y >= -1e-3 && c.y <= room.ceiling_y_m, "{}: {} outside floor..ceiling", a.scene, x.name);
+            }
+            for y in &a.instances[i + 1..] {
+                assert!(!obbs_overlap(&x.obb, &y.obb, 2e-3), "{}: {} intersects {}", a.scene, x.name, y.name);
+            }
+        }
+    }
+}
+
+#[test]
+fn goal_instances_rest_on_the_floor_in_rooms_where_they_belong() {
+    for h in sample_houses() {
+        let a = &h.annotation;
+        for x in a.instances.iter().filter(|x| x.category.is_some()) {
+            let bottom = x.obb.center.y - x.obb.half_extents.y;
+            let wall_hung = x.variant.as_deref().is_some_and(|v| v.contains("wall"));
+            let on_console = a.instances.iter().any(|c| {
+                c.class != x.class
+                    && (c.obb.center.y + c.obb.half_extents.y - bottom).abs() < 1e-3
+                    && Vec2::new(c.obb.center.x - x.obb.center.x, c.obb.center.z - x.obb.center.z).length() < 1e-3
+            });
+            assert!(
+                bottom.abs() < 1e-3 || wall_hung || (x.category == Some(Category::Tv) && on_console),
+                "{}: {} ({:?}) floats at {bottom} m",
+                a.scene,
+                x.name,
+                x.variant
+            );
+            let room = a.rooms[x.room.unwrap() as usize].room_type;
+            match x.category {
+                Some(Category::Toilet) => assert_eq!(room, RoomType::Bathroom, "{}: {}", a.scene, x.name),
+                Some(Category::Bed) => assert_eq!(room, RoomType::Bedroom, "{}: {}", a.scene, x.name),
+                _ => {}
+            }
+        }
+        for r in a.rooms.iter().filter(|r| r.room_type == RoomType::Bedroom) {
+            assert!(
+                a.instances.iter().any(|x| x.room == Some(r.id) && x.category == Some(Category::Bed)),
+                "{}: bedroom {} has no bed",
+                a.scene,
+                r.id
+            );
+        }
+    }
+}
+
+#[test]
+fn most_houses_hold_look_alikes_of_three_categories() {
+    let houses: Vec<_> = (0..20).map(|i| house::generate("v", Split::Val.seed(i), &Split::Val.spec())).collect();
+    let with = houses
+        .iter()
+        .filter(|h| {
+            let mut counts: BTreeMap<Category, usize> = BTreeMap::new();
+            for x in &h.annotation.instances {
+                if let Some(c) = x.category {
+                    *counts.entry(c).or_default() += 1;
+                }
+            }
+            counts.values().filter(|&&n| n >= 2).count() >= 3
+        })
+        .count();
+    assert!(with * 10 >= houses.len() * 7, "only {with} of {} houses have look-alikes in 3 categories", houses.len());
+    // Every goal category occurs somewhere in the sample.
+    for c in Category::ALL {
+        assert!(houses.iter().any(|h| h.annotation.instances.iter().any(|x| x.category == Some(c))), "no {c}");
+    }
+}
+
+#[test]
+fn written_house_loads_back_with_cells_portals_and_instances() {
+    let dir = tmp_dir("roundtrip");
+    let spec = HouseSpec::smoke();
+    let w = ieve_scenes::splits::write_house(&dir, "h", 11, &spec).unwrap();
+    assert!(w.floor_plan.exists());
+    let scene = load_scene(&w.glb).unwrap();
+    let h = house::generate("h", 11, &spec);
+    assert_eq!(scene.annotation, h.annotation);
+    assert_eq!(scene.triangle_count(), w.triangles);
+    assert_eq!(scene.cells.len(), h.annotation.rooms.len());
+    assert_eq!(scene.portals.len(), h.annotation.doorways.len());
+    assert_eq!(scene.textures.len(), h.materials.len() + 1);
+    let ids: BTreeSet<u32> = scene.vertices.iter().map(|v| v.instance).collect();
+    for x in &h.annotation.instances {
+        assert!(ids.contains(&x.id), "instance {} has no geometry", x.name);
+    }
+    // Every instance's vertices lie inside its oriented box.
+    for v in &scene.vertices {
+        if v.instance != 0 {
+            let x = scene.annotation.instance(v.instance).unwrap();
+            assert!(x.obb.contains(v.position, 2e-3), "{} vertex {} outside its box", x.name, v.position);
+        }
+    }
+    // Loading through the annotation path gives the same scene.
+    let again = load_scene(&w.annotation).unwrap();
+    assert_eq!(again.vertices, scene.vertices);
+}
+
+#[test]
+fn missing_and_malformed_files_are_named_in_errors() {
+    let dir = tmp_dir("errors");
+    let missing = dir.join("nothing.glb");
+    let e = load_scene(&missing).unwrap_err().to_string();
+    assert!(e.contains("nothing.annotation.json"), "{e}");
+
+    let w = ieve_scenes::splits::write_house(&dir, "h", 5, &HouseSpec::smoke()).unwrap();
+    std::fs::write(&w.glb, b"not a glb").unwrap();
+    let e = load_scene(&w.glb).unwrap_err();
+    assert!(matches!(e, SceneError::Gltf { .. }), "{e}");
+    assert!(e.to_string().contains("h.glb"), "{e}");
+
+    std::fs::write(&w.annotation, br#"{"format": "ieve-annotation/1", "scene": 3}"#).unwrap();
+    let e = load_scene(&w.annotation).unwrap_err().to_string();
+    assert!(e.contains("h.annotation.json") && e.contains("malformed"), "{e}");
+}
+
+/// A 2×1 texture: left half red (instance 7, "armchair"), right half blue (instance 9, "sofa").
+fn hm3d_fixture(dir: &std::path::Path) -> PathBuf {
+    let mut png = Vec::new();
+    image::RgbaImage::from_fn(2, 1, |x, _| if x == 0 { image::Rgba([255, 0, 0, 255]) } else { image::Rgba([0, 0, 255, 255]) })
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    // Two triangles in z-up coordinates on the plane y = 2 (HM3D), each mapped to one texel.
+    let positions: [[f32; 3]; 6] = [[0., 2., 0.], [1., 2., 0.], [0., 2., 1.], [2., 2., 0.], [3., 2., 0.], [2., 2., 1.]];
+    let uvs: [[f32; 2]; 6] = [[0.1, 0.5], [0.2, 0.5], [0.15, 0.6], [0.8, 0.5], [0.9, 0.5], [0.85, 0.6]];
+    let mut bin: Vec<u8> = positions.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+    let uv_off = bin.len();
+    bin.extend(uvs.iter().flatten().flat_map(|f| f.to_le_bytes()));
+    let img_off = bin.len();
+    bin.extend_from_slice(&png);
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "material": 0}]}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 6, "type": "VEC3", "min": [0.0, 2.0, 0.0], "max": [3.0, 2.0, 1.0]},
+            {"bufferView": 1, "componentType": 5126, "count": 6, "type": "VEC2"}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": uv_off},
+            {"buffer": 0, "byteOffset": uv_off, "byteLength": img_off - uv_off},
+            {"buffer": 0, "byteOffset": img_off, "byteLength": png.len()}],
+        "buffers": [{"byteLength": bin.len()}],
+        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+        "textures": [{"source": 0, "sampler": 0}],
+        "samplers": [{"magFilter": 9728, "minFilter": 9728}],
+        "images": [{"bufferView": 2, "mimeType": "image/png"}],
+    });
+    let glb = dir.join("TINY.semantic.glb");
+    std::fs::write(&glb, glb_container(&doc, &bin)).unwrap();
+    std::fs::write(
+        dir.join("TINY.semantic.txt"),
+        "HM3D Semantic Annotations\n7,FF0000,\"armchair\",1\n9,0000FF,\"sofa, corner\",2\n12,00FF00,\"lamp\",1\n",
+    )
+    .unwrap();
+    glb
+}
+
+#[test]
+fn hm3d_semantic_layout_loads_instances_from_texture_colours() {
+    let dir = tmp_dir("hm3d");
+    let glb = hm3d_fixture(&dir);
+    let scene = load_scene(&glb).unwrap();
+    assert_eq!(scene.triangle_count(), 2);
+    let ids: Vec<u32> = scene.indices.chunks_exact(3).map(|t| scene.vertices[t[0] as usize].instance).collect();
+    let mut sorted = ids.clone();
+    sorted.sort();
+    assert_eq!(sorted, vec![7, 9]);
+    let a = &scene.annotation;
+    assert_eq!(a.instances.len(), 2, "the lamp has no geometry and is dropped");
+    let chair = a.instance(7).unwrap();
+    assert_eq!(chair.category, Some(Category::Chair));
+    assert_eq!(chair.room, Some(1));
+    let sofa = a.instance(9).unwrap();
+    assert_eq!(sofa.class, "sofa, corner");
+    // z-up → y-up: the HM3D plane y = 2 becomes z = −2, at height 0 .. 1.
+    assert!((chair.obb.center.z + 2.0).abs() < 1e-5, "{:?}", chair.obb);
+    assert!((chair.obb.center.y - 0.5).abs() < 1e-5, "{:?}", chair.obb);
+    assert!((chair.surface_area_m2 - 0.5).abs() < 1e-5);
+    assert_eq!(chair.obb.rotation, Quat::IDENTITY);
+}
+
+#[test]
+fn hm3d_semantic_txt_errors_name_file_and_line() {
+    let dir = tmp_dir("hm3d-bad");
+    let glb = hm3d_fixture(&dir);
+    std::fs::write(dir.join("TINY.semantic.txt"), "HM3D Semantic Annotations\n7,GG0000,\"chair\",1\n").unwrap();
+    let e = load_scene(&glb).unwrap_err().to_string();
+    assert!(e.contains("TINY.semantic.txt") && e.contains("line 2") && e.contains("colour"), "{e}");
+    std::fs::remove_file(dir.join("TINY.semantic.txt")).unwrap();
+    let e = load_scene(&glb).unwrap_err().to_string();
+    assert!(e.contains("TINY.semantic.txt"), "{e}");
+}
+
+#[test]
+fn floor_plan_shows_every_goal_category_present() {
+    let h = house::generate("p", 21, &HouseSpec::standard());
+    let img = ieve_scenes::floorplan::floor_plan(&h.annotation);
+    let colors: BTreeSet<[u8; 3]> = img.pixels().map(|p| p.0).collect();
+    for x in h.annotation.instances.iter().filter_map(|x| x.category) {
+        assert!(colors.contains(&x.color()), "floor plan lacks the colour of {x}");
+    }
+}

@@ -1,0 +1,271 @@
+//! `ieve`: the command line over the ieve crates. Parse → build a validated plan → run → exit
+//! code; all the work lives in the library crates.
+
+mod images;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use glam::Vec3;
+use ieve_scenes::Split;
+use ieve_sim::render::{BenchOptions, CameraSpec, Renderer, RendererOptions, camera_pose};
+
+#[derive(Parser)]
+#[command(name = "ieve", version, about = "Instance ImageGoal Navigation: simulator, IEVE agent and benchmarks")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Generate procedural houses.
+    Scenes {
+        #[command(subcommand)]
+        command: ScenesCommand,
+    },
+    /// Render RGB, depth, instance and semantic images of a scene from one camera pose.
+    Render(RenderArgs),
+    /// Benchmarks that print figures.
+    Bench {
+        #[command(subcommand)]
+        command: BenchCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum ScenesCommand {
+    /// Write a split's houses as `.glb` + `.annotation.json` + `.floorplan.png`.
+    Generate {
+        #[arg(long)]
+        split: Split,
+        /// Output folder (default: scenes/<split>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Only the first N houses of the split.
+        #[arg(long)]
+        limit: Option<u32>,
+    },
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    /// A `.glb` (with its `.annotation.json` beside it), an `.annotation.json`, or an HM3D
+    /// `.semantic.glb`.
+    #[arg(long)]
+    scene: PathBuf,
+    /// Camera position X,Y,Z in metres (default: a standing pose inside the house).
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    position: Option<Vec3>,
+    /// Yaw in degrees (0 looks along −z; positive turns left).
+    #[arg(long, allow_hyphen_values = true)]
+    yaw: Option<f32>,
+    /// Pitch in degrees (positive looks up).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pitch: f32,
+    #[arg(long, default_value_t = 480)]
+    width: u32,
+    #[arg(long, default_value_t = 640)]
+    height: u32,
+    #[arg(long, default_value_t = 42.0)]
+    hfov: f32,
+    /// Depth clipping range, metres.
+    #[arg(long, default_value_t = 0.5)]
+    depth_min: f32,
+    #[arg(long, default_value_t = 5.0)]
+    depth_max: f32,
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Frames per second of the renderer on a scene.
+    Render {
+        #[arg(long, default_value = "scenes/smoke/smoke-000.glb")]
+        scene: PathBuf,
+        /// Also write the figures as JSON to this file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Repetitions whose median is reported.
+        #[arg(long, default_value_t = 5)]
+        repeats: usize,
+    },
+}
+
+fn parse_vec3(s: &str) -> Result<Vec3, String> {
+    let parts: Vec<f32> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f32>().map_err(|_| format!("{p:?} is not a number")))
+        .collect::<Result<_, _>>()?;
+    match parts.as_slice() {
+        [x, y, z] if parts.iter().all(|v| v.is_finite()) => Ok(Vec3::new(*x, *y, *z)),
+        _ => Err(format!("expected X,Y,Z (three finite numbers), got {s:?}")),
+    }
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Scenes {
+            command: ScenesCommand::Generate { split, out, limit },
+        } => generate(split, out, limit),
+        Command::Render(args) => render(args),
+        Command::Bench {
+            command: BenchCommand::Render { scene, out, repeats },
+        } => bench_render(&scene, out.as_deref(), repeats),
+    }
+}
+
+fn generate(split: Split, out: Option<PathBuf>, limit: Option<u32>) -> Result<()> {
+    let dir = out.unwrap_or_else(|| PathBuf::from("scenes").join(split.name()));
+    let count = limit.unwrap_or(split.house_count()).min(split.house_count());
+    let spec = split.spec();
+    let started = Instant::now();
+    for i in 0..count {
+        let name = split.house_name(i);
+        let w = ieve_scenes::splits::write_house(&dir, &name, split.seed(i), &spec)
+            .with_context(|| format!("house {name}"))?;
+        println!(
+            "{}: seed {}, {} rooms, {} instances, {} triangles, {:.2} MB -> {}",
+            w.name,
+            w.seed,
+            w.rooms,
+            w.instances,
+            w.triangles,
+            w.glb_bytes as f64 / 1e6,
+            w.glb.display()
+        );
+    }
+    println!(
+        "{count} houses of split {} in {:.1} s -> {}",
+        split.name(),
+        started.elapsed().as_secs_f64(),
+        dir.display()
+    );
+    Ok(())
+}
+
+/// Camera height of the Stretch head camera above the floor, metres.
+const CAMERA_HEIGHT_M: f32 = 1.31;
+
+fn render(a: RenderArgs) -> Result<()> {
+    let scene = ieve_scenes::load_scene(&a.scene)?;
+    let camera = CameraSpec {
+        width_px: a.width,
+        height_px: a.height,
+        hfov_deg: a.hfov,
+        depth_min_m: a.depth_min,
+        depth_max_m: a.depth_max,
+    };
+    camera.validate()?;
+    let (position, yaw_rad) = match (a.position, scene.annotation.default_view()) {
+        (Some(p), _) => (p, a.yaw.unwrap_or(0.0).to_radians()),
+        (None, Some((p, yaw))) => (
+            Vec3::new(p.x, CAMERA_HEIGHT_M, p.y),
+            a.yaw.map(f32::to_radians).unwrap_or(yaw),
+        ),
+        (None, None) => {
+            let b = scene.bounds();
+            let c = b.center();
+            (Vec3::new(c.x, b.min.y + CAMERA_HEIGHT_M, c.z), a.yaw.unwrap_or(0.0).to_radians())
+        }
+    };
+    let mut renderer = Renderer::new(&RendererOptions::default())?;
+    let gpu = renderer.upload(&scene)?;
+    let pose = camera_pose(position, yaw_rad, a.pitch.to_radians());
+    let started = Instant::now();
+    let frame = renderer.render(&gpu, &camera, pose, true)?;
+    let ms = started.elapsed().as_secs_f64() * 1e3;
+    images::write_frame(&a.out, &frame, &camera, &scene.annotation.category_table())?;
+    let visible: std::collections::BTreeSet<u32> = frame.instance.iter().copied().filter(|&i| i != 0).collect();
+    let names: Vec<&str> = visible
+        .iter()
+        .filter_map(|id| scene.annotation.instance(*id).map(|i| i.name.as_str()))
+        .collect();
+    let summary = serde_json::json!({
+        "scene": scene.name,
+        "adapter": renderer.adapter_summary(),
+        "position": position.to_array(),
+        "yaw_deg": yaw_rad.to_degrees(),
+        "pitch_deg": a.pitch,
+        "size": [a.width, a.height],
+        "hfov_deg": a.hfov,
+        "triangles": scene.triangle_count(),
+        "drawn_triangles": frame.drawn_triangles,
+        "render_ms": ms,
+        "visible_instances": names,
+        "out": a.out,
+    });
+    println!("{}", serde_json::to_string_pretty(&summary)?);
+    Ok(())
+}
+
+fn bench_render(scene_path: &Path, out: Option<&Path>, repeats: usize) -> Result<()> {
+    if repeats == 0 {
+        bail!("--repeats must be at least 1");
+    }
+    let scene = ieve_scenes::load_scene(scene_path)?;
+    let options = BenchOptions {
+        repeats,
+        ..BenchOptions::default()
+    };
+    let poses = bench_poses(&scene);
+    let report = ieve_sim::render::bench(&scene, &poses, &options)?;
+    let a = &report.adapter;
+    println!("scene: {} ({} triangles, {} poses)", report.scene, report.total_triangles, report.poses);
+    println!("adapter: {} ({}, {}, {})", a.name, a.backend, a.device_type, a.driver_info);
+    println!(
+        "drawn triangles per agent frame: mean {:.0}, max {}",
+        report.agent_drawn_triangles_mean, report.agent_drawn_triangles_max
+    );
+    println!("agent camera (per process): {:.1} fps", report.agent_rgbd_fps_process);
+    println!("agent camera (per machine): {:.1} fps", report.agent_rgbd_fps_machine);
+    println!("depth+ids (per process): {:.1} fps", report.agent_depth_fps_process);
+    println!("depth+ids (per machine): {:.1} fps", report.agent_depth_fps_machine);
+    println!("goal camera (per process): {:.1} fps", report.goal_rgbd_fps_process);
+    if let Some(out) = out {
+        let json = serde_json::to_vec_pretty(&report)?;
+        write_atomic(out, &json)?;
+    }
+    Ok(())
+}
+
+/// Camera poses for the render benchmark: in every room, its standing spot at the camera
+/// height, turned through eight headings (the centre of the scene when it has no rooms).
+fn bench_poses(scene: &ieve_scenes::Scene) -> Vec<glam::Mat4> {
+    let a = &scene.annotation;
+    let spots: Vec<Vec3> = if a.rooms.is_empty() {
+        let b = scene.bounds();
+        vec![Vec3::new(b.center().x, b.min.y + CAMERA_HEIGHT_M, b.center().z)]
+    } else {
+        a.rooms
+            .iter()
+            .map(|r| {
+                let (p, _) = a.standing_spot(r);
+                Vec3::new(p.x, r.floor_y_m + CAMERA_HEIGHT_M, p.y)
+            })
+            .collect()
+    };
+    spots
+        .iter()
+        .flat_map(|&p| (0..8).map(move |k| camera_pose(p, k as f32 * std::f32::consts::FRAC_PI_4, 0.0)))
+        .collect()
+}
+
+/// Writes a file atomically (temporary file, then rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    ieve_scenes::error::write_atomic(path, bytes).map_err(Into::into)
+}
