@@ -13,8 +13,11 @@ use crate::write_atomic;
 fn png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> Result<()> {
     let img = image::RgbImage::from_raw(w, h, rgb).context("frame buffer size")?;
     let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .with_context(|| format!("encoding {}", path.display()))?;
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .with_context(|| format!("encoding {}", path.display()))?;
     write_atomic(path, &bytes)
 }
 
@@ -65,11 +68,20 @@ pub fn instance_color(id: u32) -> [u8; 3] {
     x ^= x >> 15;
     x = x.wrapping_mul(0x2c1b_3c6d);
     x ^= x >> 12;
-    [64 + (x & 0xBF) as u8, 64 + ((x >> 8) & 0xBF) as u8, 64 + ((x >> 16) & 0xBF) as u8]
+    [
+        64 + (x & 0xBF) as u8,
+        64 + ((x >> 8) & 0xBF) as u8,
+        64 + ((x >> 16) & 0xBF) as u8,
+    ]
 }
 
 /// Writes the five images of a frame into `dir`.
-pub fn write_frame(dir: &Path, frame: &Frame, camera: &CameraSpec, categories: &[Option<Category>]) -> Result<()> {
+pub fn write_frame(
+    dir: &Path,
+    frame: &Frame,
+    camera: &CameraSpec,
+    categories: &[Option<Category>],
+) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let (w, h) = (frame.width, frame.height);
     if let Some(rgb) = &frame.rgb {
@@ -83,7 +95,11 @@ pub fn write_frame(dir: &Path, frame: &Frame, camera: &CameraSpec, categories: &
         .collect();
     png(&dir.join("depth.png"), w, h, depth_rgb)?;
     write_atomic(&dir.join("depth.npy"), &npy_f32(h, w, &frame.depth_m))?;
-    let inst_rgb: Vec<u8> = frame.instance.iter().flat_map(|&i| instance_color(i)).collect();
+    let inst_rgb: Vec<u8> = frame
+        .instance
+        .iter()
+        .flat_map(|&i| instance_color(i))
+        .collect();
     png(&dir.join("instance.png"), w, h, inst_rgb)?;
     let sem_rgb: Vec<u8> = frame
         .instance

@@ -13,7 +13,11 @@ use ieve_scenes::Split;
 use ieve_sim::render::{BenchOptions, CameraSpec, Renderer, RendererOptions, camera_pose};
 
 #[derive(Parser)]
-#[command(name = "ieve", version, about = "Instance ImageGoal Navigation: simulator, IEVE agent and benchmarks")]
+#[command(
+    name = "ieve",
+    version,
+    about = "Instance ImageGoal Navigation: simulator, IEVE agent and benchmarks"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -98,7 +102,11 @@ enum BenchCommand {
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
     let parts: Vec<f32> = s
         .split(',')
-        .map(|p| p.trim().parse::<f32>().map_err(|_| format!("{p:?} is not a number")))
+        .map(|p| {
+            p.trim()
+                .parse::<f32>()
+                .map_err(|_| format!("{p:?} is not a number"))
+        })
         .collect::<Result<_, _>>()?;
     match parts.as_slice() {
         [x, y, z] if parts.iter().all(|v| v.is_finite()) => Ok(Vec3::new(*x, *y, *z)),
@@ -124,14 +132,21 @@ fn run(cli: Cli) -> Result<()> {
         } => generate(split, out, limit),
         Command::Render(args) => render(args),
         Command::Bench {
-            command: BenchCommand::Render { scene, out, repeats },
+            command:
+                BenchCommand::Render {
+                    scene,
+                    out,
+                    repeats,
+                },
         } => bench_render(&scene, out.as_deref(), repeats),
     }
 }
 
 fn generate(split: Split, out: Option<PathBuf>, limit: Option<u32>) -> Result<()> {
     let dir = out.unwrap_or_else(|| PathBuf::from("scenes").join(split.name()));
-    let count = limit.unwrap_or(split.house_count()).min(split.house_count());
+    let count = limit
+        .unwrap_or(split.house_count())
+        .min(split.house_count());
     let spec = split.spec();
     let started = Instant::now();
     for i in 0..count {
@@ -180,7 +195,10 @@ fn render(a: RenderArgs) -> Result<()> {
         (None, None) => {
             let b = scene.bounds();
             let c = b.center();
-            (Vec3::new(c.x, b.min.y + CAMERA_HEIGHT_M, c.z), a.yaw.unwrap_or(0.0).to_radians())
+            (
+                Vec3::new(c.x, b.min.y + CAMERA_HEIGHT_M, c.z),
+                a.yaw.unwrap_or(0.0).to_radians(),
+            )
         }
     };
     let mut renderer = Renderer::new(&RendererOptions::default())?;
@@ -190,7 +208,8 @@ fn render(a: RenderArgs) -> Result<()> {
     let frame = renderer.render(&gpu, &camera, pose, true)?;
     let ms = started.elapsed().as_secs_f64() * 1e3;
     images::write_frame(&a.out, &frame, &camera, &scene.annotation.category_table())?;
-    let visible: std::collections::BTreeSet<u32> = frame.instance.iter().copied().filter(|&i| i != 0).collect();
+    let visible: std::collections::BTreeSet<u32> =
+        frame.instance.iter().copied().filter(|&i| i != 0).collect();
     let names: Vec<&str> = visible
         .iter()
         .filter_map(|id| scene.annotation.instance(*id).map(|i| i.name.as_str()))
@@ -225,17 +244,38 @@ fn bench_render(scene_path: &Path, out: Option<&Path>, repeats: usize) -> Result
     let poses = bench_poses(&scene);
     let report = ieve_sim::render::bench(&scene, &poses, &options)?;
     let a = &report.adapter;
-    println!("scene: {} ({} triangles, {} poses)", report.scene, report.total_triangles, report.poses);
-    println!("adapter: {} ({}, {}, {})", a.name, a.backend, a.device_type, a.driver_info);
+    println!(
+        "scene: {} ({} triangles, {} poses)",
+        report.scene, report.total_triangles, report.poses
+    );
+    println!(
+        "adapter: {} ({}, {}, {})",
+        a.name, a.backend, a.device_type, a.driver_info
+    );
     println!(
         "drawn triangles per agent frame: mean {:.0}, max {}",
         report.agent_drawn_triangles_mean, report.agent_drawn_triangles_max
     );
-    println!("agent camera (per process): {:.1} fps", report.agent_rgbd_fps_process);
-    println!("agent camera (per machine): {:.1} fps", report.agent_rgbd_fps_machine);
-    println!("depth+ids (per process): {:.1} fps", report.agent_depth_fps_process);
-    println!("depth+ids (per machine): {:.1} fps", report.agent_depth_fps_machine);
-    println!("goal camera (per process): {:.1} fps", report.goal_rgbd_fps_process);
+    println!(
+        "agent camera (per process): {:.1} fps",
+        report.agent_rgbd_fps_process
+    );
+    println!(
+        "agent camera (per machine): {:.1} fps",
+        report.agent_rgbd_fps_machine
+    );
+    println!(
+        "depth+ids (per process): {:.1} fps",
+        report.agent_depth_fps_process
+    );
+    println!(
+        "depth+ids (per machine): {:.1} fps",
+        report.agent_depth_fps_machine
+    );
+    println!(
+        "goal camera (per process): {:.1} fps",
+        report.goal_rgbd_fps_process
+    );
     if let Some(out) = out {
         let json = serde_json::to_vec_pretty(&report)?;
         write_atomic(out, &json)?;
@@ -249,7 +289,11 @@ fn bench_poses(scene: &ieve_scenes::Scene) -> Vec<glam::Mat4> {
     let a = &scene.annotation;
     let spots: Vec<Vec3> = if a.rooms.is_empty() {
         let b = scene.bounds();
-        vec![Vec3::new(b.center().x, b.min.y + CAMERA_HEIGHT_M, b.center().z)]
+        vec![Vec3::new(
+            b.center().x,
+            b.min.y + CAMERA_HEIGHT_M,
+            b.center().z,
+        )]
     } else {
         a.rooms
             .iter()
@@ -261,7 +305,9 @@ fn bench_poses(scene: &ieve_scenes::Scene) -> Vec<glam::Mat4> {
     };
     spots
         .iter()
-        .flat_map(|&p| (0..8).map(move |k| camera_pose(p, k as f32 * std::f32::consts::FRAC_PI_4, 0.0)))
+        .flat_map(|&p| {
+            (0..8).map(move |k| camera_pose(p, k as f32 * std::f32::consts::FRAC_PI_4, 0.0))
+        })
         .collect()
 }
 

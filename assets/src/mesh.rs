@@ -65,13 +65,25 @@ pub struct Caps {
 
 impl Caps {
     /// Both caps.
-    pub const BOTH: Caps = Caps { bottom: true, top: true };
+    pub const BOTH: Caps = Caps {
+        bottom: true,
+        top: true,
+    };
     /// No caps (an open tube).
-    pub const NONE: Caps = Caps { bottom: false, top: false };
+    pub const NONE: Caps = Caps {
+        bottom: false,
+        top: false,
+    };
     /// Only the top cap (standing on something).
-    pub const TOP: Caps = Caps { bottom: false, top: true };
+    pub const TOP: Caps = Caps {
+        bottom: false,
+        top: true,
+    };
     /// Only the bottom cap.
-    pub const BOTTOM: Caps = Caps { bottom: true, top: false };
+    pub const BOTTOM: Caps = Caps {
+        bottom: true,
+        top: false,
+    };
 }
 
 const EPS: f32 = 1e-6;
@@ -229,8 +241,11 @@ impl Mesh {
                 self.uvs.len()
             ));
         }
-        if self.indices.len() % 3 != 0 {
-            return Err(format!("{} indices, not a multiple of 3", self.indices.len()));
+        if !self.indices.len().is_multiple_of(3) {
+            return Err(format!(
+                "{} indices, not a multiple of 3",
+                self.indices.len()
+            ));
         }
         if let Some(i) = self.indices.iter().find(|&&i| i as usize >= n) {
             return Err(format!("index {i} out of range ({n} vertices)"));
@@ -566,7 +581,10 @@ impl Mesh {
         segments: u32,
         bottom_cap: bool,
     ) {
-        let caps = Caps { bottom: bottom_cap, top: false };
+        let caps = Caps {
+            bottom: bottom_cap,
+            top: false,
+        };
         self.add_frustum(base_center, radius, 0.0, height, segments, caps, 1.0);
     }
 
@@ -692,7 +710,12 @@ pub fn frame_from_axis(origin: Vec3, axis: Vec3) -> Mat4 {
     let helper = if y.x.abs() < 0.9 { Vec3::X } else { Vec3::Z };
     let z = helper.cross(y).normalize();
     let x = y.cross(z);
-    Mat4::from_cols(x.extend(0.0), y.extend(0.0), z.extend(0.0), origin.extend(1.0))
+    Mat4::from_cols(
+        x.extend(0.0),
+        y.extend(0.0),
+        z.extend(0.0),
+        origin.extend(1.0),
+    )
 }
 
 #[cfg(test)]
@@ -817,7 +840,14 @@ pub(crate) mod tests {
     #[test]
     fn lathe_inside_faces_inward_and_uv_arc_length() {
         // A bowl: outside up, over the rim, inside down.
-        let profile = [[0.1, 0.0], [0.3, 0.2], [0.3, 0.2], [0.27, 0.2], [0.27, 0.2], [0.08, 0.03]];
+        let profile = [
+            [0.1, 0.0],
+            [0.3, 0.2],
+            [0.3, 0.2],
+            [0.27, 0.2],
+            [0.27, 0.2],
+            [0.08, 0.03],
+        ];
         let mut m = Mesh::new();
         m.add_lathe(Vec3::ZERO, &profile, 12, 1.0, true);
         m.validate().unwrap();
@@ -825,7 +855,9 @@ pub(crate) mod tests {
         // Inner wall normals point towards the axis (and up), outer ones away.
         for (p, n) in m.positions.iter().zip(&m.normals) {
             let r = Vec2::new(p[0], p[2]).length();
-            let radial = Vec2::new(p[0], p[2]).normalize_or_zero().dot(Vec2::new(n[0], n[2]));
+            let radial = Vec2::new(p[0], p[2])
+                .normalize_or_zero()
+                .dot(Vec2::new(n[0], n[2]));
             if r < 0.26 && p[1] > 0.05 && p[1] < 0.19 {
                 assert!(radial < 0.0, "inner wall normal points out");
             }

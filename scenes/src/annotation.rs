@@ -66,8 +66,8 @@ impl Category {
         match name.as_str() {
             "chair" | "armchair" | "office chair" | "dining chair" => Some(Category::Chair),
             "couch" | "sofa" | "sofa chair" | "sectional sofa" => Some(Category::Couch),
-            "plant" | "flower" | "flowerpot" | "flower pot" | "flower vase" | "decorative plant"
-            | "potted plant" => Some(Category::Plant),
+            "plant" | "flower" | "flowerpot" | "flower pot" | "flower vase"
+            | "decorative plant" | "potted plant" => Some(Category::Plant),
             "bed" => Some(Category::Bed),
             "toilet" | "toilet seat" => Some(Category::Toilet),
             "tv" | "tv_monitor" | "television" | "tv monitor" => Some(Category::Tv),
@@ -160,7 +160,10 @@ impl Obb {
     /// Whether a world point lies inside (with `margin_m` slack).
     pub fn contains(&self, p: Vec3, margin_m: f32) -> bool {
         let local = self.rotation.inverse() * (p - self.center);
-        local.abs().cmple(self.half_extents + Vec3::splat(margin_m)).all()
+        local
+            .abs()
+            .cmple(self.half_extents + Vec3::splat(margin_m))
+            .all()
     }
 }
 
@@ -242,7 +245,11 @@ impl Doorway {
         let along = Vec3::Y.cross(self.normal).abs();
         let half = along * (self.width_m * 0.5) + self.normal.abs() * (self.thickness_m * 0.5);
         crate::Aabb {
-            min: Vec3::new(self.center.x - half.x, self.center.y, self.center.z - half.z),
+            min: Vec3::new(
+                self.center.x - half.x,
+                self.center.y,
+                self.center.z - half.z,
+            ),
             max: Vec3::new(
                 self.center.x + half.x,
                 self.center.y + self.height_m,
@@ -307,7 +314,9 @@ impl Annotation {
         let (lo, hi) = room
             .polygon
             .iter()
-            .fold((Vec2::MAX, Vec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+            .fold((Vec2::MAX, Vec2::MIN), |(lo, hi), p| {
+                (lo.min(*p), hi.max(*p))
+            });
         let mut best = (f32::MIN, (lo + hi) * 0.5);
         let steps = ((hi - lo) / 0.1).ceil();
         for i in 0..=steps.x as i32 {

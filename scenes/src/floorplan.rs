@@ -35,13 +35,17 @@ impl Canvas {
     /// Fills a convex polygon given in metres (x, z).
     fn fill(&mut self, poly: &[Vec2], color: [u8; 3]) {
         let pts: Vec<Vec2> = poly.iter().map(|&p| self.to_px(p)).collect();
-        let (lo, hi) = pts.iter().fold((Vec2::MAX, Vec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+        let (lo, hi) = pts.iter().fold((Vec2::MAX, Vec2::MIN), |(lo, hi), p| {
+            (lo.min(*p), hi.max(*p))
+        });
         let (w, h) = (self.img.width() as i32, self.img.height() as i32);
         for y in (lo.y.floor() as i32).max(0)..(hi.y.ceil() as i32).min(h) {
             for x in (lo.x.floor() as i32).max(0)..(hi.x.ceil() as i32).min(w) {
                 let c = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
                 let n = pts.len();
-                let sides: Vec<f32> = (0..n).map(|i| (pts[(i + 1) % n] - pts[i]).perp_dot(c - pts[i])).collect();
+                let sides: Vec<f32> = (0..n)
+                    .map(|i| (pts[(i + 1) % n] - pts[i]).perp_dot(c - pts[i]))
+                    .collect();
                 if sides.iter().all(|&s| s >= 0.0) || sides.iter().all(|&s| s <= 0.0) {
                     self.img.put_pixel(x as u32, y as u32, Rgb(color));
                 }
@@ -140,13 +144,24 @@ pub fn floor_plan(a: &Annotation) -> RgbImage {
     let footprint = |i: &crate::annotation::Instance| -> Vec<Vec2> {
         // Bottom face corners in order around the box.
         let c = i.obb.corners();
-        [c[0], c[1], c[5], c[4]].iter().map(|p| Vec2::new(p.x, p.z)).collect()
+        [c[0], c[1], c[5], c[4]]
+            .iter()
+            .map(|p| Vec2::new(p.x, p.z))
+            .collect()
     };
-    let mut clutter: Vec<_> = a.instances.iter().filter(|i| i.category.is_none()).collect();
+    let mut clutter: Vec<_> = a
+        .instances
+        .iter()
+        .filter(|i| i.category.is_none())
+        .collect();
     // Rugs first so the furniture on them stays visible.
     clutter.sort_by_key(|i| i.class != "rug");
     for i in clutter {
-        let color = if i.class == "rug" { [205, 195, 180] } else { [165, 165, 165] };
+        let color = if i.class == "rug" {
+            [205, 195, 180]
+        } else {
+            [165, 165, 165]
+        };
         cv.fill(&footprint(i), color);
     }
     for i in a.instances.iter().filter(|i| i.category.is_some()) {
@@ -156,23 +171,43 @@ pub fn floor_plan(a: &Annotation) -> RgbImage {
     }
     for r in &a.rooms {
         let c = r.polygon.iter().copied().sum::<Vec2>() / r.polygon.len() as f32;
-        cv.label(c + Vec2::new(0.0, -0.35), r.room_type.name(), 1, [90, 90, 90]);
+        cv.label(
+            c + Vec2::new(0.0, -0.35),
+            r.room_type.name(),
+            1,
+            [90, 90, 90],
+        );
     }
     for i in a.instances.iter().filter(|i| i.category.is_some()) {
         let c = Vec2::new(i.obb.center.x, i.obb.center.z);
         cv.label(c, &i.name, 1, [0, 0, 0]);
     }
     let y0 = h - legend_px + 6;
-    cv.text(Vec2::new(MARGIN_PX as f32, y0 as f32), &format!("{}  (1 m = {} px)", a.scene, PX_PER_M), 1, [0, 0, 0]);
+    cv.text(
+        Vec2::new(MARGIN_PX as f32, y0 as f32),
+        &format!("{}  (1 m = {} px)", a.scene, PX_PER_M),
+        1,
+        [0, 0, 0],
+    );
     for (k, cat) in Category::ALL.iter().enumerate() {
         let y = (y0 + 20 * (k as u32 + 1)) as f32;
-        let count = a.instances.iter().filter(|i| i.category == Some(*cat)).count();
+        let count = a
+            .instances
+            .iter()
+            .filter(|i| i.category == Some(*cat))
+            .count();
         for dy in 0..12 {
             for dx in 0..12 {
-                cv.img.put_pixel(MARGIN_PX + dx, y as u32 + dy - 2, Rgb(cat.color()));
+                cv.img
+                    .put_pixel(MARGIN_PX + dx, y as u32 + dy - 2, Rgb(cat.color()));
             }
         }
-        cv.text(Vec2::new(MARGIN_PX as f32 + 18.0, y), &format!("{cat} x{count}"), 1, [0, 0, 0]);
+        cv.text(
+            Vec2::new(MARGIN_PX as f32 + 18.0, y),
+            &format!("{cat} x{count}"),
+            1,
+            [0, 0, 0],
+        );
     }
     cv.img
 }

@@ -35,7 +35,11 @@ pub fn render_textures(house: &House) -> Vec<Texture> {
 }
 
 fn encode_jpeg(t: &Texture) -> Vec<u8> {
-    let rgb: Vec<u8> = t.rgba.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+    let rgb: Vec<u8> = t
+        .rgba
+        .chunks_exact(4)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
     let mut out = Vec::new();
     let mut enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, JPEG_QUALITY);
     // Encoding an in-memory buffer of the right size cannot fail.
@@ -55,7 +59,7 @@ struct GlbBuilder {
 
 impl GlbBuilder {
     fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let mut v = json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()});
@@ -68,9 +72,14 @@ impl GlbBuilder {
     }
 
     fn floats<const N: usize>(&mut self, data: &[[f32; N]], ty: &str, bounds: bool) -> usize {
-        let bytes: Vec<u8> = data.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+        let bytes: Vec<u8> = data
+            .iter()
+            .flatten()
+            .flat_map(|f| f.to_le_bytes())
+            .collect();
         let view = self.view(&bytes, Some(34962));
-        let mut a = json!({"bufferView": view, "componentType": 5126, "count": data.len(), "type": ty});
+        let mut a =
+            json!({"bufferView": view, "componentType": 5126, "count": data.len(), "type": ty});
         if bounds {
             let mut lo = [f32::INFINITY; N];
             let mut hi = [f32::NEG_INFINITY; N];
@@ -107,7 +116,8 @@ impl GlbBuilder {
                        "indices": idx, "material": material, "mode": 4})
             })
             .collect();
-        self.meshes.push(json!({"name": name, "primitives": primitives}));
+        self.meshes
+            .push(json!({"name": name, "primitives": primitives}));
         self.meshes.len() - 1
     }
 }
@@ -119,12 +129,17 @@ pub fn write_glb(house: &House, textures: &[Texture]) -> Vec<u8> {
     let mut roots = Vec::new();
     for (r, room) in house.rooms.iter().enumerate() {
         let mut children = Vec::new();
-        let prims: Vec<(&Mesh, u32)> = room.structure.iter().map(|p| (&p.mesh, p.material)).collect();
+        let prims: Vec<(&Mesh, u32)> = room
+            .structure
+            .iter()
+            .map(|p| (&p.mesh, p.material))
+            .collect();
         let mesh = b.mesh(&format!("room_{r}_structure"), &prims);
         nodes.push(json!({"name": format!("room_{r}_structure"), "mesh": mesh}));
         children.push(nodes.len() - 1);
         for o in &room.objects {
-            let prims: Vec<(&Mesh, u32)> = o.primitives.iter().map(|p| (&p.mesh, p.material)).collect();
+            let prims: Vec<(&Mesh, u32)> =
+                o.primitives.iter().map(|p| (&p.mesh, p.material)).collect();
             let mesh = b.mesh(&o.name, &prims);
             nodes.push(json!({
                 "name": o.name, "mesh": mesh,
@@ -134,7 +149,9 @@ pub fn write_glb(house: &House, textures: &[Texture]) -> Vec<u8> {
             }));
             children.push(nodes.len() - 1);
         }
-        nodes.push(json!({"name": format!("room_{r}"), "children": children, "extras": {"ieve_room": r}}));
+        nodes.push(
+            json!({"name": format!("room_{r}"), "children": children, "extras": {"ieve_room": r}}),
+        );
         roots.push(nodes.len() - 1);
     }
     let encoded: Vec<Vec<u8>> = textures.par_iter().map(encode_jpeg).collect();
@@ -155,7 +172,7 @@ pub fn write_glb(house: &House, textures: &[Texture]) -> Vec<u8> {
     let textures_json: Vec<Value> = (0..house.materials.len())
         .map(|i| json!({"sampler": 0, "source": i}))
         .collect();
-    while b.bin.len() % 4 != 0 {
+    while !b.bin.len().is_multiple_of(4) {
         b.bin.push(0);
     }
     let doc = json!({
@@ -178,11 +195,11 @@ pub fn write_glb(house: &House, textures: &[Texture]) -> Vec<u8> {
 /// Packs a JSON document and a binary chunk into the GLB container.
 pub fn glb_container(doc: &Value, bin: &[u8]) -> Vec<u8> {
     let mut json_bytes = serde_json::to_vec(doc).expect("a JSON value serialises");
-    while json_bytes.len() % 4 != 0 {
+    while !json_bytes.len().is_multiple_of(4) {
         json_bytes.push(b' ');
     }
     let mut bin = bin.to_vec();
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
@@ -207,7 +224,11 @@ pub fn read_annotation(path: &Path) -> Result<Annotation> {
     if a.format != crate::annotation::ANNOTATION_FORMAT {
         return Err(SceneError::invalid(
             path,
-            format!("field `format`: {:?}, expected {:?}", a.format, crate::annotation::ANNOTATION_FORMAT),
+            format!(
+                "field `format`: {:?}, expected {:?}",
+                a.format,
+                crate::annotation::ANNOTATION_FORMAT
+            ),
         ));
     }
     let mut seen = std::collections::BTreeSet::new();
@@ -218,7 +239,10 @@ pub fn read_annotation(path: &Path) -> Result<Annotation> {
                 format!("instance {:?}: id {} is 0 or repeated", inst.name, inst.id),
             ));
         }
-        if let Some(room) = inst.room.filter(|&r| a.rooms.iter().all(|x| x.id != r) && !a.rooms.is_empty()) {
+        if let Some(room) = inst
+            .room
+            .filter(|&r| a.rooms.iter().all(|x| x.id != r) && !a.rooms.is_empty())
+        {
             return Err(SceneError::invalid(
                 path,
                 format!("instance {:?}: room {room} is not in `rooms`", inst.name),
@@ -228,7 +252,10 @@ pub fn read_annotation(path: &Path) -> Result<Annotation> {
     for d in &a.doorways {
         for r in d.rooms {
             if a.rooms.iter().all(|x| x.id != r) {
-                return Err(SceneError::invalid(path, format!("doorway: room {r} is not in `rooms`")));
+                return Err(SceneError::invalid(
+                    path,
+                    format!("doorway: room {r} is not in `rooms`"),
+                ));
             }
         }
     }
@@ -237,7 +264,10 @@ pub fn read_annotation(path: &Path) -> Result<Annotation> {
 
 /// Finds the annotation and mesh files for a scene path (`X.annotation.json` or `X.glb`).
 pub fn scene_files(path: &Path) -> Result<(PathBuf, PathBuf)> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let dir = path.parent().unwrap_or(Path::new(""));
     if name.ends_with(".annotation.json") {
         let annotation = read_annotation(path)?;
@@ -292,12 +322,20 @@ pub fn read_gltf(path: &Path) -> Result<GltfData> {
                 gltf::image::Source::View { view, .. } => {
                     let (s, e) = (view.offset(), view.offset() + view.length());
                     blob.get(s..e)
-                        .ok_or_else(|| SceneError::invalid(path, format!("image {}: buffer view out of range", img.index())))?
+                        .ok_or_else(|| {
+                            SceneError::invalid(
+                                path,
+                                format!("image {}: buffer view out of range", img.index()),
+                            )
+                        })?
                         .to_vec()
                 }
                 gltf::image::Source::Uri { uri, .. } => {
                     if uri.starts_with("data:") {
-                        return Err(SceneError::invalid(path, format!("image {}: data URIs are not supported", img.index())));
+                        return Err(SceneError::invalid(
+                            path,
+                            format!("image {}: data URIs are not supported", img.index()),
+                        ));
                     }
                     read(&path.parent().unwrap_or(Path::new("")).join(uri))?
                 }
@@ -312,7 +350,11 @@ pub fn read_gltf(path: &Path) -> Result<GltfData> {
             })
         })
         .collect::<Result<Vec<_>>>()?;
-    Ok(GltfData { document, blob, images })
+    Ok(GltfData {
+        document,
+        blob,
+        images,
+    })
 }
 
 /// One triangle primitive read from a glTF, in world coordinates.
@@ -326,7 +368,12 @@ pub struct WorldPrimitive {
 }
 
 /// Reads a node's triangle primitives in world coordinates.
-pub fn node_primitives(data: &GltfData, node: &gltf::Node, world: Mat4, path: &Path) -> Result<Vec<WorldPrimitive>> {
+pub fn node_primitives(
+    data: &GltfData,
+    node: &gltf::Node,
+    world: Mat4,
+    path: &Path,
+) -> Result<Vec<WorldPrimitive>> {
     let Some(mesh) = node.mesh() else {
         return Ok(Vec::new());
     };
@@ -336,11 +383,23 @@ pub fn node_primitives(data: &GltfData, node: &gltf::Node, world: Mat4, path: &P
         if prim.mode() != gltf::mesh::Mode::Triangles {
             continue;
         }
-        let reader = prim.reader(|b| if b.index() == 0 { Some(&data.blob[..]) } else { None });
+        let reader = prim.reader(|b| {
+            if b.index() == 0 {
+                Some(&data.blob[..])
+            } else {
+                None
+            }
+        });
         let positions: Vec<Vec3> = reader
             .read_positions()
             .ok_or_else(|| {
-                SceneError::invalid(path, format!("mesh {:?}: primitive without POSITION", mesh.name().unwrap_or("")))
+                SceneError::invalid(
+                    path,
+                    format!(
+                        "mesh {:?}: primitive without POSITION",
+                        mesh.name().unwrap_or("")
+                    ),
+                )
             })?
             .map(|p| world.transform_point3(Vec3::from(p)))
             .collect();
@@ -351,11 +410,20 @@ pub fn node_primitives(data: &GltfData, node: &gltf::Node, world: Mat4, path: &P
         if let Some(bad) = indices.iter().find(|&&i| i as usize >= positions.len()) {
             return Err(SceneError::invalid(
                 path,
-                format!("mesh {:?}: index {bad} out of range", mesh.name().unwrap_or("")),
+                format!(
+                    "mesh {:?}: index {bad} out of range",
+                    mesh.name().unwrap_or("")
+                ),
             ));
         }
         let normals: Vec<Vec3> = match reader.read_normals() {
-            Some(n) => n.map(|n| normal_m.transform_vector3(Vec3::from(n)).normalize_or_zero()).collect(),
+            Some(n) => n
+                .map(|n| {
+                    normal_m
+                        .transform_vector3(Vec3::from(n))
+                        .normalize_or_zero()
+                })
+                .collect(),
             None => flat_normals(&positions, &indices),
         };
         let uvs: Vec<Vec2> = match reader.read_tex_coords(0) {
@@ -395,7 +463,10 @@ pub fn material_textures(data: &GltfData) -> Vec<Texture> {
         .map(|m| {
             let pbr = m.pbr_metallic_roughness();
             let f = Vec4::from(pbr.base_color_factor());
-            match pbr.base_color_texture().and_then(|t| data.images.get(t.texture().source().index())) {
+            match pbr
+                .base_color_texture()
+                .and_then(|t| data.images.get(t.texture().source().index()))
+            {
                 Some(img) if f == Vec4::ONE => img.clone(),
                 Some(img) => Texture {
                     width: img.width,
@@ -421,7 +492,11 @@ pub fn material_textures(data: &GltfData) -> Vec<Texture> {
 pub fn solid(rgb: [f32; 3]) -> Texture {
     let to_srgb = |c: f32| {
         let c = c.clamp(0.0, 1.0);
-        let s = if c <= 0.003_130_8 { c * 12.92 } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
+        let s = if c <= 0.003_130_8 {
+            c * 12.92
+        } else {
+            1.055 * c.powf(1.0 / 2.4) - 0.055
+        };
         (s * 255.0).round() as u8
     };
     let px = [to_srgb(rgb[0]), to_srgb(rgb[1]), to_srgb(rgb[2]), 255];
@@ -443,7 +518,11 @@ pub fn load_glb(path: &Path, annotation: Annotation) -> Result<Scene> {
     let data = read_gltf(path)?;
     let textures = material_textures(&data);
     let default_tex = (textures.len() - 1) as u32;
-    let by_name: BTreeMap<&str, u32> = annotation.instances.iter().map(|i| (i.name.as_str(), i.id)).collect();
+    let by_name: BTreeMap<&str, u32> = annotation
+        .instances
+        .iter()
+        .map(|i| (i.name.as_str(), i.id))
+        .collect();
     let scene = data
         .document
         .default_scene()
@@ -453,22 +532,28 @@ pub fn load_glb(path: &Path, annotation: Annotation) -> Result<Scene> {
     for t in &textures {
         builder.add_texture(t.clone());
     }
-    let wall_m = annotation.doorways.iter().map(|d| d.thickness_m).fold(0.0f32, f32::max);
+    let wall_m = annotation
+        .doorways
+        .iter()
+        .map(|d| d.thickness_m)
+        .fold(0.0f32, f32::max);
     let mut room_cell = BTreeMap::new();
     for root in scene.nodes() {
         let room = extra_u32(&root, "ieve_room");
-        let interior = room.and_then(|r| annotation.rooms.iter().find(|x| x.id == r)).map(|r| {
-            let mut b = Aabb::EMPTY;
-            for p in &r.polygon {
-                b.grow(Vec3::new(p.x, r.floor_y_m, p.y));
-                b.grow(Vec3::new(p.x, r.ceiling_y_m, p.y));
-            }
-            // Cover the doorways' depth too: a camera standing in one sees both rooms.
-            Aabb {
-                min: b.min - Vec3::new(wall_m * 0.5 + 0.01, 0.0, wall_m * 0.5 + 0.01),
-                max: b.max + Vec3::new(wall_m * 0.5 + 0.01, 0.0, wall_m * 0.5 + 0.01),
-            }
-        });
+        let interior = room
+            .and_then(|r| annotation.rooms.iter().find(|x| x.id == r))
+            .map(|r| {
+                let mut b = Aabb::EMPTY;
+                for p in &r.polygon {
+                    b.grow(Vec3::new(p.x, r.floor_y_m, p.y));
+                    b.grow(Vec3::new(p.x, r.ceiling_y_m, p.y));
+                }
+                // Cover the doorways' depth too: a camera standing in one sees both rooms.
+                Aabb {
+                    min: b.min - Vec3::new(wall_m * 0.5 + 0.01, 0.0, wall_m * 0.5 + 0.01),
+                    max: b.max + Vec3::new(wall_m * 0.5 + 0.01, 0.0, wall_m * 0.5 + 0.01),
+                }
+            });
         let cell = builder.begin_cell(root.name().unwrap_or("node"), interior);
         if let Some(r) = room {
             room_cell.insert(r, cell);

@@ -47,16 +47,26 @@ pub fn parse_semantic_txt(path: &Path, text: &str) -> Result<Vec<SemanticEntry>>
         if line.is_empty() {
             continue;
         }
-        let bad = |what: &str| SceneError::invalid(path, format!("line {}: {what}: {line:?}", i + 1));
-        let (id, rest) = line.split_once(',').ok_or_else(|| bad("expected id,RRGGBB,\"name\",region"))?;
+        let bad =
+            |what: &str| SceneError::invalid(path, format!("line {}: {what}: {line:?}", i + 1));
+        let (id, rest) = line
+            .split_once(',')
+            .ok_or_else(|| bad("expected id,RRGGBB,\"name\",region"))?;
         let (hex, rest) = rest.split_once(',').ok_or_else(|| bad("missing colour"))?;
         let (name, region) = rest.rsplit_once(',').ok_or_else(|| bad("missing region"))?;
-        let id: u32 = id.trim().parse().map_err(|_| bad("instance id is not an integer"))?;
-        let color = u32::from_str_radix(hex.trim(), 16).map_err(|_| bad("colour is not RRGGBB hex"))?;
+        let id: u32 = id
+            .trim()
+            .parse()
+            .map_err(|_| bad("instance id is not an integer"))?;
+        let color =
+            u32::from_str_radix(hex.trim(), 16).map_err(|_| bad("colour is not RRGGBB hex"))?;
         if hex.trim().len() != 6 {
             return Err(bad("colour is not RRGGBB hex"));
         }
-        let region: i64 = region.trim().parse().map_err(|_| bad("region id is not an integer"))?;
+        let region: i64 = region
+            .trim()
+            .parse()
+            .map_err(|_| bad("region id is not an integer"))?;
         out.push(SemanticEntry {
             id,
             color,
@@ -79,12 +89,23 @@ fn sample_key(t: &Texture, uv: Vec2) -> u32 {
 
 /// Loads an HM3D `.semantic.glb` and the `.semantic.txt` beside it.
 pub fn load_hm3d(glb: &Path) -> Result<Scene> {
-    let name = glb.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let stem = name.strip_suffix(".semantic.glb").unwrap_or(&name).to_string();
+    let name = glb
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let stem = name
+        .strip_suffix(".semantic.glb")
+        .unwrap_or(&name)
+        .to_string();
     let txt = glb.with_file_name(format!("{stem}.semantic.txt"));
-    let text = String::from_utf8(read(&txt)?).map_err(|_| SceneError::invalid(&txt, "not UTF-8 text"))?;
+    let text =
+        String::from_utf8(read(&txt)?).map_err(|_| SceneError::invalid(&txt, "not UTF-8 text"))?;
     let entries = parse_semantic_txt(&txt, &text)?;
-    let by_color: BTreeMap<u32, &SemanticEntry> = entries.iter().filter(|e| e.id != 0).map(|e| (e.color, e)).collect();
+    let by_color: BTreeMap<u32, &SemanticEntry> = entries
+        .iter()
+        .filter(|e| e.id != 0)
+        .map(|e| (e.color, e))
+        .collect();
 
     let data = read_gltf(glb)?;
     let textures = material_textures(&data);
@@ -109,9 +130,15 @@ pub fn load_hm3d(glb: &Path) -> Result<Scene> {
             for t in prim.indices.chunks_exact(3) {
                 let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
                 let centroid_uv = (prim.uvs[a] + prim.uvs[b] + prim.uvs[c]) / 3.0;
-                let instance = by_color.get(&sample_key(tex, centroid_uv)).map(|e| e.id).unwrap_or(0);
+                let instance = by_color
+                    .get(&sample_key(tex, centroid_uv))
+                    .map(|e| e.id)
+                    .unwrap_or(0);
                 let centroid = (prim.positions[a] + prim.positions[b] + prim.positions[c]) / 3.0;
-                let key = ((centroid.x / CHUNK_M).floor() as i32, (centroid.z / CHUNK_M).floor() as i32);
+                let key = (
+                    (centroid.x / CHUNK_M).floor() as i32,
+                    (centroid.z / CHUNK_M).floor() as i32,
+                );
                 let chunk = chunks.entry(key).or_default();
                 for i in [a, b, c] {
                     chunk.push(Vertex {
@@ -143,7 +170,10 @@ pub fn load_hm3d(glb: &Path) -> Result<Scene> {
                 for v in tri {
                     e.0.grow(v.position);
                 }
-                e.1 += 0.5 * (tri[1].position - tri[0].position).cross(tri[2].position - tri[0].position).length();
+                e.1 += 0.5
+                    * (tri[1].position - tri[0].position)
+                        .cross(tri[2].position - tri[0].position)
+                        .length();
             }
         }
         let indices: Vec<u32> = (0..vertices.len() as u32).collect();

@@ -95,7 +95,8 @@ pub struct WrittenHouse {
 
 /// Generates one house and writes its three files into `dir` (atomically, file by file).
 pub fn write_house(dir: &Path, name: &str, seed: u64, spec: &HouseSpec) -> Result<WrittenHouse> {
-    spec.validate().map_err(|m| SceneError::invalid(dir, format!("house spec: {m}")))?;
+    spec.validate()
+        .map_err(|m| SceneError::invalid(dir, format!("house spec: {m}")))?;
     let house = house::generate(name, seed, spec);
     let textures = crate::gltf_io::render_textures(&house);
     let glb = crate::gltf_io::write_glb(&house, &textures);
@@ -113,7 +114,11 @@ pub fn write_house(dir: &Path, name: &str, seed: u64, spec: &HouseSpec) -> Resul
     let triangles = house
         .rooms
         .iter()
-        .flat_map(|r| r.structure.iter().chain(r.objects.iter().flat_map(|o| o.primitives.iter())))
+        .flat_map(|r| {
+            r.structure
+                .iter()
+                .chain(r.objects.iter().flat_map(|o| o.primitives.iter()))
+        })
         .map(|p| p.mesh.indices.len() / 3)
         .sum();
     Ok(WrittenHouse {

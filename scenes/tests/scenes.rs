@@ -21,11 +21,19 @@ fn tmp_dir(name: &str) -> PathBuf {
 fn sample_houses() -> Vec<house::House> {
     let mut out = Vec::new();
     for i in 0..Split::Smoke.house_count() {
-        out.push(house::generate(&Split::Smoke.house_name(i), Split::Smoke.seed(i), &Split::Smoke.spec()));
+        out.push(house::generate(
+            &Split::Smoke.house_name(i),
+            Split::Smoke.seed(i),
+            &Split::Smoke.spec(),
+        ));
     }
     for split in [Split::Train, Split::Val, Split::Test] {
         for i in 0..8 {
-            out.push(house::generate(&split.house_name(i), split.seed(i), &split.spec()));
+            out.push(house::generate(
+                &split.house_name(i),
+                split.seed(i),
+                &split.spec(),
+            ));
         }
     }
     out
@@ -37,22 +45,34 @@ fn same_seed_gives_byte_identical_glb_and_annotation() {
     let a = house::generate("x", 7, &spec);
     let b = house::generate("x", 7, &spec);
     assert_eq!(a, b);
-    let (ga, gb) = (write_glb(&a, &render_textures(&a)), write_glb(&b, &render_textures(&b)));
+    let (ga, gb) = (
+        write_glb(&a, &render_textures(&a)),
+        write_glb(&b, &render_textures(&b)),
+    );
     assert_eq!(ga, gb, "glb bytes differ for the same seed");
     assert_eq!(
         serde_json::to_vec(&a.annotation).unwrap(),
         serde_json::to_vec(&b.annotation).unwrap()
     );
     let c = house::generate("x", 8, &spec);
-    assert_ne!(a.annotation, c.annotation, "different seeds gave the same house");
+    assert_ne!(
+        a.annotation, c.annotation,
+        "different seeds gave the same house"
+    );
 }
 
 #[test]
 fn texture_bytes_do_not_depend_on_thread_count() {
     let h = house::generate("x", 3, &HouseSpec::smoke());
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     let a = one.install(|| render_textures(&h));
-    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
     let b = two.install(|| render_textures(&h));
     assert_eq!(a, b);
 }
@@ -61,7 +81,12 @@ fn texture_bytes_do_not_depend_on_thread_count() {
 fn every_room_is_reachable_through_doorways() {
     for h in sample_houses() {
         let a = &h.annotation;
-        assert!((3..=10).contains(&a.rooms.len()), "{}: {} rooms", a.scene, a.rooms.len());
+        assert!(
+            (3..=10).contains(&a.rooms.len()),
+            "{}: {} rooms",
+            a.scene,
+            a.rooms.len()
+        );
         let mut reached = BTreeSet::from([0u32]);
         loop {
             let before = reached.len();
@@ -74,13 +99,28 @@ fn every_room_is_reachable_through_doorways() {
                 break;
             }
         }
-        assert_eq!(reached.len(), a.rooms.len(), "{}: rooms unreachable", a.scene);
+        assert_eq!(
+            reached.len(),
+            a.rooms.len(),
+            "{}: rooms unreachable",
+            a.scene
+        );
         for d in &a.doorways {
-            assert!(d.width_m >= 0.9 - 1e-4, "{}: doorway {} m wide", a.scene, d.width_m);
+            assert!(
+                d.width_m >= 0.9 - 1e-4,
+                "{}: doorway {} m wide",
+                a.scene,
+                d.width_m
+            );
             assert!(d.height_m < a.rooms[0].ceiling_y_m);
         }
         for r in &a.rooms {
-            assert!((2.4 - 1e-4..=3.0 + 1e-4).contains(&r.ceiling_y_m), "{}: wall height {}", a.scene, r.ceiling_y_m);
+            assert!(
+                (2.4 - 1e-4..=3.0 + 1e-4).contains(&r.ceiling_y_m),
+                "{}: wall height {}",
+                a.scene,
+                r.ceiling_y_m
+            );
         }
     }
 }
@@ -106,7 +146,11 @@ fn obbs_overlap(a: &Obb, b: &Obb, tol_m: f32) -> bool {
     };
     let (ca, cb) = (corners(a), corners(b));
     for axis in axes(a).into_iter().chain(axes(b)) {
-        let proj = |cs: &[Vec2; 4]| cs.iter().map(|p| p.dot(axis)).fold((f32::MAX, f32::MIN), |(l, h), v| (l.min(v), h.max(v)));
+        let proj = |cs: &[Vec2; 4]| {
+            cs.iter()
+                .map(|p| p.dot(axis))
+                .fold((f32::MAX, f32::MIN), |(l, h), v| (l.min(v), h.max(v)))
+        };
         let ((al, ah), (bl, bh)) = (proj(&ca), proj(&cb));
         if ah <= bl + tol_m || bh <= al + tol_m {
             return false;
@@ -121,18 +165,35 @@ fn furniture_stays_in_its_room_clear_of_walls_and_each_other() {
         let a = &h.annotation;
         for (i, x) in a.instances.iter().enumerate() {
             let room = &a.rooms[x.room.unwrap() as usize];
-            let (lo, hi) = room.polygon.iter().fold((Vec2::MAX, Vec2::MIN), |(l, h), p| (l.min(*p), h.max(*p)));
+            let (lo, hi) = room
+                .polygon
+                .iter()
+                .fold((Vec2::MAX, Vec2::MIN), |(l, h), p| (l.min(*p), h.max(*p)));
             for c in x.obb.corners() {
                 assert!(
-                    c.x >= lo.x - 1e-3 && c.x <= hi.x + 1e-3 && c.z >= lo.y - 1e-3 && c.z <= hi.y + 1e-3,
+                    c.x >= lo.x - 1e-3
+                        && c.x <= hi.x + 1e-3
+                        && c.z >= lo.y - 1e-3
+                        && c.z <= hi.y + 1e-3,
                     "{}: {} pokes into a wall at {c}",
                     a.scene,
                     x.name
                 );
-                assert!(c.y >= -1e-3 && c.y <= room.ceiling_y_m, "{}: {} outside floor..ceiling", a.scene, x.name);
+                assert!(
+                    c.y >= -1e-3 && c.y <= room.ceiling_y_m,
+                    "{}: {} outside floor..ceiling",
+                    a.scene,
+                    x.name
+                );
             }
             for y in &a.instances[i + 1..] {
-                assert!(!obbs_overlap(&x.obb, &y.obb, 2e-3), "{}: {} intersects {}", a.scene, x.name, y.name);
+                assert!(
+                    !obbs_overlap(&x.obb, &y.obb, 2e-3),
+                    "{}: {} intersects {}",
+                    a.scene,
+                    x.name,
+                    y.name
+                );
             }
         }
     }
@@ -148,10 +209,17 @@ fn goal_instances_rest_on_the_floor_in_rooms_where_they_belong() {
             let on_console = a.instances.iter().any(|c| {
                 c.class != x.class
                     && (c.obb.center.y + c.obb.half_extents.y - bottom).abs() < 1e-3
-                    && Vec2::new(c.obb.center.x - x.obb.center.x, c.obb.center.z - x.obb.center.z).length() < 1e-3
+                    && Vec2::new(
+                        c.obb.center.x - x.obb.center.x,
+                        c.obb.center.z - x.obb.center.z,
+                    )
+                    .length()
+                        < 1e-3
             });
             assert!(
-                bottom.abs() < 1e-3 || wall_hung || (x.category == Some(Category::Tv) && on_console),
+                bottom.abs() < 1e-3
+                    || wall_hung
+                    || (x.category == Some(Category::Tv) && on_console),
                 "{}: {} ({:?}) floats at {bottom} m",
                 a.scene,
                 x.name,
@@ -159,14 +227,20 @@ fn goal_instances_rest_on_the_floor_in_rooms_where_they_belong() {
             );
             let room = a.rooms[x.room.unwrap() as usize].room_type;
             match x.category {
-                Some(Category::Toilet) => assert_eq!(room, RoomType::Bathroom, "{}: {}", a.scene, x.name),
-                Some(Category::Bed) => assert_eq!(room, RoomType::Bedroom, "{}: {}", a.scene, x.name),
+                Some(Category::Toilet) => {
+                    assert_eq!(room, RoomType::Bathroom, "{}: {}", a.scene, x.name)
+                }
+                Some(Category::Bed) => {
+                    assert_eq!(room, RoomType::Bedroom, "{}: {}", a.scene, x.name)
+                }
                 _ => {}
             }
         }
         for r in a.rooms.iter().filter(|r| r.room_type == RoomType::Bedroom) {
             assert!(
-                a.instances.iter().any(|x| x.room == Some(r.id) && x.category == Some(Category::Bed)),
+                a.instances
+                    .iter()
+                    .any(|x| x.room == Some(r.id) && x.category == Some(Category::Bed)),
                 "{}: bedroom {} has no bed",
                 a.scene,
                 r.id
@@ -177,7 +251,9 @@ fn goal_instances_rest_on_the_floor_in_rooms_where_they_belong() {
 
 #[test]
 fn most_houses_hold_look_alikes_of_three_categories() {
-    let houses: Vec<_> = (0..20).map(|i| house::generate("v", Split::Val.seed(i), &Split::Val.spec())).collect();
+    let houses: Vec<_> = (0..20)
+        .map(|i| house::generate("v", Split::Val.seed(i), &Split::Val.spec()))
+        .collect();
     let with = houses
         .iter()
         .filter(|h| {
@@ -190,10 +266,19 @@ fn most_houses_hold_look_alikes_of_three_categories() {
             counts.values().filter(|&&n| n >= 2).count() >= 3
         })
         .count();
-    assert!(with * 10 >= houses.len() * 7, "only {with} of {} houses have look-alikes in 3 categories", houses.len());
+    assert!(
+        with * 10 >= houses.len() * 7,
+        "only {with} of {} houses have look-alikes in 3 categories",
+        houses.len()
+    );
     // Every goal category occurs somewhere in the sample.
     for c in Category::ALL {
-        assert!(houses.iter().any(|h| h.annotation.instances.iter().any(|x| x.category == Some(c))), "no {c}");
+        assert!(
+            houses
+                .iter()
+                .any(|h| h.annotation.instances.iter().any(|x| x.category == Some(c))),
+            "no {c}"
+        );
     }
 }
 
@@ -218,7 +303,12 @@ fn written_house_loads_back_with_cells_portals_and_instances() {
     for v in &scene.vertices {
         if v.instance != 0 {
             let x = scene.annotation.instance(v.instance).unwrap();
-            assert!(x.obb.contains(v.position, 2e-3), "{} vertex {} outside its box", x.name, v.position);
+            assert!(
+                x.obb.contains(v.position, 2e-3),
+                "{} vertex {} outside its box",
+                x.name,
+                v.position
+            );
         }
     }
     // Loading through the annotation path gives the same scene.
@@ -239,21 +329,52 @@ fn missing_and_malformed_files_are_named_in_errors() {
     assert!(matches!(e, SceneError::Gltf { .. }), "{e}");
     assert!(e.to_string().contains("h.glb"), "{e}");
 
-    std::fs::write(&w.annotation, br#"{"format": "ieve-annotation/1", "scene": 3}"#).unwrap();
+    std::fs::write(
+        &w.annotation,
+        br#"{"format": "ieve-annotation/1", "scene": 3}"#,
+    )
+    .unwrap();
     let e = load_scene(&w.annotation).unwrap_err().to_string();
-    assert!(e.contains("h.annotation.json") && e.contains("malformed"), "{e}");
+    assert!(
+        e.contains("h.annotation.json") && e.contains("malformed"),
+        "{e}"
+    );
 }
 
 /// A 2×1 texture: left half red (instance 7, "armchair"), right half blue (instance 9, "sofa").
 fn hm3d_fixture(dir: &std::path::Path) -> PathBuf {
     let mut png = Vec::new();
-    image::RgbaImage::from_fn(2, 1, |x, _| if x == 0 { image::Rgba([255, 0, 0, 255]) } else { image::Rgba([0, 0, 255, 255]) })
-        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-        .unwrap();
+    image::RgbaImage::from_fn(2, 1, |x, _| {
+        if x == 0 {
+            image::Rgba([255, 0, 0, 255])
+        } else {
+            image::Rgba([0, 0, 255, 255])
+        }
+    })
+    .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+    .unwrap();
     // Two triangles in z-up coordinates on the plane y = 2 (HM3D), each mapped to one texel.
-    let positions: [[f32; 3]; 6] = [[0., 2., 0.], [1., 2., 0.], [0., 2., 1.], [2., 2., 0.], [3., 2., 0.], [2., 2., 1.]];
-    let uvs: [[f32; 2]; 6] = [[0.1, 0.5], [0.2, 0.5], [0.15, 0.6], [0.8, 0.5], [0.9, 0.5], [0.85, 0.6]];
-    let mut bin: Vec<u8> = positions.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+    let positions: [[f32; 3]; 6] = [
+        [0., 2., 0.],
+        [1., 2., 0.],
+        [0., 2., 1.],
+        [2., 2., 0.],
+        [3., 2., 0.],
+        [2., 2., 1.],
+    ];
+    let uvs: [[f32; 2]; 6] = [
+        [0.1, 0.5],
+        [0.2, 0.5],
+        [0.15, 0.6],
+        [0.8, 0.5],
+        [0.9, 0.5],
+        [0.85, 0.6],
+    ];
+    let mut bin: Vec<u8> = positions
+        .iter()
+        .flatten()
+        .flat_map(|f| f.to_le_bytes())
+        .collect();
     let uv_off = bin.len();
     bin.extend(uvs.iter().flatten().flat_map(|f| f.to_le_bytes()));
     let img_off = bin.len();
@@ -291,12 +412,20 @@ fn hm3d_semantic_layout_loads_instances_from_texture_colours() {
     let glb = hm3d_fixture(&dir);
     let scene = load_scene(&glb).unwrap();
     assert_eq!(scene.triangle_count(), 2);
-    let ids: Vec<u32> = scene.indices.chunks_exact(3).map(|t| scene.vertices[t[0] as usize].instance).collect();
+    let ids: Vec<u32> = scene
+        .indices
+        .chunks_exact(3)
+        .map(|t| scene.vertices[t[0] as usize].instance)
+        .collect();
     let mut sorted = ids.clone();
     sorted.sort();
     assert_eq!(sorted, vec![7, 9]);
     let a = &scene.annotation;
-    assert_eq!(a.instances.len(), 2, "the lamp has no geometry and is dropped");
+    assert_eq!(
+        a.instances.len(),
+        2,
+        "the lamp has no geometry and is dropped"
+    );
     let chair = a.instance(7).unwrap();
     assert_eq!(chair.category, Some(Category::Chair));
     assert_eq!(chair.room, Some(1));
@@ -313,9 +442,16 @@ fn hm3d_semantic_layout_loads_instances_from_texture_colours() {
 fn hm3d_semantic_txt_errors_name_file_and_line() {
     let dir = tmp_dir("hm3d-bad");
     let glb = hm3d_fixture(&dir);
-    std::fs::write(dir.join("TINY.semantic.txt"), "HM3D Semantic Annotations\n7,GG0000,\"chair\",1\n").unwrap();
+    std::fs::write(
+        dir.join("TINY.semantic.txt"),
+        "HM3D Semantic Annotations\n7,GG0000,\"chair\",1\n",
+    )
+    .unwrap();
     let e = load_scene(&glb).unwrap_err().to_string();
-    assert!(e.contains("TINY.semantic.txt") && e.contains("line 2") && e.contains("colour"), "{e}");
+    assert!(
+        e.contains("TINY.semantic.txt") && e.contains("line 2") && e.contains("colour"),
+        "{e}"
+    );
     std::fs::remove_file(dir.join("TINY.semantic.txt")).unwrap();
     let e = load_scene(&glb).unwrap_err().to_string();
     assert!(e.contains("TINY.semantic.txt"), "{e}");
@@ -327,6 +463,9 @@ fn floor_plan_shows_every_goal_category_present() {
     let img = ieve_scenes::floorplan::floor_plan(&h.annotation);
     let colors: BTreeSet<[u8; 3]> = img.pixels().map(|p| p.0).collect();
     for x in h.annotation.instances.iter().filter_map(|x| x.category) {
-        assert!(colors.contains(&x.color()), "floor plan lacks the colour of {x}");
+        assert!(
+            colors.contains(&x.color()),
+            "floor plan lacks the colour of {x}"
+        );
     }
 }

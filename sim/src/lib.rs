@@ -13,6 +13,6 @@
 pub mod render;
 
 pub use render::{
-    BackendChoice, BenchOptions, BenchReport, CameraSpec, CameraView, Frame, GpuScene,
-    RenderError, Renderer, RendererOptions, bench, camera_pose,
+    AdapterSummary, BackendChoice, BenchOptions, BenchReport, CameraSpec, CameraView, Frame,
+    GpuScene, RenderError, Renderer, RendererOptions, bench, camera_pose,
 };

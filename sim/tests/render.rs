@@ -43,7 +43,11 @@ fn check_wall_depth(frame: &Frame, camera: &CameraSpec, pose: Mat4) -> f32 {
             (got - want).abs() < 0.01,
             "pixel ({col}, {row}): depth {got} m, analytic {want} m"
         );
-        assert_eq!(frame.instance_at(col, row), 0, "pixel ({col}, {row}) is wall");
+        assert_eq!(
+            frame.instance_at(col, row),
+            0,
+            "pixel ({col}, {row}) is wall"
+        );
         worst = worst.max((got - want).abs());
     }
     worst
@@ -54,7 +58,10 @@ fn adapter_exists() {
     let r = renderer();
     let info = r.adapter_info();
     assert!(!info.name.is_empty());
-    eprintln!("adapter: {} ({:?}, {:?})", info.name, info.backend, info.device_type);
+    eprintln!(
+        "adapter: {} ({:?}, {:?})",
+        info.name, info.backend, info.device_type
+    );
 }
 
 #[test]
@@ -75,9 +82,15 @@ fn depth_matches_the_pinhole_model_on_a_wall() {
     for camera in [CameraSpec::agent(), CameraSpec::goal(100.0)] {
         let camera = wide_range(camera);
         let frame = r.render(&scene, &camera, pose, true).expect("render");
-        assert_eq!((frame.width, frame.height), (camera.width_px, camera.height_px));
+        assert_eq!(
+            (frame.width, frame.height),
+            (camera.width_px, camera.height_px)
+        );
         let worst = check_wall_depth(&frame, &camera, pose);
-        eprintln!("{}×{}: worst depth error {worst:e} m", camera.width_px, camera.height_px);
+        eprintln!(
+            "{}×{}: worst depth error {worst:e} m",
+            camera.width_px, camera.height_px
+        );
     }
 }
 
@@ -127,7 +140,10 @@ fn depth_is_clipped_and_misses_read_max() {
     let far = camera_pose(Vec3::new(5.0, 5.0, WALL_Z_M + 8.0), 0.0, 0.0);
     let f = r.render(&scene, &camera, far, true).expect("render");
     assert!(f.depth_m.iter().all(|&d| d == camera.depth_max_m));
-    assert!(f.rgb_at(240, 320).expect("rgb")[0] > 0, "the far wall is drawn in colour");
+    assert!(
+        f.rgb_at(240, 320).expect("rgb")[0] > 0,
+        "the far wall is drawn in colour"
+    );
     // Facing away from everything: no surface → max depth, id 0, black.
     let away = camera_pose(Vec3::new(0.0, 1.0, 0.0), std::f32::consts::PI, 0.0);
     let f = r.render(&scene, &camera, away, true).expect("render");
@@ -142,19 +158,54 @@ fn depth_is_clipped_and_misses_read_max() {
 }
 
 #[test]
-fn lighting_is_lambert_plus_ambient_in_srgb() {
+fn lighting_is_lambert_plus_ambient_in_gamma_space() {
     let mut r = renderer();
     let scene = r.upload(&wall_scene()).expect("upload");
     let camera = CameraSpec::agent();
+    // White texture. Wall normal +z: linear factor 0.45 + 0.6 · 0.4082, applied to the sRGB
+    // texel as factor^(1/2.2).
     let pose = camera_pose(Vec3::new(5.0, 5.0, 0.0), 0.0, 0.0);
     let f = r.render(&scene, &camera, pose, true).expect("render");
-    // White texture, wall normal +z: 0.45 + 0.6 · 0.4082 = 0.695 linear → sRGB 218.
-    let srgb = |l: f32| (1.055 * l.powf(1.0 / 2.4) - 0.055) * 255.0;
-    let want = srgb(0.45 + 0.6 * 0.4082);
+    let want = 255.0 * (0.45f32 + 0.6 * 0.4082).powf(1.0 / 2.2);
     let got = f.rgb_at(240, 320).expect("rgb");
     for c in got {
-        assert!((c as f32 - want).abs() <= 2.0, "{got:?} vs {want}");
+        assert!((c as f32 - want).abs() <= 1.5, "{got:?} vs {want}");
     }
+    // The box's top face (normal +y) seen from above is brighter: 0.45 + 0.6 · 0.8242.
+    let above = camera_pose(
+        (BOX_MIN + BOX_MAX) * 0.5 + Vec3::Y * 1.5,
+        0.0,
+        -std::f32::consts::FRAC_PI_2,
+    );
+    let f = r.render(&scene, &camera, above, true).expect("render");
+    assert_eq!(f.instance_at(240, 320), BOX_ID);
+    let want = 255.0 * (0.45f32 + 0.6 * 0.8242).powf(1.0 / 2.2);
+    for c in f.rgb_at(240, 320).expect("rgb") {
+        assert!((c as f32 - want).abs() <= 1.5, "{c} vs {want}");
+    }
+}
+
+#[test]
+fn render_into_reuses_the_frame_and_matches_render() {
+    let mut r = renderer();
+    let scene = r.upload(&house()).expect("upload");
+    let poses = house_poses();
+    let mut frame = Frame::default();
+    for (i, want_rgb) in [(5, true), (40, false), (77, true)] {
+        r.render_into(&scene, &CameraSpec::agent(), poses[i], want_rgb, &mut frame)
+            .expect("render_into");
+        let fresh = r
+            .render(&scene, &CameraSpec::agent(), poses[i], want_rgb)
+            .expect("render");
+        assert_eq!(frame, fresh);
+    }
+    r.render_into(&scene, &CameraSpec::goal(90.0), poses[5], true, &mut frame)
+        .expect("resize");
+    assert_eq!(
+        (frame.width, frame.height, frame.depth_m.len()),
+        (512, 512, 512 * 512)
+    );
+    assert_eq!(frame.rgb.as_ref().map(Vec::len), Some(512 * 512 * 3));
 }
 
 #[test]
@@ -165,7 +216,9 @@ fn same_camera_twice_gives_identical_bytes() {
     let poses = house_poses();
     let a = r.render(&scene, &camera, poses[3], true).expect("render");
     let _ = r.render(&scene, &camera, poses[20], true).expect("render");
-    let _ = r.render(&scene, &CameraSpec::goal(70.0), poses[3], false).expect("render");
+    let _ = r
+        .render(&scene, &CameraSpec::goal(70.0), poses[3], false)
+        .expect("render");
     let b = r.render(&scene, &camera, poses[3], true).expect("render");
     assert_eq!(frame_hash(&a), frame_hash(&b));
     assert_eq!(a, b);
@@ -196,8 +249,14 @@ fn culling_on_and_off_give_identical_images() {
         let off = r.render(&scene, &cam, pose, want_rgb).expect("render");
         assert_eq!(off.drawn_triangles, scene.triangle_count());
         let bits = |f: &Frame| f.depth_m.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
-        assert!(bits(&on) == bits(&off), "pose {i}: depth differs with culling");
-        assert!(on.instance == off.instance, "pose {i}: ids differ with culling");
+        assert!(
+            bits(&on) == bits(&off),
+            "pose {i}: depth differs with culling"
+        );
+        assert!(
+            on.instance == off.instance,
+            "pose {i}: ids differ with culling"
+        );
         assert!(on.rgb == off.rgb, "pose {i}: colour differs with culling");
         drawn_on += on.drawn_triangles;
         drawn_off += off.drawn_triangles;
@@ -215,7 +274,9 @@ fn culling_on_and_off_give_identical_images() {
     // The poses see furniture in every room, and the lamp.
     for room in 0..6 {
         assert!(
-            instances_seen.iter().any(|&i| i / 10 == room && i % 10 != 0),
+            instances_seen
+                .iter()
+                .any(|&i| i / 10 == room && i % 10 != 0),
             "no furniture of room {room} seen"
         );
     }
@@ -303,11 +364,16 @@ fn gl_backend_renders_depth_and_ids_too() {
         check_wall_depth(&frame, &camera, pose);
     }
     let pose = camera_pose(Vec3::new(0.25, 1.1, 0.3), -0.05, -0.05);
-    let frame = r.render(&scene, &CameraSpec::agent(), pose, true).expect("render");
+    let frame = r
+        .render(&scene, &CameraSpec::agent(), pose, true)
+        .expect("render");
     let (c, rw) = CameraSpec::agent()
         .project_px(pose.inverse().transform_point3((BOX_MIN + BOX_MAX) * 0.5))
         .expect("box in front");
-    assert_eq!(frame.instance_at(c.round() as u32, rw.round() as u32), BOX_ID);
+    assert_eq!(
+        frame.instance_at(c.round() as u32, rw.round() as u32),
+        BOX_ID
+    );
 }
 
 #[test]

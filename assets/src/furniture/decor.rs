@@ -7,8 +7,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::{
-    Builder, Mount, black_plastic, ceramic, chance, front_decal, metal, near, paint, pick,
-    uni, wood,
+    Builder, Mount, black_plastic, ceramic, chance, front_decal, metal, near, paint, pick, uni,
+    wood,
 };
 use crate::Mesh;
 use crate::mesh::{BoxFaces, Caps};
@@ -46,7 +46,11 @@ fn leaf(m: &mut Mesh, base: Vec3, dir: Vec3, up: Vec3, len: f32, width: f32, fol
 /// A direction perpendicular to `dir` leaning towards +y (for leaf blades).
 fn blade_up(dir: Vec3) -> Vec3 {
     let u = Vec3::Y - dir * dir.y;
-    if u.length_squared() < 1e-4 { Vec3::Z } else { u.normalize() }
+    if u.length_squared() < 1e-4 {
+        Vec3::Z
+    } else {
+        u.normalize()
+    }
 }
 
 /// A pot of `style`; returns the radius (or half side) of the soil surface and its height.
@@ -55,7 +59,12 @@ fn pot(m: &mut Mesh, style: &str, pr: f32, ph: f32, depth: f32) -> (f32, f32) {
     let soil = ph - depth;
     let outside: Vec<[f32; 2]> = match style {
         "tapered" => vec![[pr * 0.72, 0.0], [pr, ph]],
-        "bowl" => vec![[pr * 0.45, 0.0], [pr * 0.8, ph * 0.4], [pr * 0.97, ph * 0.85], [pr, ph]],
+        "bowl" => vec![
+            [pr * 0.45, 0.0],
+            [pr * 0.8, ph * 0.4],
+            [pr * 0.97, ph * 0.85],
+            [pr, ph],
+        ],
         "urn" => vec![
             [pr * 0.55, 0.0],
             [pr * 0.55, ph * 0.1],
@@ -66,13 +75,23 @@ fn pot(m: &mut Mesh, style: &str, pr: f32, ph: f32, depth: f32) -> (f32, f32) {
             [pr * 0.86, ph * 0.93],
             [pr, ph],
         ],
-        "basket" => vec![[pr * 0.9, 0.0], [pr, ph * 0.85], [pr, ph * 0.85], [pr * 1.04, ph * 0.87], [pr * 1.04, ph]],
+        "basket" => vec![
+            [pr * 0.9, 0.0],
+            [pr, ph * 0.85],
+            [pr, ph * 0.85],
+            [pr * 1.04, ph * 0.87],
+            [pr * 1.04, ph],
+        ],
         _ => vec![[pr, 0.0], [pr, ph]],
     };
     let top_r = outside.last().map(|p| p[0]).unwrap_or(pr);
     let ri = top_r - wall;
     // Inner wall radius at the soil: follow the outer taper.
-    let ri_soil = if style == "tapered" { ri - (pr - pr * 0.72) * depth / ph } else { ri };
+    let ri_soil = if style == "tapered" {
+        ri - (pr - pr * 0.72) * depth / ph
+    } else {
+        ri
+    };
     let mut profile = outside;
     profile.extend_from_slice(&[[top_r, ph], [ri, ph], [ri, ph], [ri_soil, soil]]);
     m.add_lathe(Vec3::ZERO, &profile, 14, 1.0, true);
@@ -95,7 +114,16 @@ fn pot_material(rng: &mut ChaCha8Rng, style: &str) -> TextureSpec {
     match rng.random_range(0..5) {
         0 => ceramic(rng),
         1 => TextureSpec::Ceramic {
-            color: pick(rng, &[[40, 44, 50], [60, 90, 130], [150, 170, 160], [200, 120, 90], [226, 210, 180]]),
+            color: pick(
+                rng,
+                &[
+                    [40, 44, 50],
+                    [60, 90, 130],
+                    [150, 170, 160],
+                    [200, 120, 90],
+                    [226, 210, 180],
+                ],
+            ),
             speckle: uni(rng, 0.2, 0.7),
             tile_m: 0.3,
             seed: rng.random(),
@@ -142,7 +170,18 @@ pub(super) fn plant(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         Foliage::Bushy => (uni(rng, 0.09, 0.2), (total * uni(rng, 0.2, 0.35)).max(0.1)),
         Foliage::Snake => (uni(rng, 0.1, 0.17), uni(rng, 0.15, 0.3)),
     };
-    let style = pick(rng, &["cylinder", "tapered", "bowl", "square planter", "urn", "basket", "tapered"]);
+    let style = pick(
+        rng,
+        &[
+            "cylinder",
+            "tapered",
+            "bowl",
+            "square planter",
+            "urn",
+            "basket",
+            "tapered",
+        ],
+    );
     let pot_mat = b.material("pot", pot_material(rng, style));
     let soil_mat = b.material("soil", TextureSpec::random(Family::Soil, rng));
     let depth = uni(rng, 0.015, 0.045).min(ph * 0.3);
@@ -156,8 +195,16 @@ pub(super) fn plant(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         let rim = BoxFaces::ALL.without(BoxFaces::BOTTOM);
         m.add_box_faces(Vec3::new(-s, soil, -s), Vec3::new(s, ph, -s + wall), rim);
         m.add_box_faces(Vec3::new(-s, soil, s - wall), Vec3::new(s, ph, s), rim);
-        m.add_box_faces(Vec3::new(-s, soil, -s + wall), Vec3::new(-s + wall, ph, s - wall), rim);
-        m.add_box_faces(Vec3::new(s - wall, soil, -s + wall), Vec3::new(s, ph, s - wall), rim);
+        m.add_box_faces(
+            Vec3::new(-s, soil, -s + wall),
+            Vec3::new(-s + wall, ph, s - wall),
+            rim,
+        );
+        m.add_box_faces(
+            Vec3::new(s - wall, soil, -s + wall),
+            Vec3::new(s, ph, s - wall),
+            rim,
+        );
         let inner = s - wall;
         b.mesh("soil", soil_mat).add_box_faces(
             Vec3::new(-inner, soil - 0.01, -inner),
@@ -167,14 +214,26 @@ pub(super) fn plant(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         (inner, soil)
     } else {
         let r = pot(b.mesh("pot", pot_mat), style, pr, ph, depth);
-        b.mesh("soil", soil_mat).add_disc(Vec3::Y * r.1, r.0, r.0, 14, true);
+        b.mesh("soil", soil_mat)
+            .add_disc(Vec3::Y * r.1, r.0, r.0, 14, true);
         r
     };
     let leaves_spec = match TextureSpec::random(Family::Leaves, rng) {
-        TextureSpec::Leaves { dark, light, count, tile_m, seed, .. } => TextureSpec::Leaves {
+        TextureSpec::Leaves {
             dark,
             light,
-            leaf_size: if foliage == Foliage::TallLeafy { uni(rng, 0.3, 0.5) } else { uni(rng, 0.12, 0.25) },
+            count,
+            tile_m,
+            seed,
+            ..
+        } => TextureSpec::Leaves {
+            dark,
+            light,
+            leaf_size: if foliage == Foliage::TallLeafy {
+                uni(rng, 0.3, 0.5)
+            } else {
+                uni(rng, 0.12, 0.25)
+            },
             count,
             tile_m,
             seed,
@@ -207,18 +266,49 @@ pub(super) fn plant(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
             for _ in 0..k {
                 let a = uni(rng, 0.0, TAU);
                 let rr = radius * uni(rng, 0.1, 0.75);
-                let c = Vec3::new(a.sin() * rr, top_y + fol_h * uni(rng, 0.35, 0.8), a.cos() * rr);
-                let foot = Vec3::new(uni(rng, -0.3, 0.3) * spread, top_y, uni(rng, -0.3, 0.3) * spread);
-                b.mesh("stems", stem_mat).add_beam(foot, c, 0.008, 0.008, BoxFaces::POS_X | BoxFaces::NEG_X | BoxFaces::FRONT | BoxFaces::BACK);
+                let c = Vec3::new(
+                    a.sin() * rr,
+                    top_y + fol_h * uni(rng, 0.35, 0.8),
+                    a.cos() * rr,
+                );
+                let foot = Vec3::new(
+                    uni(rng, -0.3, 0.3) * spread,
+                    top_y,
+                    uni(rng, -0.3, 0.3) * spread,
+                );
+                b.mesh("stems", stem_mat).add_beam(
+                    foot,
+                    c,
+                    0.008,
+                    0.008,
+                    BoxFaces::POS_X | BoxFaces::NEG_X | BoxFaces::FRONT | BoxFaces::BACK,
+                );
                 let m = b.mesh("leaves", leaves);
                 let out = Vec3::new(c.x, 0.0, c.z).normalize_or(Vec3::Z);
                 for _ in 0..per {
                     let dir = (out * uni(rng, 0.0, 1.0)
-                        + Vec3::new(uni(rng, -1.0, 1.0), uni(rng, -0.4, 1.0), uni(rng, -1.0, 1.0)))
+                        + Vec3::new(
+                            uni(rng, -1.0, 1.0),
+                            uni(rng, -0.4, 1.0),
+                            uni(rng, -1.0, 1.0),
+                        ))
                     .normalize_or(Vec3::Y);
                     let len = lsize * uni(rng, 0.7, 1.3);
-                    let base = c + Vec3::new(uni(rng, -1.0, 1.0), uni(rng, -0.5, 0.5), uni(rng, -1.0, 1.0)) * lsize * 0.4;
-                    leaf(m, base, dir, blade_up(dir), len, len * uni(rng, 0.35, 0.55), 0.2);
+                    let base = c + Vec3::new(
+                        uni(rng, -1.0, 1.0),
+                        uni(rng, -0.5, 0.5),
+                        uni(rng, -1.0, 1.0),
+                    ) * lsize
+                        * 0.4;
+                    leaf(
+                        m,
+                        base,
+                        dir,
+                        blade_up(dir),
+                        len,
+                        len * uni(rng, 0.35, 0.55),
+                        0.2,
+                    );
                 }
             }
         }
@@ -230,9 +320,17 @@ pub(super) fn plant(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
             for s in 0..stems {
                 let lean = Vec3::new(uni(rng, -0.15, 0.15), 1.0, uni(rng, -0.15, 0.15)).normalize();
                 let sh = fol_h * uni(rng, 0.3, 0.55);
-                let foot = Vec3::new(uni(rng, -0.4, 0.4) * spread, top_y, uni(rng, -0.4, 0.4) * spread);
+                let foot = Vec3::new(
+                    uni(rng, -0.4, 0.4) * spread,
+                    top_y,
+                    uni(rng, -0.4, 0.4) * spread,
+                );
                 let top = foot + lean * sh;
-                b.mesh("stems", stem_mat).add_tube(&[foot, foot.lerp(top, 0.5), top], &[0.02, 0.016, 0.012], 5);
+                b.mesh("stems", stem_mat).add_tube(
+                    &[foot, foot.lerp(top, 0.5), top],
+                    &[0.02, 0.016, 0.012],
+                    5,
+                );
                 let m = b.mesh("leaves", leaves);
                 for f in 0..per {
                     let az = (f as f32 + uni(rng, 0.0, 0.6)) / per as f32 * TAU + s as f32;
@@ -243,7 +341,8 @@ pub(super) fn plant(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
                     let pts: Vec<Vec3> = (0..=leaflets)
                         .map(|i| {
                             let t = i as f32 / leaflets as f32;
-                            top + hd * lf * t * elev.cos() + Vec3::Y * lf * (t * elev.sin() - droop * 0.5 * t * t)
+                            top + hd * lf * t * elev.cos()
+                                + Vec3::Y * lf * (t * elev.sin() - droop * 0.5 * t * t)
                         })
                         .collect();
                     for i in 2..=leaflets as usize {
@@ -255,7 +354,8 @@ pub(super) fn plant(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
                             for half in [0.0f32, 0.5] {
                                 let a = pts[i - 1].lerp(pts[i], half);
                                 let c = pts[i - 1].lerp(pts[i], half + 0.5);
-                                let tip = a + side * sgn * ll + along * ll * 0.5 - Vec3::Y * ll * 0.35;
+                                let tip =
+                                    a + side * sgn * ll + along * ll * 0.5 - Vec3::Y * ll * 0.35;
                                 let start = m.positions.len();
                                 m.add_triangle(a, c, tip);
                                 m.add_back_faces_from(start);
@@ -269,19 +369,27 @@ pub(super) fn plant(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
             let th = fol_h * uni(rng, 0.75, 0.9);
             let foot = Vec3::new(0.0, top_y, 0.0);
             let bend = Vec3::new(uni(rng, -0.1, 0.1), 0.0, uni(rng, -0.1, 0.1));
-            let trunk: Vec<Vec3> = (0..5).map(|i| {
-                let t = i as f32 / 4.0;
-                foot + Vec3::Y * th * t + bend * (t * PI).sin()
-            }).collect();
-            b.mesh("stems", stem_mat).add_tube(&trunk, &[0.022, 0.019, 0.016, 0.012, 0.008], 5);
+            let trunk: Vec<Vec3> = (0..5)
+                .map(|i| {
+                    let t = i as f32 / 4.0;
+                    foot + Vec3::Y * th * t + bend * (t * PI).sin()
+                })
+                .collect();
+            b.mesh("stems", stem_mat)
+                .add_tube(&trunk, &[0.022, 0.019, 0.016, 0.012, 0.008], 5);
             let mut branches = vec![trunk.clone()];
             for _ in 0..rng.random_range(0..3) {
                 let at = trunk[2].lerp(trunk[3], uni(rng, 0.0, 1.0));
                 let a = uni(rng, 0.0, TAU);
                 let dir = Vec3::new(a.sin() * 0.7, 0.8, a.cos() * 0.7).normalize();
                 let len = th * uni(rng, 0.25, 0.4);
-                let br = vec![at, at + dir * len * 0.5, at + dir * len + Vec3::Y * len * 0.1];
-                b.mesh("stems", stem_mat).add_tube(&br, &[0.01, 0.008, 0.005], 4);
+                let br = vec![
+                    at,
+                    at + dir * len * 0.5,
+                    at + dir * len + Vec3::Y * len * 0.1,
+                ];
+                b.mesh("stems", stem_mat)
+                    .add_tube(&br, &[0.01, 0.008, 0.005], 4);
                 branches.push(br);
             }
             let n = rng.random_range(25..60);
@@ -294,7 +402,15 @@ pub(super) fn plant(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
                 let a = uni(rng, 0.0, TAU);
                 let dir = Vec3::new(a.sin(), uni(rng, -0.1, 0.9), a.cos()).normalize();
                 let len = lsize * uni(rng, 0.7, 1.2);
-                leaf(m, at, dir, blade_up(dir), len, len * uni(rng, 0.45, 0.7), 0.15);
+                leaf(
+                    m,
+                    at,
+                    dir,
+                    blade_up(dir),
+                    len,
+                    len * uni(rng, 0.45, 0.7),
+                    0.15,
+                );
             }
         }
         Foliage::Snake => {
@@ -316,7 +432,11 @@ pub(super) fn plant(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
                     let c = base + Vec3::Y * h * t + lean * h * t * t;
                     let ang = twist + t * 0.8;
                     let side = Vec3::new(ang.cos(), 0.0, ang.sin());
-                    let w = w0 * (1.0 - t * t).max(0.0).sqrt().max(if l == levels { 0.0 } else { 0.2 });
+                    let w = w0
+                        * (1.0 - t * t)
+                            .max(0.0)
+                            .sqrt()
+                            .max(if l == levels { 0.0 } else { 0.2 });
                     let (p, q) = (c - side * w * 0.5, c + side * w * 0.5);
                     if let Some((pp, pq)) = prev {
                         m.add_triangle(pp, pq, q);
@@ -355,11 +475,22 @@ pub(super) fn plant(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         Foliage::Cactus => {
             let cm = b.material(
                 "cactus",
-                TextureSpec::Plastic { color: near(rng, [70, 110, 60], 0.03, 0.2, 0.2), stipple: 1.0, tile_m: 0.1, seed: rng.random() },
+                TextureSpec::Plastic {
+                    color: near(rng, [70, 110, 60], 0.03, 0.2, 0.2),
+                    stipple: 1.0,
+                    tile_m: 0.1,
+                    seed: rng.random(),
+                },
             );
             let r = (spread * uni(rng, 0.5, 0.85)).min(0.12);
             let hc = fol_h;
-            let profile = [[r * 0.8, -0.01], [r, hc * 0.1], [r, hc * 0.85], [r * 0.7, hc * 0.97], [0.0, hc]];
+            let profile = [
+                [r * 0.8, -0.01],
+                [r, hc * 0.1],
+                [r, hc * 0.85],
+                [r * 0.7, hc * 0.97],
+                [0.0, hc],
+            ];
             let m = b.mesh("cactus", cm);
             m.add_lathe(Vec3::Y * top_y, &profile, 8, 1.0, true);
             for _ in 0..rng.random_range(0..3) {
@@ -368,7 +499,13 @@ pub(super) fn plant(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
                 let y0 = top_y + hc * uni(rng, 0.3, 0.6);
                 let ar = r * uni(rng, 0.4, 0.6);
                 let elbow = Vec3::new(0.0, y0, 0.0) + out * (r + ar * 1.6);
-                m.add_cylinder_between(Vec3::new(0.0, y0, 0.0) + out * r * 0.5, elbow, ar, 8, Caps::NONE);
+                m.add_cylinder_between(
+                    Vec3::new(0.0, y0, 0.0) + out * r * 0.5,
+                    elbow,
+                    ar,
+                    8,
+                    Caps::NONE,
+                );
                 let ah = hc * uni(rng, 0.2, 0.35);
                 let prof = [[ar, -ar], [ar, ah * 0.85], [ar * 0.6, ah * 0.97], [0.0, ah]];
                 m.add_lathe(elbow, &prof, 8, 1.0, true);
@@ -400,9 +537,23 @@ pub(super) fn rug(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     };
     let t = uni(rng, 0.008, 0.015);
     let spec = match TextureSpec::random(Family::Carpet, rng) {
-        TextureSpec::Carpet { field, border, accent, ink, pattern, seed, .. } => {
-            TextureSpec::Carpet { field, border, accent, ink, pattern, size_m: [w, l], seed }
-        }
+        TextureSpec::Carpet {
+            field,
+            border,
+            accent,
+            ink,
+            pattern,
+            seed,
+            ..
+        } => TextureSpec::Carpet {
+            field,
+            border,
+            accent,
+            ink,
+            pattern,
+            size_m: [w, l],
+            seed,
+        },
         other => other,
     };
     let pattern = match &spec {
@@ -445,10 +596,35 @@ fn shade(m: &mut Mesh, at: Vec3, r_bottom: f32, r_top: f32, h: f32) {
 
 /// A lamp: floor lamp, arc lamp, tripod lamp, table lamp.
 pub(super) fn lamp(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
-    let shade_colour = pick(rng, &[[236, 230, 214], [226, 226, 222], [200, 190, 170], [60, 60, 64], [180, 160, 120]]);
+    let shade_colour = pick(
+        rng,
+        &[
+            [236, 230, 214],
+            [226, 226, 222],
+            [200, 190, 170],
+            [60, 60, 64],
+            [180, 160, 120],
+        ],
+    );
     let shade_mat = b.material("shade", super::fabric_in(rng, shade_colour));
-    let body = b.material("body", if chance(rng, 0.6) { metal(rng) } else { wood(rng) });
-    let kind = pick(rng, &["floor lamp", "floor lamp", "arc lamp", "tripod lamp", "table lamp"]);
+    let body = b.material(
+        "body",
+        if chance(rng, 0.6) {
+            metal(rng)
+        } else {
+            wood(rng)
+        },
+    );
+    let kind = pick(
+        rng,
+        &[
+            "floor lamp",
+            "floor lamp",
+            "arc lamp",
+            "tripod lamp",
+            "table lamp",
+        ],
+    );
     let drum = chance(rng, 0.5);
     match kind {
         "floor lamp" => {
@@ -458,22 +634,42 @@ pub(super) fn lamp(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
             m.add_cylinder(Vec3::ZERO, br, uni(rng, 0.02, 0.035), 16, Caps::TOP);
             let sh = uni(rng, 0.22, 0.32);
             let pole_top = h - sh * 0.8;
-            m.add_cylinder(Vec3::Y * 0.02, uni(rng, 0.008, 0.014), pole_top - 0.02, 8, Caps::TOP);
+            m.add_cylinder(
+                Vec3::Y * 0.02,
+                uni(rng, 0.008, 0.014),
+                pole_top - 0.02,
+                8,
+                Caps::TOP,
+            );
             let rb = uni(rng, 0.17, 0.24);
             let rt = if drum { rb } else { rb * uni(rng, 0.55, 0.75) };
             shade(b.mesh("shade", shade_mat), Vec3::Y * (h - sh), rb, rt, sh);
         }
         "arc lamp" => {
-            let base = b.material("base", if chance(rng, 0.5) { ceramic(rng) } else { black_plastic(rng) });
+            let base = b.material(
+                "base",
+                if chance(rng, 0.5) {
+                    ceramic(rng)
+                } else {
+                    black_plastic(rng)
+                },
+            );
             let reach = uni(rng, 1.0, 1.5);
             let bz = -reach * 0.5;
-            b.mesh("base", base).add_box(Vec3::new(-0.15, 0.0, bz - 0.15), Vec3::new(0.15, 0.06, bz + 0.15));
+            b.mesh("base", base).add_box(
+                Vec3::new(-0.15, 0.0, bz - 0.15),
+                Vec3::new(0.15, 0.06, bz + 0.15),
+            );
             let top = uni(rng, 1.8, 2.1);
             let pts: Vec<Vec3> = (0..7)
                 .map(|i| {
                     let t = i as f32 / 6.0;
                     let a = t * PI * 0.62;
-                    Vec3::new(0.0, 0.06 + (top - 0.06) * a.sin() / (PI * 0.62).sin(), -reach * 0.5 + reach * (1.0 - a.cos()) / (1.0 - (PI * 0.62).cos()))
+                    Vec3::new(
+                        0.0,
+                        0.06 + (top - 0.06) * a.sin() / (PI * 0.62).sin(),
+                        -reach * 0.5 + reach * (1.0 - a.cos()) / (1.0 - (PI * 0.62).cos()),
+                    )
                 })
                 .collect();
             let radii = [0.014; 7];
@@ -482,7 +678,14 @@ pub(super) fn lamp(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
             let sr = uni(rng, 0.18, 0.25);
             let m = b.mesh("shade", shade_mat);
             let start = m.positions.len();
-            m.add_ellipsoid_band(end - Vec3::Y * sr * 0.55, Vec3::new(sr, sr * 0.6, sr), 14, 4, 0.0, 0.95);
+            m.add_ellipsoid_band(
+                end - Vec3::Y * sr * 0.55,
+                Vec3::new(sr, sr * 0.6, sr),
+                14,
+                4,
+                0.0,
+                0.95,
+            );
             m.add_back_faces_from(start);
         }
         "tripod lamp" => {
@@ -497,19 +700,52 @@ pub(super) fn lamp(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
                 m.add_beam(foot, apex, 0.025, 0.025, BoxFaces::ALL);
             }
             let rb = uni(rng, 0.2, 0.27);
-            shade(b.mesh("shade", shade_mat), Vec3::Y * (h - sh), rb, if drum { rb } else { rb * 0.7 }, sh);
+            shade(
+                b.mesh("shade", shade_mat),
+                Vec3::Y * (h - sh),
+                rb,
+                if drum { rb } else { rb * 0.7 },
+                sh,
+            );
         }
         _ => {
-            let base_mat = b.material("base", if chance(rng, 0.6) { ceramic(rng) } else { paint(rng) });
+            let base_mat = b.material(
+                "base",
+                if chance(rng, 0.6) {
+                    ceramic(rng)
+                } else {
+                    paint(rng)
+                },
+            );
             let h = uni(rng, 0.4, 0.7);
             let sh = h * uni(rng, 0.32, 0.42);
             let bh = h - sh * 0.85;
             let r = uni(rng, 0.06, 0.11);
-            let profile = [[r * 0.6, 0.0], [r, bh * 0.35], [r * 0.85, bh * 0.75], [r * 0.3, bh * 0.92], [0.012, bh], [0.0, bh]];
-            b.mesh("base", base_mat).add_lathe(Vec3::ZERO, &profile, 12, 1.0, true);
-            b.mesh("body", body).add_cylinder(Vec3::Y * bh, 0.008, h - sh - bh + sh * 0.3, 6, Caps::TOP);
+            let profile = [
+                [r * 0.6, 0.0],
+                [r, bh * 0.35],
+                [r * 0.85, bh * 0.75],
+                [r * 0.3, bh * 0.92],
+                [0.012, bh],
+                [0.0, bh],
+            ];
+            b.mesh("base", base_mat)
+                .add_lathe(Vec3::ZERO, &profile, 12, 1.0, true);
+            b.mesh("body", body).add_cylinder(
+                Vec3::Y * bh,
+                0.008,
+                h - sh - bh + sh * 0.3,
+                6,
+                Caps::TOP,
+            );
             let rb = uni(rng, 0.12, 0.2);
-            shade(b.mesh("shade", shade_mat), Vec3::Y * (h - sh), rb, if drum { rb } else { rb * 0.65 }, sh);
+            shade(
+                b.mesh("shade", shade_mat),
+                Vec3::Y * (h - sh),
+                rb,
+                if drum { rb } else { rb * 0.65 },
+                sh,
+            );
         }
     }
     let v = if kind == "arc lamp" {
@@ -528,7 +764,11 @@ pub(super) fn lamp(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
 pub(super) fn picture(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let portrait = chance(rng, 0.35);
     let mut w = uni(rng, 0.3, 1.2);
-    let mut h = if portrait { w * uni(rng, 1.2, 1.5) } else { w * uni(rng, 0.55, 0.85) };
+    let mut h = if portrait {
+        w * uni(rng, 1.2, 1.5)
+    } else {
+        w * uni(rng, 0.55, 0.85)
+    };
     if h > 1.0 {
         w *= 1.0 / h;
         h = 1.0;
@@ -542,10 +782,24 @@ pub(super) fn picture(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) 
         "canvas" => (0.0, uni(rng, 0.02, 0.04)),
         _ => (uni(rng, 0.015, 0.06), uni(rng, 0.015, 0.035)),
     };
-    let mat_w = if style == "framed with mat" { uni(rng, 0.03, 0.09) } else { 0.0 };
+    let mat_w = if style == "framed with mat" {
+        uni(rng, 0.03, 0.09)
+    } else {
+        0.0
+    };
     let (iw, ih) = (w - 2.0 * (fw + mat_w), h - 2.0 * (fw + mat_w));
     let img = match TextureSpec::random(Family::Picture, rng) {
-        TextureSpec::Picture { style, palette, seed, .. } => TextureSpec::Picture { style, palette, size_m: [iw, ih], seed },
+        TextureSpec::Picture {
+            style,
+            palette,
+            seed,
+            ..
+        } => TextureSpec::Picture {
+            style,
+            palette,
+            size_m: [iw, ih],
+            seed,
+        },
         other => other,
     };
     let subject = match &img {
@@ -556,37 +810,75 @@ pub(super) fn picture(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) 
     let x0 = -w * 0.5;
     let front = depth;
     if fw > 0.0 {
-        let frame = b.material("frame", match rng.random_range(0..3) {
-            0 => wood(rng),
-            1 => black_plastic(rng),
-            _ => TextureSpec::Metal { color: pick(rng, &[[182, 152, 94], [190, 192, 196], [40, 40, 42]]), brush: 0.5, tile_m: 0.3, seed: rng.random() },
-        });
+        let frame = b.material(
+            "frame",
+            match rng.random_range(0..3) {
+                0 => wood(rng),
+                1 => black_plastic(rng),
+                _ => TextureSpec::Metal {
+                    color: pick(rng, &[[182, 152, 94], [190, 192, 196], [40, 40, 42]]),
+                    brush: 0.5,
+                    tile_m: 0.3,
+                    seed: rng.random(),
+                },
+            },
+        );
         let m = b.mesh("frame", frame);
         let faces = BoxFaces::ALL.without(BoxFaces::BACK);
         m.add_box_faces(Vec3::new(x0, 0.0, 0.0), Vec3::new(x0 + w, fw, front), faces);
-        m.add_box_faces(Vec3::new(x0, h - fw, 0.0), Vec3::new(x0 + w, h, front), faces);
-        m.add_box_faces(Vec3::new(x0, fw, 0.0), Vec3::new(x0 + fw, h - fw, front), faces);
-        m.add_box_faces(Vec3::new(x0 + w - fw, fw, 0.0), Vec3::new(x0 + w, h - fw, front), faces);
+        m.add_box_faces(
+            Vec3::new(x0, h - fw, 0.0),
+            Vec3::new(x0 + w, h, front),
+            faces,
+        );
+        m.add_box_faces(
+            Vec3::new(x0, fw, 0.0),
+            Vec3::new(x0 + fw, h - fw, front),
+            faces,
+        );
+        m.add_box_faces(
+            Vec3::new(x0 + w - fw, fw, 0.0),
+            Vec3::new(x0 + w, h - fw, front),
+            faces,
+        );
         if mat_w > 0.0 {
-            let mat = b.material("mat", TextureSpec::Plastic { color: near(rng, [240, 238, 230], 0.02, 0.3, 0.03), stipple: 0.4, tile_m: 0.3, seed: rng.random() });
+            let mat = b.material(
+                "mat",
+                TextureSpec::Plastic {
+                    color: near(rng, [240, 238, 230], 0.02, 0.3, 0.03),
+                    stipple: 0.4,
+                    tile_m: 0.3,
+                    seed: rng.random(),
+                },
+            );
             b.mesh("mat", mat).add_box_faces(
                 Vec3::new(x0 + fw, fw, 0.0),
                 Vec3::new(x0 + w - fw, h - fw, front - 0.006),
                 BoxFaces::FRONT,
             );
         }
-        front_decal(b.mesh("art", art), x0 + fw + mat_w, fw + mat_w, front - 0.005, iw, ih);
+        front_decal(
+            b.mesh("art", art),
+            x0 + fw + mat_w,
+            fw + mat_w,
+            front - 0.005,
+            iw,
+            ih,
+        );
     } else {
-        let edge = b.material("canvas edge", TextureSpec::Fabric {
-            weave: Weave::Plain,
-            warp: [232, 228, 216],
-            weft: [226, 222, 208],
-            threads: 64,
-            slub: 0.1,
-            fuzz: 0.3,
-            tile_m: 0.1,
-            seed: rng.random(),
-        });
+        let edge = b.material(
+            "canvas edge",
+            TextureSpec::Fabric {
+                weave: Weave::Plain,
+                warp: [232, 228, 216],
+                weft: [226, 222, 208],
+                threads: 64,
+                slub: 0.1,
+                fuzz: 0.3,
+                tile_m: 0.1,
+                seed: rng.random(),
+            },
+        );
         b.mesh("edge", edge).add_box_faces(
             Vec3::new(x0, 0.0, 0.0),
             Vec3::new(x0 + w, h, front),
@@ -595,7 +887,12 @@ pub(super) fn picture(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) 
         front_decal(b.mesh("art", art), x0, 0.0, front, w, h);
     }
     let centre = uni(rng, 1.4, 1.6);
-    (format!("{style} {subject}"), Mount::Wall { bottom_m: (centre - h * 0.5).max(0.3) })
+    (
+        format!("{style} {subject}"),
+        Mount::Wall {
+            bottom_m: (centre - h * 0.5).max(0.3),
+        },
+    )
 }
 
 // -------------------------------------------------------------------------------------------
@@ -611,15 +908,37 @@ pub(super) fn tv(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let bezel = uni(rng, 0.004, 0.02);
     let (w, h) = (sw + 2.0 * bezel, sh + 2.0 * bezel);
     let wall = chance(rng, 0.5);
-    let t = if wall { uni(rng, 0.025, 0.05) } else { uni(rng, 0.035, 0.07) };
-    let body = b.material("body", if chance(rng, 0.8) { black_plastic(rng) } else { metal(rng) });
-    let screen = b.material("screen", match TextureSpec::random(Family::Screen, rng) {
-        TextureSpec::Screen { image, seed, .. } => TextureSpec::Screen { image, size_m: [sw, sh], seed },
-        other => other,
-    });
+    let t = if wall {
+        uni(rng, 0.025, 0.05)
+    } else {
+        uni(rng, 0.035, 0.07)
+    };
+    let body = b.material(
+        "body",
+        if chance(rng, 0.8) {
+            black_plastic(rng)
+        } else {
+            metal(rng)
+        },
+    );
+    let screen = b.material(
+        "screen",
+        match TextureSpec::random(Family::Screen, rng) {
+            TextureSpec::Screen { image, seed, .. } => TextureSpec::Screen {
+                image,
+                size_m: [sw, sh],
+                seed,
+            },
+            other => other,
+        },
+    );
     let x0 = -w * 0.5;
     let housing = uni(rng, 0.02, 0.05);
-    let (y0, z_back) = if wall { (0.0, 0.0) } else { (uni(rng, 0.05, 0.12), 0.0) };
+    let (y0, z_back) = if wall {
+        (0.0, 0.0)
+    } else {
+        (uni(rng, 0.05, 0.12), 0.0)
+    };
     let zp = z_back + housing; // panel back
     let m = b.mesh("body", body);
     // Back housing, then the panel.
@@ -628,11 +947,21 @@ pub(super) fn tv(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         Vec3::new(w * 0.3, y0 + h * 0.8, zp),
     );
     m.add_box(Vec3::new(x0, y0, zp), Vec3::new(x0 + w, y0 + h, zp + t));
-    front_decal(b.mesh("screen", screen), x0 + bezel, y0 + bezel, zp + t + 0.001, sw, sh);
+    front_decal(
+        b.mesh("screen", screen),
+        x0 + bezel,
+        y0 + bezel,
+        zp + t + 0.001,
+        sw,
+        sh,
+    );
     if wall {
         let centre = uni(rng, 1.0, 1.35);
         let bottom_m = (centre - h * 0.5).max(0.3);
-        return (format!("wall-hung {diag_in:.0}\" tv"), Mount::Wall { bottom_m });
+        return (
+            format!("wall-hung {diag_in:.0}\" tv"),
+            Mount::Wall { bottom_m },
+        );
     }
     let v = {
         let m = b.mesh("body", body);
@@ -640,14 +969,33 @@ pub(super) fn tv(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         if chance(rng, 0.5) {
             let bw = uni(rng, 0.25, 0.45).min(w * 0.5);
             let bd = uni(rng, 0.18, 0.26);
-            m.add_box_faces(Vec3::new(-bw * 0.5, 0.0, zc - bd * 0.5), Vec3::new(bw * 0.5, 0.015, zc + bd * 0.5), BoxFaces::NO_BOTTOM);
-            m.add_box(Vec3::new(-0.03, 0.015, z_back + 0.005), Vec3::new(0.03, y0 + h * 0.25, zp));
+            m.add_box_faces(
+                Vec3::new(-bw * 0.5, 0.0, zc - bd * 0.5),
+                Vec3::new(bw * 0.5, 0.015, zc + bd * 0.5),
+                BoxFaces::NO_BOTTOM,
+            );
+            m.add_box(
+                Vec3::new(-0.03, 0.015, z_back + 0.005),
+                Vec3::new(0.03, y0 + h * 0.25, zp),
+            );
             "pedestal"
         } else {
             let inset = w * uni(rng, 0.08, 0.2);
             for x in [x0 + inset, x0 + w - inset] {
-                m.add_beam(Vec3::new(x - 0.04, 0.0, zc + 0.1), Vec3::new(x, y0 + 0.03, zc), 0.02, 0.01, BoxFaces::ALL);
-                m.add_beam(Vec3::new(x - 0.04, 0.0, zc - 0.1), Vec3::new(x, y0 + 0.03, zc), 0.02, 0.01, BoxFaces::ALL);
+                m.add_beam(
+                    Vec3::new(x - 0.04, 0.0, zc + 0.1),
+                    Vec3::new(x, y0 + 0.03, zc),
+                    0.02,
+                    0.01,
+                    BoxFaces::ALL,
+                );
+                m.add_beam(
+                    Vec3::new(x - 0.04, 0.0, zc - 0.1),
+                    Vec3::new(x, y0 + 0.03, zc),
+                    0.02,
+                    0.01,
+                    BoxFaces::ALL,
+                );
             }
             "feet"
         }

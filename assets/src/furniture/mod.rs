@@ -24,7 +24,8 @@ use crate::Mesh;
 use crate::mesh::{BoxFaces, Caps};
 use crate::texture::{Family, Rgb, TextureSpec, Weave};
 
-/// What a piece of furniture is. The first six are the IIN goal categories.
+/// What a piece of furniture is. The first six (chair, couch, plant, bed, toilet, tv) are the
+/// IIN goal categories; the rest is clutter and look-alikes. Serialised in snake_case.
 #[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[serde(rename_all = "snake_case")]
 pub enum FurnitureKind {
@@ -156,17 +157,21 @@ pub enum Mount {
     Wall { bottom_m: f32 },
 }
 
-/// A named surface of a material.
+/// A named surface finish of one piece of furniture.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Material {
+    /// What it covers ("upholstery", "frame", "screen", ...).
     pub name: String,
+    /// How to draw it; part UVs are already divided by its `repeat_m()`.
     pub texture: TextureSpec,
 }
 
 /// One mesh of a piece of furniture with one material.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Part {
+    /// What it is ("seat", "legs", "screen", "leaves", ...); not unique across materials.
     pub name: String,
+    /// Geometry in the furniture's local frame; UVs are final texture coordinates.
     pub mesh: Mesh,
     /// Index into [`Furniture::materials`].
     pub material: usize,
@@ -175,13 +180,17 @@ pub struct Part {
 /// One generated piece of furniture (see the module docs for the frame).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Furniture {
+    /// The family it was generated from.
     pub kind: FurnitureKind,
     /// Human-readable variant ("armchair", "3-seat with chaise", "wall-hung", ...).
     pub variant: String,
+    /// Its meshes, one material each.
     pub parts: Vec<Part>,
+    /// Its materials (each used by at least one part).
     pub materials: Vec<Material>,
     /// Bounding box size (width x, height y, depth z), metres.
     pub size_m: [f32; 3],
+    /// Floor-standing or wall-mounted.
     pub mount: Mount,
 }
 
@@ -256,13 +265,20 @@ pub(crate) struct Builder {
 impl Builder {
     /// Adds a material and returns its index.
     pub(crate) fn material(&mut self, name: &str, texture: TextureSpec) -> usize {
-        self.materials.push(Material { name: name.to_string(), texture });
+        self.materials.push(Material {
+            name: name.to_string(),
+            texture,
+        });
         self.materials.len() - 1
     }
 
     /// The mesh of part `name` with material `mat`, created on first use.
     pub(crate) fn mesh(&mut self, name: &str, mat: usize) -> &mut Mesh {
-        let i = match self.parts.iter().position(|(n, m, _)| n == name && *m == mat) {
+        let i = match self
+            .parts
+            .iter()
+            .position(|(n, m, _)| n == name && *m == mat)
+        {
             Some(i) => i,
             None => {
                 self.parts.push((name.to_string(), mat, Mesh::new()));
@@ -275,8 +291,11 @@ impl Builder {
     /// Normalises the frame (footprint centred, lowest point at y = 0), converts UVs to texture
     /// coordinates and computes `size_m`.
     fn finish(self, kind: FurnitureKind, variant: String, mount: Mount) -> Furniture {
-        let parts: Vec<(String, usize, Mesh)> =
-            self.parts.into_iter().filter(|(_, _, m)| !m.is_empty()).collect();
+        let parts: Vec<(String, usize, Mesh)> = self
+            .parts
+            .into_iter()
+            .filter(|(_, _, m)| !m.is_empty())
+            .collect();
         let mut lo = Vec3::splat(f32::INFINITY);
         let mut hi = Vec3::splat(f32::NEG_INFINITY);
         for (_, _, m) in &parts {
@@ -309,7 +328,11 @@ impl Builder {
                     .map(|m| m.texture.repeat_m())
                     .unwrap_or([1.0, 1.0]);
                 mesh.scale_uvs(1.0 / ru, 1.0 / rv);
-                Part { name, mesh, material }
+                Part {
+                    name,
+                    mesh,
+                    material,
+                }
             })
             .collect();
         let size = hi - lo;
@@ -355,7 +378,15 @@ pub(crate) fn near(rng: &mut ChaCha8Rng, c: Rgb, dh: f32, ds: f32, dv: f32) -> R
 /// Solid furniture wood (no plank seams).
 pub(crate) fn wood(rng: &mut ChaCha8Rng) -> TextureSpec {
     match TextureSpec::random(Family::Wood, rng) {
-        TextureSpec::Wood { light, dark, rings, distortion, knots, seed, .. } => TextureSpec::Wood {
+        TextureSpec::Wood {
+            light,
+            dark,
+            rings,
+            distortion,
+            knots,
+            seed,
+            ..
+        } => TextureSpec::Wood {
             light,
             dark,
             rings,
@@ -372,18 +403,25 @@ pub(crate) fn wood(rng: &mut ChaCha8Rng) -> TextureSpec {
 /// Wood with plank seams (table tops, bed frames, floors).
 pub(crate) fn planked_wood(rng: &mut ChaCha8Rng) -> TextureSpec {
     match wood(rng) {
-        TextureSpec::Wood { light, dark, rings, distortion, knots, tile_m, seed, .. } => {
-            TextureSpec::Wood {
-                light,
-                dark,
-                rings,
-                distortion,
-                knots,
-                planks: rng.random_range(3..6),
-                tile_m,
-                seed,
-            }
-        }
+        TextureSpec::Wood {
+            light,
+            dark,
+            rings,
+            distortion,
+            knots,
+            tile_m,
+            seed,
+            ..
+        } => TextureSpec::Wood {
+            light,
+            dark,
+            rings,
+            distortion,
+            knots,
+            planks: rng.random_range(3..6),
+            tile_m,
+            seed,
+        },
         other => other,
     }
 }
@@ -405,7 +443,15 @@ pub(crate) fn fabric_in(rng: &mut ChaCha8Rng, base: Rgb) -> TextureSpec {
     let warp = near(rng, base, 0.02, 0.15, 0.1);
     let weft = near(rng, warp, 0.01, 0.1, 0.15);
     TextureSpec::Fabric {
-        weave: pick(rng, &[Weave::Plain, Weave::Twill, Weave::Basket, Weave::Herringbone]),
+        weave: pick(
+            rng,
+            &[
+                Weave::Plain,
+                Weave::Twill,
+                Weave::Basket,
+                Weave::Herringbone,
+            ],
+        ),
         warp,
         weft,
         threads: rng.random_range(40..80),
@@ -464,7 +510,11 @@ pub(crate) fn paint(rng: &mut ChaCha8Rng) -> TextureSpec {
 
 /// Wood or paint for case furniture.
 pub(crate) fn case_finish(rng: &mut ChaCha8Rng) -> TextureSpec {
-    if chance(rng, 0.65) { wood(rng) } else { paint(rng) }
+    if chance(rng, 0.65) {
+        wood(rng)
+    } else {
+        paint(rng)
+    }
 }
 
 /// Metal (legs, handles, frames).
@@ -508,7 +558,11 @@ pub(crate) fn leg_round(m: &mut Mesh, x: f32, z: f32, r_bottom: f32, r_top: f32,
 
 /// A horizontal bar handle on a front at `z` (pointing +z), centred on `(x, y)`.
 pub(crate) fn bar_handle(m: &mut Mesh, x: f32, y: f32, z: f32, len: f32, vertical: bool) {
-    let (hx, hy) = if vertical { (0.006, len * 0.5) } else { (len * 0.5, 0.006) };
+    let (hx, hy) = if vertical {
+        (0.006, len * 0.5)
+    } else {
+        (len * 0.5, 0.006)
+    };
     m.add_box_faces(
         Vec3::new(x - hx, y - hy, z),
         Vec3::new(x + hx, y + hy, z + 0.025),

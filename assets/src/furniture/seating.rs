@@ -40,7 +40,11 @@ pub(super) fn chair(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
 fn dining_chair(b: &mut Builder, rng: &mut ChaCha8Rng, arms: bool) -> String {
     let frame = b.material("frame", case_finish(rng));
     let padded = chance(rng, 0.55);
-    let pad_mat = if padded { Some(b.material("upholstery", upholstery(rng))) } else { None };
+    let pad_mat = if padded {
+        Some(b.material("upholstery", upholstery(rng)))
+    } else {
+        None
+    };
     let w = uni(rng, 0.40, 0.50) + if arms { 0.06 } else { 0.0 };
     let d = uni(rng, 0.42, 0.52);
     let seat_h = uni(rng, 0.43, 0.47);
@@ -98,8 +102,10 @@ fn dining_chair(b: &mut Builder, rng: &mut ChaCha8Rng, arms: bool) -> String {
         }
     }
     // Seat board, and a pad on it.
-    b.mesh("seat", frame)
-        .add_box(Vec3::new(-w * 0.5, leg_top, -d * 0.5), Vec3::new(w * 0.5, board_top, d * 0.5));
+    b.mesh("seat", frame).add_box(
+        Vec3::new(-w * 0.5, leg_top, -d * 0.5),
+        Vec3::new(w * 0.5, board_top, d * 0.5),
+    );
     if let Some(pm) = pad_mat {
         b.mesh("seat", pm).add_box_faces(
             Vec3::new(-w * 0.5 + 0.01, board_top, -d * 0.5 + 0.02),
@@ -164,7 +170,13 @@ fn dining_chair(b: &mut Builder, rng: &mut ChaCha8Rng, arms: bool) -> String {
             for i in 0..k {
                 let x = -inner + (i as f32 + 0.5) * 2.0 * inner / k as f32;
                 let mut s = Mesh::new();
-                s.add_cylinder(Vec3::new(x, low, 0.0), 0.008, top - rail_h - low, 6, Caps::NONE);
+                s.add_cylinder(
+                    Vec3::new(x, low, 0.0),
+                    0.008,
+                    top - rail_h - low,
+                    6,
+                    Caps::NONE,
+                );
                 s.transform(xf);
                 m.append(&s);
             }
@@ -213,7 +225,7 @@ fn office_chair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
     } else {
         b.material("base", metal(rng))
     };
-    let seat_h = uni(rng, 0.44, 0.5);
+    let seat_h = uni(rng, 0.44, 0.48);
     let seat_t = uni(rng, 0.06, 0.09);
     let (sw, sd) = (uni(rng, 0.46, 0.52), uni(rng, 0.44, 0.5));
     let arm_r = uni(rng, 0.29, 0.34);
@@ -226,13 +238,24 @@ fn office_chair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
         let tip = dir * arm_r + Vec3::Y * 0.075;
         m.add_beam(Vec3::Y * hub_y, tip, 0.035, 0.035, BoxFaces::ALL);
         // Caster: a fork and a small wheel.
-        m.add_box(tip + Vec3::new(-0.012, -0.03, -0.012), tip + Vec3::new(0.012, 0.0, 0.012));
+        m.add_box(
+            tip + Vec3::new(-0.012, -0.03, -0.012),
+            tip + Vec3::new(0.012, 0.0, 0.012),
+        );
         let side = Vec3::new(dir.z, 0.0, -dir.x) * 0.012;
         let wc = tip + Vec3::new(0.0, -0.05, 0.0) + dir * 0.015;
         m.add_cylinder_between(wc - side, wc + side, 0.025, 6, Caps::BOTH);
     }
     let lift_top = seat_h - seat_t - 0.05;
-    m.add_frustum(Vec3::Y * (hub_y - 0.03), 0.04, 0.032, 0.16, 8, Caps::TOP, 1.0);
+    m.add_frustum(
+        Vec3::Y * (hub_y - 0.03),
+        0.04,
+        0.032,
+        0.16,
+        8,
+        Caps::TOP,
+        1.0,
+    );
     m.add_cylinder(Vec3::Y * hub_y, 0.022, lift_top - hub_y, 8, Caps::NONE);
     m.add_box(
         Vec3::new(-0.1, lift_top, -0.12),
@@ -245,7 +268,11 @@ fn office_chair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
     );
     // Back on a spine.
     let tall = chance(rng, 0.35);
-    let back_h = if tall { uni(rng, 0.55, 0.66) } else { uni(rng, 0.4, 0.55) };
+    let back_h = if tall {
+        uni(rng, 0.55, 0.66)
+    } else {
+        uni(rng, 0.4, 0.55)
+    };
     let bw = sw * uni(rng, 0.85, 0.98);
     let tilt = uni(rng, 0.12, 0.28);
     let gap = uni(rng, 0.04, 0.08);
@@ -285,7 +312,10 @@ fn office_chair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
                 0.02,
                 BoxFaces::ALL,
             );
-            m.add_box(Vec3::new(x - 0.04, ay, -0.17), Vec3::new(x + 0.04, ay + 0.03, 0.1));
+            m.add_box(
+                Vec3::new(x - 0.04, ay, -0.17),
+                Vec3::new(x + 0.04, ay + 0.03, 0.1),
+            );
         }
     }
     match (tall, arms) {
@@ -297,11 +327,22 @@ fn office_chair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
 
 fn armchair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
     let up = b.material("upholstery", upholstery(rng));
-    let leg_mat = b.material("legs", if chance(rng, 0.75) { wood(rng) } else { metal(rng) });
+    let leg_mat = b.material(
+        "legs",
+        if chance(rng, 0.75) {
+            wood(rng)
+        } else {
+            metal(rng)
+        },
+    );
     let w = uni(rng, 0.72, 0.95);
     let d = uni(rng, 0.75, 0.95);
-    let seat_h = uni(rng, 0.4, 0.46);
-    let leg_h = if chance(rng, 0.25) { 0.0 } else { uni(rng, 0.06, 0.16) };
+    let seat_h = uni(rng, 0.42, 0.46);
+    let leg_h = if chance(rng, 0.25) {
+        0.0
+    } else {
+        uni(rng, 0.06, 0.16)
+    };
     let cushion_t = uni(rng, 0.09, 0.14);
     let arm_w = uni(rng, 0.1, 0.18);
     let arm_h = seat_h + uni(rng, 0.16, 0.25);
@@ -309,14 +350,24 @@ fn armchair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
     let back_t = uni(rng, 0.14, 0.22);
     let wing = chance(rng, 0.3);
     let arm_style = pick(rng, &["track arms", "rolled arms", "slim arms"]);
-    let arm_w = if arm_style == "slim arms" { arm_w * 0.5 } else { arm_w };
+    let arm_w = if arm_style == "slim arms" {
+        arm_w * 0.5
+    } else {
+        arm_w
+    };
     let m = b.mesh("frame", up);
     let (x0, x1) = (-w * 0.5, w * 0.5);
     let (z0, z1) = (-d * 0.5, d * 0.5);
     let base_top = seat_h - cushion_t;
-    m.add_box(Vec3::new(x0 + arm_w, leg_h, z0 + back_t * 0.5), Vec3::new(x1 - arm_w, base_top, z1));
+    m.add_box(
+        Vec3::new(x0 + arm_w, leg_h, z0 + back_t * 0.5),
+        Vec3::new(x1 - arm_w, base_top, z1),
+    );
     for (ax0, ax1) in [(x0, x0 + arm_w), (x1 - arm_w, x1)] {
-        m.add_box(Vec3::new(ax0, leg_h, z0 + back_t * 0.3), Vec3::new(ax1, arm_h, z1));
+        m.add_box(
+            Vec3::new(ax0, leg_h, z0 + back_t * 0.3),
+            Vec3::new(ax1, arm_h, z1),
+        );
         if arm_style == "rolled arms" {
             let r = arm_w * 0.62;
             let cx = (ax0 + ax1) * 0.5 + if ax0 < 0.0 { -r * 0.25 } else { r * 0.25 };
@@ -330,11 +381,11 @@ fn armchair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
             );
         }
     }
-    // Back, leaning.
-    let xf = lean(Vec3::new(0.0, leg_h, z0 + back_t), uni(rng, 0.1, 0.22));
+    // Back, leaning about its rear bottom edge (so nothing dips below the legs).
+    let xf = lean(Vec3::new(0.0, leg_h, z0), uni(rng, 0.1, 0.22));
     m.add_box_xf(
-        Vec3::new(x0 + arm_w * 0.3, 0.0, -back_t),
-        Vec3::new(x1 - arm_w * 0.3, back_h - leg_h, 0.0),
+        Vec3::new(x0 + arm_w * 0.3, 0.0, 0.0),
+        Vec3::new(x1 - arm_w * 0.3, back_h - leg_h, back_t),
         BoxFaces::ALL,
         xf,
     );
@@ -342,25 +393,32 @@ fn armchair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
         for sx in [-1.0, 1.0] {
             let xa = if sx < 0.0 { x0 } else { x1 - arm_w * 0.7 };
             m.add_box_xf(
-                Vec3::new(xa, arm_h - leg_h - 0.05, 0.0),
-                Vec3::new(xa + arm_w * 0.7, back_h - leg_h - 0.05, 0.2),
+                Vec3::new(xa, arm_h - leg_h - 0.05, back_t),
+                Vec3::new(xa + arm_w * 0.7, back_h - leg_h - 0.05, back_t + 0.2),
                 BoxFaces::ALL,
                 xf,
             );
         }
     }
-    let cm = b.mesh("cushions", up);
-    cm.add_box_faces(
+    b.mesh("seat", up).add_box_faces(
         Vec3::new(x0 + arm_w + 0.005, base_top, z0 + back_t + 0.05),
         Vec3::new(x1 - arm_w - 0.005, seat_h, z1 - 0.005),
         BoxFaces::NO_BOTTOM,
     );
+    let cm = b.mesh("cushions", up);
     if chance(rng, 0.5) {
         // A loose back cushion.
-        let bx = lean(Vec3::new(0.0, seat_h, z0 + back_t + 0.04), uni(rng, 0.15, 0.3));
+        let bx = lean(
+            Vec3::new(0.0, seat_h, z0 + back_t + 0.04),
+            uni(rng, 0.15, 0.3),
+        );
         cm.add_box_xf(
             Vec3::new(x0 + arm_w + 0.01, 0.0, 0.0),
-            Vec3::new(x1 - arm_w - 0.01, (back_h - seat_h) * 0.8, uni(rng, 0.08, 0.14)),
+            Vec3::new(
+                x1 - arm_w - 0.01,
+                (back_h - seat_h) * 0.8,
+                uni(rng, 0.08, 0.14),
+            ),
             BoxFaces::ALL,
             bx,
         );
@@ -368,7 +426,12 @@ fn armchair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
     if leg_h > 0.0 {
         let lm = b.mesh("legs", leg_mat);
         let lw = uni(rng, 0.03, 0.05);
-        for (x, z) in [(x0 + 0.05, z0 + 0.05), (x1 - 0.05, z0 + 0.05), (x0 + 0.05, z1 - 0.05), (x1 - 0.05, z1 - 0.05)] {
+        for (x, z) in [
+            (x0 + 0.05, z0 + 0.05),
+            (x1 - 0.05, z0 + 0.05),
+            (x0 + 0.05, z1 - 0.05),
+            (x1 - 0.05, z1 - 0.05),
+        ] {
             if chance(rng, 0.5) {
                 leg_box(lm, x, z, lw, leg_h);
             } else {
@@ -376,15 +439,30 @@ fn armchair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
             }
         }
     }
-    if wing { format!("wingback armchair ({arm_style})") } else { format!("armchair ({arm_style})") }
+    if wing {
+        format!("wingback armchair ({arm_style})")
+    } else {
+        format!("armchair ({arm_style})")
+    }
 }
 
 /// A couch: 2–4 seats, optional chaise, several arm styles, separate cushions.
 pub(super) fn couch(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let up = b.material("upholstery", upholstery(rng));
-    let cushion_mat = if chance(rng, 0.25) { b.material("cushions", upholstery(rng)) } else { up };
+    let cushion_mat = if chance(rng, 0.25) {
+        b.material("cushions", upholstery(rng))
+    } else {
+        up
+    };
     let pillow_mat = b.material("pillows", upholstery(rng));
-    let leg_mat = b.material("legs", if chance(rng, 0.7) { wood(rng) } else { metal(rng) });
+    let leg_mat = b.material(
+        "legs",
+        if chance(rng, 0.7) {
+            wood(rng)
+        } else {
+            metal(rng)
+        },
+    );
     let seats: u32 = pick(rng, &[2, 2, 3, 3, 3, 4]);
     let arm_style = pick(rng, &["track", "rolled", "slim", "armless", "track"]);
     let arm_w = match arm_style {
@@ -416,7 +494,10 @@ pub(super) fn couch(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     // Arms (none on the chaise side).
     let has_arm = |left: bool| arm_w > 0.0 && !(chaise && left == chaise_left);
     let m = b.mesh("frame", up);
-    m.add_box(Vec3::new(inner0, leg_h, z0 + back_t * 0.5), Vec3::new(inner1, base_top, z1));
+    m.add_box(
+        Vec3::new(inner0, leg_h, z0 + back_t * 0.5),
+        Vec3::new(inner1, base_top, z1),
+    );
     for left in [true, false] {
         if !has_arm(left) {
             continue;
@@ -427,18 +508,30 @@ pub(super) fn couch(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
             let r = arm_w * 0.6;
             let cx = (ax0 + ax1) * 0.5 + if left { -r * 0.2 } else { r * 0.2 };
             let y = arm_h - r * 0.3;
-            m.add_cylinder_between(Vec3::new(cx, y, z0), Vec3::new(cx, y, z1 + 0.01), r, 10, Caps::BOTH);
+            m.add_cylinder_between(
+                Vec3::new(cx, y, z0),
+                Vec3::new(cx, y, z1 + 0.01),
+                r,
+                10,
+                Caps::BOTH,
+            );
         }
     }
     // Arm-less ends get the frame extended to the outer edge.
     for left in [true, false] {
         if arm_w > 0.0 && !has_arm(left) {
             let (ax0, ax1) = if left { (x0, inner0) } else { (inner1, x1) };
-            m.add_box(Vec3::new(ax0, leg_h, z0 + back_t * 0.5), Vec3::new(ax1, base_top, z1));
+            m.add_box(
+                Vec3::new(ax0, leg_h, z0 + back_t * 0.5),
+                Vec3::new(ax1, base_top, z1),
+            );
         }
     }
     // Back frame.
-    m.add_box(Vec3::new(x0, leg_h, z0), Vec3::new(x1, back_h - 0.05, z0 + back_t));
+    m.add_box(
+        Vec3::new(x0, leg_h, z0),
+        Vec3::new(x1, back_h - 0.05, z0 + back_t),
+    );
     // Chaise extension of the frame.
     let (cx0, cx1) = if chaise_left {
         (x0, inner0 + seat_w)
@@ -447,7 +540,10 @@ pub(super) fn couch(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     };
     let chaise_z1 = z0 + chaise_d;
     if chaise {
-        m.add_box(Vec3::new(cx0, leg_h, z1), Vec3::new(cx1, base_top, chaise_z1));
+        m.add_box(
+            Vec3::new(cx0, leg_h, z1),
+            Vec3::new(cx1, base_top, chaise_z1),
+        );
     }
     // Seat and back cushions.
     let gap = 0.008;
@@ -485,11 +581,16 @@ pub(super) fn couch(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     for k in 0..pillows {
         let left = k % 2 == 0;
         let ps = uni(rng, 0.36, 0.46);
-        let x = if left { inner0 + ps * 0.5 + 0.03 + (k / 2) as f32 * 0.25 } else { inner1 - ps * 0.5 - 0.03 };
+        let x = if left {
+            inner0 + ps * 0.5 + 0.03 + (k / 2) as f32 * 0.25
+        } else {
+            inner1 - ps * 0.5 - 0.03
+        };
         let c = Vec3::new(x, seat_h + ps * 0.45, z0 + back_t + bc_t + 0.06);
         let mut p = Mesh::new();
         p.add_ellipsoid(Vec3::ZERO, Vec3::new(ps * 0.5, ps * 0.48, 0.065), 8, 4);
-        let rot = Quat::from_rotation_x(-uni(rng, 0.2, 0.4)) * Quat::from_rotation_z(uni(rng, -0.3, 0.3));
+        let rot =
+            Quat::from_rotation_x(-uni(rng, 0.2, 0.4)) * Quat::from_rotation_z(uni(rng, -0.3, 0.3));
         p.transform(Mat4::from_rotation_translation(rot, c));
         pm.append(&p);
     }
@@ -522,10 +623,21 @@ pub(super) fn couch(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
             }
         }
     }
-    let name = if seats == 2 && total < 1.6 { "loveseat".to_string() } else { format!("{seats}-seat") };
-    let arms = if arm_w > 0.0 { format!("{arm_style} arms") } else { "armless".into() };
+    let name = if seats == 2 && total < 1.6 {
+        "loveseat".to_string()
+    } else {
+        format!("{seats}-seat")
+    };
+    let arms = if arm_w > 0.0 {
+        format!("{arm_style} arms")
+    } else {
+        "armless".into()
+    };
     let variant = if chaise {
-        format!("{name} with chaise ({}, {arms})", if chaise_left { "left" } else { "right" })
+        format!(
+            "{name} with chaise ({}, {arms})",
+            if chaise_left { "left" } else { "right" }
+        )
     } else {
         format!("{name} ({arms})")
     };
@@ -534,10 +646,25 @@ pub(super) fn couch(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
 
 /// A bar stool or a low stool.
 pub(super) fn stool(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
-    let frame = b.material("frame", if chance(rng, 0.6) { wood(rng) } else { metal(rng) });
-    let seat_mat = if chance(rng, 0.4) { b.material("seat", upholstery(rng)) } else { frame };
+    let frame = b.material(
+        "frame",
+        if chance(rng, 0.6) {
+            wood(rng)
+        } else {
+            metal(rng)
+        },
+    );
+    let seat_mat = if chance(rng, 0.4) {
+        b.material("seat", upholstery(rng))
+    } else {
+        frame
+    };
     let bar = chance(rng, 0.6);
-    let seat_h = if bar { uni(rng, 0.62, 0.8) } else { uni(rng, 0.42, 0.48) };
+    let seat_h = if bar {
+        uni(rng, 0.62, 0.8)
+    } else {
+        uni(rng, 0.42, 0.48)
+    };
     let round = chance(rng, 0.6);
     let r = uni(rng, 0.15, 0.2);
     let t = uni(rng, 0.03, 0.06);
@@ -574,6 +701,10 @@ pub(super) fn stool(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         }
     }
     let shape = if round { "round" } else { "square" };
-    let v = if bar { format!("bar stool ({shape}, {legs} legs)") } else { format!("low stool ({shape}, {legs} legs)") };
+    let v = if bar {
+        format!("bar stool ({shape}, {legs} legs)")
+    } else {
+        format!("low stool ({shape}, {legs} legs)")
+    };
     (v, Mount::Floor)
 }

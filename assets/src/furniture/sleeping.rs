@@ -5,8 +5,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::{
-    Builder, Mount, bar_handle, case_finish, chance, front_panel, knob, leg_box, leg_round,
-    linen, metal, pick, planked_wood, uni, upholstery,
+    Builder, Mount, bar_handle, case_finish, chance, front_panel, knob, leg_box, leg_round, linen,
+    metal, pick, planked_wood, uni, upholstery,
 };
 use crate::Mesh;
 use crate::mesh::BoxFaces;
@@ -28,18 +28,29 @@ pub(super) fn bed(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let ticking = pick(rng, &[[238, 238, 234], [230, 228, 220], [220, 224, 228]]);
     let mattress = b.material("mattress", super::fabric_in(rng, ticking));
     let duvet = b.material("duvet", linen(rng));
-    let pillow_mat = if chance(rng, 0.5) { duvet } else { b.material("pillows", linen(rng)) };
+    let pillow_mat = if chance(rng, 0.5) {
+        duvet
+    } else {
+        b.material("pillows", linen(rng))
+    };
     let plinth = chance(rng, 0.3);
     let mt = uni(rng, 0.18, 0.28);
     let mat_top = uni(rng, 0.42, 0.62);
     let frame_top = mat_top - mt;
-    let leg_h = if plinth { 0.0 } else { uni(rng, 0.06, 0.2).min(frame_top - 0.08) };
+    let leg_h = if plinth {
+        0.0
+    } else {
+        uni(rng, 0.06, 0.2).min(frame_top - 0.08)
+    };
     let (x0, x1) = (-w * 0.5, w * 0.5);
     let (z0, z1) = (-l * 0.5, l * 0.5);
     let ov = uni(rng, 0.0, 0.04); // frame overhang around the mattress
     // Frame.
     let m = b.mesh("frame", frame);
-    m.add_box(Vec3::new(x0 - ov, leg_h, z0), Vec3::new(x1 + ov, frame_top, z1 + ov));
+    m.add_box(
+        Vec3::new(x0 - ov, leg_h, z0),
+        Vec3::new(x1 + ov, frame_top, z1 + ov),
+    );
     if leg_h > 0.0 {
         let lw = uni(rng, 0.04, 0.07);
         let round = chance(rng, 0.4);
@@ -76,7 +87,10 @@ pub(super) fn bed(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         1 => {
             let up = b.material("headboard", upholstery(rng));
             let m = b.mesh("headboard", up);
-            m.add_box(Vec3::new(hx0, frame_top - 0.05, hz0), Vec3::new(hx1, hb_h, z0 + 0.02));
+            m.add_box(
+                Vec3::new(hx0, frame_top - 0.05, hz0),
+                Vec3::new(hx1, hb_h, z0 + 0.02),
+            );
             // Vertical channels.
             let k = rng.random_range(3..8);
             for i in 0..k {
@@ -97,10 +111,19 @@ pub(super) fn bed(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         2 => {
             let pw = uni(rng, 0.05, 0.08);
             for x in [hx0 + pw * 0.5, hx1 - pw * 0.5] {
-                m.add_box(Vec3::new(x - pw * 0.5, 0.0, hz0), Vec3::new(x + pw * 0.5, hb_h, z0));
+                m.add_box(
+                    Vec3::new(x - pw * 0.5, 0.0, hz0),
+                    Vec3::new(x + pw * 0.5, hb_h, z0),
+                );
             }
-            m.add_box(Vec3::new(hx0 + pw, hb_h - 0.1, hz0), Vec3::new(hx1 - pw, hb_h - 0.02, z0));
-            m.add_box(Vec3::new(hx0 + pw, mat_top - 0.05, hz0), Vec3::new(hx1 - pw, mat_top + 0.02, z0));
+            m.add_box(
+                Vec3::new(hx0 + pw, hb_h - 0.1, hz0),
+                Vec3::new(hx1 - pw, hb_h - 0.02, z0),
+            );
+            m.add_box(
+                Vec3::new(hx0 + pw, mat_top - 0.05, hz0),
+                Vec3::new(hx1 - pw, mat_top + 0.02, z0),
+            );
             let k = rng.random_range(5..11);
             let inner = hx1 - hx0 - 2.0 * pw;
             let sw = inner / k as f32 * uni(rng, 0.3, 0.6);
@@ -127,7 +150,10 @@ pub(super) fn bed(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
             "arched headboard"
         }
         _ => {
-            m.add_box(Vec3::new(hx0, leg_h, hz0), Vec3::new(hx1, mat_top + 0.1, z0));
+            m.add_box(
+                Vec3::new(hx0, leg_h, hz0),
+                Vec3::new(hx1, mat_top + 0.1, z0),
+            );
             "low headboard"
         }
     };
@@ -135,7 +161,10 @@ pub(super) fn bed(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     if foot {
         let m = b.mesh("frame", frame);
         let fh = mat_top + uni(rng, -0.1, 0.1);
-        m.add_box(Vec3::new(x0 - ov, 0.0, z1 + ov), Vec3::new(x1 + ov, fh, z1 + ov + hb_t * 0.8));
+        m.add_box(
+            Vec3::new(x0 - ov, 0.0, z1 + ov),
+            Vec3::new(x1 + ov, fh, z1 + ov + hb_t * 0.8),
+        );
     }
     // Mattress.
     b.mesh("mattress", mattress).add_box_faces(
@@ -150,12 +179,21 @@ pub(super) fn bed(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let dm = b.mesh("duvet", duvet);
     let (dx0, dx1) = (x0 - 0.03, x1 + 0.03);
     let dz1 = if foot { z1 - 0.01 } else { z1 + 0.03 };
-    dm.add_box(Vec3::new(dx0, mat_top, dz0), Vec3::new(dx1, mat_top + dt, dz1));
+    dm.add_box(
+        Vec3::new(dx0, mat_top, dz0),
+        Vec3::new(dx1, mat_top + dt, dz1),
+    );
     for (a, c) in [(dx0, x0 - 0.005), (x1 + 0.005, dx1)] {
-        dm.add_box(Vec3::new(a, mat_top - drop, dz0), Vec3::new(c, mat_top, dz1));
+        dm.add_box(
+            Vec3::new(a, mat_top - drop, dz0),
+            Vec3::new(c, mat_top, dz1),
+        );
     }
     if !foot {
-        dm.add_box(Vec3::new(dx0, mat_top - drop, z1 + 0.005), Vec3::new(dx1, mat_top, dz1));
+        dm.add_box(
+            Vec3::new(dx0, mat_top - drop, z1 + 0.005),
+            Vec3::new(dx1, mat_top, dz1),
+        );
     }
     // Folded-back top edge.
     dm.add_box(
@@ -168,20 +206,41 @@ pub(super) fn bed(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         let m = b.mesh("throw", tm);
         let tl = uni(rng, 0.3, 0.5);
         let tz = z1 - tl - uni(rng, 0.05, 0.2);
-        m.add_box(Vec3::new(dx0 - 0.01, mat_top + dt, tz), Vec3::new(dx1 + 0.01, mat_top + dt + 0.012, tz + tl));
-        m.add_box(Vec3::new(dx0 - 0.02, mat_top - drop * 0.8, tz), Vec3::new(dx0 - 0.005, mat_top + dt + 0.012, tz + tl));
-        m.add_box(Vec3::new(dx1 + 0.005, mat_top - drop * 0.8, tz), Vec3::new(dx1 + 0.02, mat_top + dt + 0.012, tz + tl));
+        m.add_box(
+            Vec3::new(dx0 - 0.01, mat_top + dt, tz),
+            Vec3::new(dx1 + 0.01, mat_top + dt + 0.012, tz + tl),
+        );
+        m.add_box(
+            Vec3::new(dx0 - 0.02, mat_top - drop * 0.8, tz),
+            Vec3::new(dx0 - 0.005, mat_top + dt + 0.012, tz + tl),
+        );
+        m.add_box(
+            Vec3::new(dx1 + 0.005, mat_top - drop * 0.8, tz),
+            Vec3::new(dx1 + 0.02, mat_top + dt + 0.012, tz + tl),
+        );
     }
     // Pillows.
-    let n = if size == "single" { 1 } else if size == "king" && chance(rng, 0.5) { 3 } else { 2 };
+    let n = if size == "single" {
+        1
+    } else if size == "king" && chance(rng, 0.5) {
+        3
+    } else {
+        2
+    };
     let pm = b.mesh("pillows", pillow_mat);
     let pw = ((w - 0.1) / n as f32).min(uni(rng, 0.6, 0.75));
     for i in 0..n {
         let x = x0 + w * (i as f32 + 0.5) / n as f32;
         let c = Vec3::new(x, mat_top + 0.07, z0 + 0.22);
         let mut p = Mesh::new();
-        p.add_ellipsoid(Vec3::ZERO, Vec3::new(pw * 0.48, 0.075, uni(rng, 0.18, 0.22)), 8, 4);
-        let rot = Quat::from_rotation_x(uni(rng, 0.1, 0.35)) * Quat::from_rotation_y(uni(rng, -0.08, 0.08));
+        p.add_ellipsoid(
+            Vec3::ZERO,
+            Vec3::new(pw * 0.48, 0.075, uni(rng, 0.18, 0.22)),
+            8,
+            4,
+        );
+        let rot = Quat::from_rotation_x(uni(rng, 0.1, 0.35))
+            * Quat::from_rotation_y(uni(rng, -0.08, 0.08));
         p.transform(Mat4::from_rotation_translation(rot, c));
         pm.append(&p);
     }
@@ -191,7 +250,11 @@ pub(super) fn bed(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
 /// A small bedside cabinet.
 pub(super) fn nightstand(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let body = b.material("body", case_finish(rng));
-    let fronts = if chance(rng, 0.3) { b.material("fronts", case_finish(rng)) } else { body };
+    let fronts = if chance(rng, 0.3) {
+        b.material("fronts", case_finish(rng))
+    } else {
+        body
+    };
     let hw = b.material("handles", metal(rng));
     let w = uni(rng, 0.4, 0.55);
     let d = uni(rng, 0.35, 0.45);
@@ -201,14 +264,26 @@ pub(super) fn nightstand(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Moun
     let (x0, x1, z0, z1) = (-w * 0.5, w * 0.5, -d * 0.5, d * 0.5);
     let m = b.mesh("body", body);
     m.add_box(Vec3::new(x0, leg_h, z0), Vec3::new(x1, h - 0.02, z1));
-    m.add_box(Vec3::new(x0 - 0.01, h - 0.02, z0), Vec3::new(x1 + 0.01, h, z1 + 0.015));
+    m.add_box(
+        Vec3::new(x0 - 0.01, h - 0.02, z0),
+        Vec3::new(x1 + 0.01, h, z1 + 0.015),
+    );
     if legs {
         let lw = uni(rng, 0.025, 0.04);
-        for (x, z) in [(x0 + lw, z0 + lw), (x1 - lw, z0 + lw), (x0 + lw, z1 - lw), (x1 - lw, z1 - lw)] {
+        for (x, z) in [
+            (x0 + lw, z0 + lw),
+            (x1 - lw, z0 + lw),
+            (x0 + lw, z1 - lw),
+            (x1 - lw, z1 - lw),
+        ] {
             leg_round(m, x, z, lw * 0.3, lw * 0.5, leg_h);
         }
     } else {
-        m.add_box_faces(Vec3::new(x0 + 0.02, 0.0, z0 + 0.02), Vec3::new(x1 - 0.02, leg_h, z1 - 0.02), BoxFaces::NO_BOTTOM);
+        m.add_box_faces(
+            Vec3::new(x0 + 0.02, 0.0, z0 + 0.02),
+            Vec3::new(x1 - 0.02, leg_h, z1 - 0.02),
+            BoxFaces::NO_BOTTOM,
+        );
     }
     let drawers = rng.random_range(1..4);
     let open_shelf = drawers < 3 && chance(rng, 0.35);
@@ -220,7 +295,15 @@ pub(super) fn nightstand(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Moun
     for i in 0..drawers {
         let ya = y_top - (i + 1) as f32 * rh + 0.003;
         let yb = y_top - i as f32 * rh - 0.003;
-        front_panel(b.mesh("fronts", fronts), x0 + 0.01, x1 - 0.01, ya, yb, z1, 0.015);
+        front_panel(
+            b.mesh("fronts", fronts),
+            x0 + 0.01,
+            x1 - 0.01,
+            ya,
+            yb,
+            z1,
+            0.015,
+        );
         let hm = b.mesh("handles", hw);
         if bars {
             bar_handle(hm, 0.0, (ya + yb) * 0.5, z1 + 0.015, w * 0.4, false);
@@ -237,9 +320,15 @@ pub(super) fn nightstand(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Moun
             Vec3::new(x1 - 0.015, yb, z1 + 0.002),
             BoxFaces::FRONT,
         );
-        format!("nightstand ({drawers} drawer{} + shelf)", if drawers > 1 { "s" } else { "" })
+        format!(
+            "nightstand ({drawers} drawer{} + shelf)",
+            if drawers > 1 { "s" } else { "" }
+        )
     } else {
-        format!("nightstand ({drawers} drawer{})", if drawers > 1 { "s" } else { "" })
+        format!(
+            "nightstand ({drawers} drawer{})",
+            if drawers > 1 { "s" } else { "" }
+        )
     };
     (v, Mount::Floor)
 }
@@ -247,7 +336,11 @@ pub(super) fn nightstand(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Moun
 /// A tall wardrobe with 2–4 doors, optional drawers.
 pub(super) fn wardrobe(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let body = b.material("body", case_finish(rng));
-    let fronts = if chance(rng, 0.35) { b.material("doors", case_finish(rng)) } else { body };
+    let fronts = if chance(rng, 0.35) {
+        b.material("doors", case_finish(rng))
+    } else {
+        body
+    };
     let hw = b.material("handles", metal(rng));
     let w = uni(rng, 0.8, 2.0);
     let d = uni(rng, 0.55, 0.65);
@@ -255,26 +348,66 @@ pub(super) fn wardrobe(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount)
     let plinth = uni(rng, 0.05, 0.1);
     let (x0, x1, z0, z1) = (-w * 0.5, w * 0.5, -d * 0.5, d * 0.5);
     let m = b.mesh("body", body);
-    m.add_box_faces(Vec3::new(x0 + 0.02, 0.0, z0 + 0.02), Vec3::new(x1 - 0.02, plinth, z1 - 0.03), BoxFaces::NO_BOTTOM);
+    m.add_box_faces(
+        Vec3::new(x0 + 0.02, 0.0, z0 + 0.02),
+        Vec3::new(x1 - 0.02, plinth, z1 - 0.03),
+        BoxFaces::NO_BOTTOM,
+    );
     m.add_box(Vec3::new(x0, plinth, z0), Vec3::new(x1, h - 0.04, z1));
-    m.add_box(Vec3::new(x0 - 0.015, h - 0.04, z0), Vec3::new(x1 + 0.015, h, z1 + 0.02));
+    m.add_box(
+        Vec3::new(x0 - 0.015, h - 0.04, z0),
+        Vec3::new(x1 + 0.015, h, z1 + 0.02),
+    );
     let doors = ((w / 0.5).round() as u32).clamp(2, 4);
     let drawers = chance(rng, 0.35);
-    let door_bot = if drawers { plinth + 0.45 } else { plinth + 0.01 };
+    let door_bot = if drawers {
+        plinth + 0.45
+    } else {
+        plinth + 0.01
+    };
     let dw = w / doors as f32;
     for i in 0..doors {
         let xa = x0 + i as f32 * dw + 0.002;
         let xb = xa + dw - 0.004;
-        front_panel(b.mesh("doors", fronts), xa, xb, door_bot, h - 0.05, z1, 0.02);
+        front_panel(
+            b.mesh("doors", fronts),
+            xa,
+            xb,
+            door_bot,
+            h - 0.05,
+            z1,
+            0.02,
+        );
         let hx = if i % 2 == 0 { xb - 0.04 } else { xa + 0.04 };
-        bar_handle(b.mesh("handles", hw), hx, h * 0.5 + 0.1, z1 + 0.02, uni(rng, 0.15, 0.4), true);
+        bar_handle(
+            b.mesh("handles", hw),
+            hx,
+            h * 0.5 + 0.1,
+            z1 + 0.02,
+            uni(rng, 0.15, 0.4),
+            true,
+        );
     }
     if drawers {
         for j in 0..2 {
             let ya = plinth + 0.01 + j as f32 * 0.22;
-            front_panel(b.mesh("doors", fronts), x0 + 0.005, x1 - 0.005, ya, ya + 0.21, z1, 0.02);
+            front_panel(
+                b.mesh("doors", fronts),
+                x0 + 0.005,
+                x1 - 0.005,
+                ya,
+                ya + 0.21,
+                z1,
+                0.02,
+            );
             bar_handle(b.mesh("handles", hw), 0.0, ya + 0.15, z1 + 0.02, 0.2, false);
         }
     }
-    (format!("{doors}-door wardrobe{}", if drawers { " with drawers" } else { "" }), Mount::Floor)
+    (
+        format!(
+            "{doors}-door wardrobe{}",
+            if drawers { " with drawers" } else { "" }
+        ),
+        Mount::Floor,
+    )
 }

@@ -22,14 +22,26 @@ fn meshes_are_valid_and_materials_exist() {
             assert!(!f.parts.is_empty(), "{kind:?} has no parts");
             assert!(!f.variant.is_empty());
             for p in &f.parts {
-                p.mesh.validate().unwrap_or_else(|e| panic!("{kind:?} {} {}: {e}", f.variant, p.name));
-                check_winding(&p.mesh).unwrap_or_else(|e| panic!("{kind:?} {} {}: {e}", f.variant, p.name));
+                p.mesh
+                    .validate()
+                    .unwrap_or_else(|e| panic!("{kind:?} {} {}: {e}", f.variant, p.name));
+                check_winding(&p.mesh)
+                    .unwrap_or_else(|e| panic!("{kind:?} {} {}: {e}", f.variant, p.name));
                 assert!(!p.mesh.is_empty(), "{kind:?} empty part {}", p.name);
-                assert!(p.material < f.materials.len(), "{kind:?} {}: bad material", p.name);
+                assert!(
+                    p.material < f.materials.len(),
+                    "{kind:?} {}: bad material",
+                    p.name
+                );
             }
             // Every material is used by some part.
             for (i, m) in f.materials.iter().enumerate() {
-                assert!(f.parts.iter().any(|p| p.material == i), "{kind:?} {}: unused material {}", f.variant, m.name);
+                assert!(
+                    f.parts.iter().any(|p| p.material == i),
+                    "{kind:?} {}: unused material {}",
+                    f.variant,
+                    m.name
+                );
             }
         }
     }
@@ -42,14 +54,28 @@ fn geometry_fills_the_size_box_and_stands_at_y0() {
             let [w, h, d] = f.size_m;
             let (lo, hi) = bounds(&f);
             let eps = 1e-4;
-            assert!(lo.y.abs() < eps, "{kind:?} {}: lowest point at {}", f.variant, lo.y);
+            assert!(
+                lo.y.abs() < eps,
+                "{kind:?} {}: lowest point at {}",
+                f.variant,
+                lo.y
+            );
             for (a, b, s) in [(lo.x, hi.x, w), (lo.z, hi.z, d)] {
-                assert!((a + s * 0.5).abs() < eps && (b - s * 0.5).abs() < eps, "{kind:?} {}: not centred / tight", f.variant);
+                assert!(
+                    (a + s * 0.5).abs() < eps && (b - s * 0.5).abs() < eps,
+                    "{kind:?} {}: not centred / tight",
+                    f.variant
+                );
             }
             assert!((hi.y - h).abs() < eps, "{kind:?}: height {h} vs {}", hi.y);
             for p in &f.parts {
                 for q in &p.mesh.positions {
-                    assert!(q[0].abs() <= w * 0.5 + eps && q[2].abs() <= d * 0.5 + eps && q[1] >= -eps && q[1] <= h + eps);
+                    assert!(
+                        q[0].abs() <= w * 0.5 + eps
+                            && q[2].abs() <= d * 0.5 + eps
+                            && q[1] >= -eps
+                            && q[1] <= h + eps
+                    );
                 }
             }
         }
@@ -62,7 +88,10 @@ fn triangle_budgets_hold_over_many_seeds() {
         let fs = samples(kind, 200);
         let counts: Vec<usize> = fs.iter().map(|f| f.triangle_count()).collect();
         let max = *counts.iter().max().unwrap_or(&0);
-        let worst = fs.iter().max_by_key(|f| f.triangle_count()).map(|f| f.variant.clone());
+        let worst = fs
+            .iter()
+            .max_by_key(|f| f.triangle_count())
+            .map(|f| f.variant.clone());
         assert!(
             max <= kind.triangle_budget(),
             "{kind:?}: {max} triangles > {} ({worst:?})",
@@ -96,7 +125,10 @@ fn consecutive_samples_differ_in_shape_and_texture() {
             assert_ne!(ta, tb, "{kind:?}: same first texture twice");
             if kind.is_goal() {
                 for ma in &a.materials {
-                    assert!(b.materials.iter().all(|mb| mb.texture != ma.texture), "{kind:?}: shared material");
+                    assert!(
+                        b.materials.iter().all(|mb| mb.texture != ma.texture),
+                        "{kind:?}: shared material"
+                    );
                 }
             }
         }
@@ -110,13 +142,19 @@ fn dimensions_are_realistic() {
             let [w, h, d] = f.size_m;
             let v = &f.variant;
             let ok = match kind {
-                FurnitureKind::Chair => (0.38..1.0).contains(&w) && (0.7..1.35).contains(&h) && (0.4..1.2).contains(&d),
+                FurnitureKind::Chair => {
+                    (0.38..1.0).contains(&w) && (0.7..1.35).contains(&h) && (0.4..1.2).contains(&d)
+                }
                 FurnitureKind::Couch => {
                     (1.4..2.9).contains(&w) && (0.7..1.05).contains(&h) && (0.85..1.85).contains(&d)
                 }
                 FurnitureKind::Plant => (0.15..1.85).contains(&h) && w < 1.8 && d < 1.8,
-                FurnitureKind::Bed => (0.9..1.95).contains(&w) && (0.55..1.45).contains(&h) && (1.9..2.3).contains(&d),
-                FurnitureKind::Toilet => (0.3..0.5).contains(&w) && (0.45..0.85).contains(&d) && (0.55..2.3).contains(&h),
+                FurnitureKind::Bed => {
+                    (0.9..1.95).contains(&w) && (0.55..1.45).contains(&h) && (1.9..2.3).contains(&d)
+                }
+                FurnitureKind::Toilet => {
+                    (0.3..0.5).contains(&w) && (0.45..0.85).contains(&d) && (0.55..2.3).contains(&h)
+                }
                 FurnitureKind::Tv => (0.7..1.5).contains(&w) && (0.4..1.1).contains(&h) && d < 0.35,
                 FurnitureKind::Rug => h <= 0.02 && w >= 0.6 && d >= 1.7,
                 FurnitureKind::Table => (0.38..0.8).contains(&h),
@@ -133,15 +171,30 @@ fn dimensions_are_realistic() {
 
 #[test]
 fn seats_and_tops_are_at_realistic_heights() {
-    for f in samples(FurnitureKind::Chair, 80) {
-        if f.variant.starts_with("dining") || f.variant.contains("office") || f.variant.contains("task") {
-            let top = f.parts.iter().filter(|p| p.name == "seat").filter_map(|p| p.mesh.bounds()).map(|b| b.1.y).fold(0.0f32, f32::max);
-            assert!((0.42..=0.5).contains(&top), "{}: seat at {top}", f.variant);
+    // Every chair family (dining, office, armchair) has its sitting surface in "seat" parts.
+    for f in samples(FurnitureKind::Chair, 120) {
+        {
+            let top = f
+                .parts
+                .iter()
+                .filter(|p| p.name == "seat")
+                .filter_map(|p| p.mesh.bounds())
+                .map(|b| b.1.y)
+                .fold(0.0f32, f32::max);
+            assert!((0.42..=0.48).contains(&top), "{}: seat at {top}", f.variant);
         }
     }
     for f in samples(FurnitureKind::Bed, 40) {
-        let top = f.part("mattress").and_then(|p| p.mesh.bounds()).map(|b| b.1.y).unwrap_or(0.0);
-        assert!((0.35..0.75).contains(&top), "{}: mattress top at {top}", f.variant);
+        let top = f
+            .part("mattress")
+            .and_then(|p| p.mesh.bounds())
+            .map(|b| b.1.y)
+            .unwrap_or(0.0);
+        assert!(
+            (0.35..0.75).contains(&top),
+            "{}: mattress top at {top}",
+            f.variant
+        );
     }
 }
 
@@ -154,10 +207,18 @@ fn mounts_follow_the_conventions() {
                 Mount::Floor => {}
                 Mount::Wall { bottom_m } => {
                     walls += 1;
-                    assert!((0.2..2.0).contains(&bottom_m), "{kind:?}: bottom {bottom_m}");
+                    assert!(
+                        (0.2..2.0).contains(&bottom_m),
+                        "{kind:?}: bottom {bottom_m}"
+                    );
                     // Something sits on the wall plane z = -d/2.
                     let zb = -f.size_m[2] * 0.5;
-                    let on_wall = f.parts.iter().flat_map(|p| p.mesh.positions.iter()).filter(|p| (p[2] - zb).abs() < 1e-4).count();
+                    let on_wall = f
+                        .parts
+                        .iter()
+                        .flat_map(|p| p.mesh.positions.iter())
+                        .filter(|p| (p[2] - zb).abs() < 1e-4)
+                        .count();
                     assert!(on_wall >= 4, "{kind:?} {}", f.variant);
                 }
             }
@@ -173,7 +234,10 @@ fn mounts_follow_the_conventions() {
     for f in &tvs {
         let s = f.part("screen").expect("tv has a screen");
         assert_eq!(f.materials[s.material].name, "screen");
-        assert!(matches!(f.materials[s.material].texture, TextureSpec::Screen { .. }));
+        assert!(matches!(
+            f.materials[s.material].texture,
+            TextureSpec::Screen { .. }
+        ));
     }
 }
 
@@ -195,14 +259,22 @@ fn uvs_are_metres_over_the_repeat() {
                 }
             }
             let ratio = tex / geo;
-            assert!((0.75..1.25).contains(&ratio), "{kind:?} {}: uv/geometry area ratio {ratio}", f.variant);
+            assert!(
+                (0.75..1.25).contains(&ratio),
+                "{kind:?} {}: uv/geometry area ratio {ratio}",
+                f.variant
+            );
         }
     }
 }
 
 #[test]
 fn decals_span_their_surface_once() {
-    for kind in [FurnitureKind::Tv, FurnitureKind::Picture, FurnitureKind::Rug] {
+    for kind in [
+        FurnitureKind::Tv,
+        FurnitureKind::Picture,
+        FurnitureKind::Rug,
+    ] {
         for f in samples(kind, 20) {
             for p in &f.parts {
                 if !f.materials[p.material].texture.is_decal() {
@@ -210,10 +282,22 @@ fn decals_span_their_surface_once() {
                 }
                 let us: Vec<f32> = p.mesh.uvs.iter().map(|uv| uv[0]).collect();
                 let vs: Vec<f32> = p.mesh.uvs.iter().map(|uv| uv[1]).collect();
-                let span = |x: &[f32]| (x.iter().cloned().fold(f32::MAX, f32::min), x.iter().cloned().fold(f32::MIN, f32::max));
+                let span = |x: &[f32]| {
+                    (
+                        x.iter().cloned().fold(f32::MAX, f32::min),
+                        x.iter().cloned().fold(f32::MIN, f32::max),
+                    )
+                };
                 let (u0, u1) = span(&us);
                 let (v0, v1) = span(&vs);
-                assert!(u0.abs() < 1e-3 && (u1 - 1.0).abs() < 1e-3 && v0.abs() < 1e-3 && (v1 - 1.0).abs() < 1e-3, "{kind:?} {}: uv span {u0}..{u1} × {v0}..{v1}", p.name);
+                assert!(
+                    u0.abs() < 1e-3
+                        && (u1 - 1.0).abs() < 1e-3
+                        && v0.abs() < 1e-3
+                        && (v1 - 1.0).abs() < 1e-3,
+                    "{kind:?} {}: uv span {u0}..{u1} × {v0}..{v1}",
+                    p.name
+                );
             }
         }
     }
@@ -228,10 +312,16 @@ fn kinds_and_variants() {
         let mut names: Vec<String> = samples(kind, 60).into_iter().map(|f| f.variant).collect();
         names.sort();
         names.dedup();
-        let families: std::collections::BTreeSet<&str> = names.iter().map(|n| n.split(" (").next().unwrap_or(n)).collect();
+        let families: std::collections::BTreeSet<&str> = names
+            .iter()
+            .map(|n| n.split(" (").next().unwrap_or(n))
+            .collect();
         assert!(names.len() >= 3, "{kind:?}: only {names:?}");
         if kind.is_goal() {
-            assert!(families.len() >= 3 || kind == FurnitureKind::Bed, "{kind:?}: {families:?}");
+            assert!(
+                families.len() >= 3 || kind == FurnitureKind::Bed,
+                "{kind:?}: {families:?}"
+            );
         }
         for n in &names {
             assert!(n.is_ascii() && !n.contains("  "), "{n}");
@@ -239,7 +329,9 @@ fn kinds_and_variants() {
     }
     let json = serde_json::to_string(&FurnitureKind::Nightstand).unwrap();
     assert_eq!(json, "\"nightstand\"");
-    let m: Mount = serde_json::from_str(&serde_json::to_string(&Mount::Wall { bottom_m: 1.2 }).unwrap()).unwrap();
+    let m: Mount =
+        serde_json::from_str(&serde_json::to_string(&Mount::Wall { bottom_m: 1.2 }).unwrap())
+            .unwrap();
     assert_eq!(m, Mount::Wall { bottom_m: 1.2 });
 }
 

@@ -8,15 +8,24 @@ use rand_chacha::ChaCha8Rng;
 
 use super::noise::{cellular, fbm, hash, hash01, ridged, sub_seed, value, wrap_delta};
 use super::paint::{
-    Canvas, Rgb, coverage, hsv, leaf_shape, mix, rgb, sd_box, sd_capsule, sd_triangle,
-    smoothstep, to_hsv, to_rgb, unrotate,
+    Canvas, Rgb, coverage, hsv, leaf_shape, mix, rgb, sd_box, sd_capsule, sd_triangle, smoothstep,
+    to_hsv, to_rgb, unrotate,
 };
 use super::{Family, Motif, PictureStyle, RugPattern, TextureSpec, TileLayout, Weave};
 
 /// Renders a repeating (tileable) spec; decals are forwarded to the decal renderer.
 pub(super) fn render_repeating(spec: &TextureSpec, n: usize) -> Canvas {
     match spec {
-        TextureSpec::Wood { light, dark, rings, distortion, knots, planks, seed, .. } => wood(
+        TextureSpec::Wood {
+            light,
+            dark,
+            rings,
+            distortion,
+            knots,
+            planks,
+            seed,
+            ..
+        } => wood(
             n,
             rgb(*light),
             rgb(*dark),
@@ -26,15 +35,41 @@ pub(super) fn render_repeating(spec: &TextureSpec, n: usize) -> Canvas {
             *planks,
             *seed,
         ),
-        TextureSpec::Fabric { weave, warp, weft, threads, slub, fuzz, seed, .. } => {
-            fabric(n, *weave, rgb(*warp), rgb(*weft), *threads, *slub, *fuzz, *seed)
-        }
-        TextureSpec::Leather { color, grain, creases, seed, .. } => {
-            leather(n, rgb(*color), *grain, *creases, *seed)
-        }
-        TextureSpec::Print { ground, palette, motif, count, motif_size, seed, .. } => {
-            print(n, rgb(*ground), palette, *motif, *count, *motif_size, *seed)
-        }
+        TextureSpec::Fabric {
+            weave,
+            warp,
+            weft,
+            threads,
+            slub,
+            fuzz,
+            seed,
+            ..
+        } => fabric(
+            n,
+            *weave,
+            rgb(*warp),
+            rgb(*weft),
+            *threads,
+            *slub,
+            *fuzz,
+            *seed,
+        ),
+        TextureSpec::Leather {
+            color,
+            grain,
+            creases,
+            seed,
+            ..
+        } => leather(n, rgb(*color), *grain, *creases, *seed),
+        TextureSpec::Print {
+            ground,
+            palette,
+            motif,
+            count,
+            motif_size,
+            seed,
+            ..
+        } => print(n, rgb(*ground), palette, *motif, *count, *motif_size, *seed),
         TextureSpec::Tiles {
             color,
             color2,
@@ -55,20 +90,41 @@ pub(super) fn render_repeating(spec: &TextureSpec, n: usize) -> Canvas {
             [*grout_width, *variation, *speckle, *marble],
             *seed,
         ),
-        TextureSpec::Plaster { color, noise, roller, tile_m, seed } => {
-            plaster(n, rgb(*color), *noise, *roller, *tile_m, *seed)
-        }
-        TextureSpec::Leaves { dark, light, leaf_size, count, seed, .. } => {
-            leaves(n, rgb(*dark), rgb(*light), *leaf_size, *count, *seed)
-        }
-        TextureSpec::Ceramic { color, speckle, seed, .. } => {
-            ceramic(n, rgb(*color), *speckle, *seed)
-        }
-        TextureSpec::Metal { color, brush, seed, .. } => metal(n, rgb(*color), *brush, *seed),
-        TextureSpec::Plastic { color, stipple, seed, .. } => {
-            plastic(n, rgb(*color), *stipple, *seed)
-        }
-        TextureSpec::Spines { palette, tile_m, seed } => spines(n, palette, *tile_m, *seed),
+        TextureSpec::Plaster {
+            color,
+            noise,
+            roller,
+            tile_m,
+            seed,
+        } => plaster(n, rgb(*color), *noise, *roller, *tile_m, *seed),
+        TextureSpec::Leaves {
+            dark,
+            light,
+            leaf_size,
+            count,
+            seed,
+            ..
+        } => leaves(n, rgb(*dark), rgb(*light), *leaf_size, *count, *seed),
+        TextureSpec::Ceramic {
+            color,
+            speckle,
+            seed,
+            ..
+        } => ceramic(n, rgb(*color), *speckle, *seed),
+        TextureSpec::Metal {
+            color, brush, seed, ..
+        } => metal(n, rgb(*color), *brush, *seed),
+        TextureSpec::Plastic {
+            color,
+            stipple,
+            seed,
+            ..
+        } => plastic(n, rgb(*color), *stipple, *seed),
+        TextureSpec::Spines {
+            palette,
+            tile_m,
+            seed,
+        } => spines(n, palette, *tile_m, *seed),
         TextureSpec::Soil { color, seed, .. } => soil(n, rgb(*color), *seed),
         TextureSpec::Carpet { .. } | TextureSpec::Screen { .. } | TextureSpec::Picture { .. } => {
             super::picture::render_decal(spec, n)
@@ -104,8 +160,9 @@ fn wood(
     seed: u64,
 ) -> Canvas {
     let s = |k: u32| sub_seed(seed, k);
-    let rings_f = rings.max(1) as f32;
-    let knot_list: Vec<Knot> = (0..knots as i32)
+    let rings = rings.clamp(1, 1000);
+    let rings_f = rings as f32;
+    let knot_list: Vec<Knot> = (0..knots.min(64) as i32)
         .map(|k| {
             let h = s(100);
             Knot {
@@ -117,7 +174,7 @@ fn wood(
         .collect();
     let boards = if planks > 0 { 2.0 } else { 1.0 };
     let plank_h = if planks > 0 { 1.0 / planks as f32 } else { 1.0 };
-    let pore_v = (rings.max(1) * 6) as i32;
+    let pore_v = (rings * 6) as i32;
     Canvas::from_fn(n, n, true, |u, v| {
         let (row, vl) = if planks > 0 {
             let t = v * planks as f32;
@@ -143,13 +200,14 @@ fn wood(
         // The cut wanders by a few ring spacings only, slowly along the grain, so the arches
         // stay long and flat like flat-sawn boards (not bull's-eyes).
         let spacing = 1.0 / (rings_f * 1.6);
-        let wander = 3.0 * spacing * (fbm(u * 2.0, 0.5, 2, 1, 3, 0.45, s(3) ^ bs) + 1.0);
+        let wander = 2.5 * spacing * (fbm(u, 0.5, 1, 1, 2, 0.4, s(3) ^ bs) + 1.0);
         let depth = plank_h * (0.05 + 0.5 * b01(2)) + wander;
-        let dv = wrap_delta(v, c);
+        // Grain waviness as a domain warp of v (small gradients: no folds, no blobs).
         let warp = fbm(u * 3.0, v * 3.0, 3, 3, 3, 0.5, s(4));
         let wobble = fbm(u * 10.0, v * 4.0, 10, 4, 2, 0.5, s(5));
+        let dv = wrap_delta(v + distortion * spacing * (2.0 * warp + 0.5 * wobble), c);
         let r = (dv * dv + depth * depth).sqrt();
-        let mut phase = r * rings_f * 1.6 + distortion * (warp * 2.5 + wobble * 0.6) + b01(3) * 4.0;
+        let mut phase = r * rings_f * 1.6 + b01(3) * 4.0;
         let mut core = 0.0f32;
         for k in &knot_list {
             let du = wrap_delta(u, k.at.x) * 0.45;
@@ -166,7 +224,8 @@ fn wood(
         let pores = smoothstep(0.68, 0.8, pv);
         let streak = value(u * 6.0, v * pore_v as f32 * 0.5, 6, pore_v / 2, s(7)) - 0.5;
         let fine = hash01(pix(u, n), pix(v, n), s(8));
-        let t = (0.1 + 0.7 * late + 0.3 * pores + 0.2 * streak + 0.08 * (fine - 0.5)).clamp(0.0, 1.0);
+        let t =
+            (0.1 + 0.7 * late + 0.3 * pores + 0.2 * streak + 0.08 * (fine - 0.5)).clamp(0.0, 1.0);
         let mut col = mix(light, dark, t) * tint;
         col = mix(col, dark * 0.55, core);
         if planks > 0 {
@@ -200,7 +259,7 @@ fn fabric(
         Weave::Twill | Weave::Basket => 4,
         Weave::Herringbone => 16,
     };
-    let t = (threads.max(8)).div_ceil(unit) * unit;
+    let t = threads.clamp(8, 4096).div_ceil(unit) * unit;
     let tf = t as f32;
     let ti = t as i32;
     let along_p = (t / 4).max(1) as i32;
@@ -242,7 +301,7 @@ fn fabric(
 
 fn leather(n: usize, color: Vec3, grain: u32, creases: f32, seed: u64) -> Canvas {
     let s = |k: u32| sub_seed(seed, k);
-    let g = grain.max(4) as i32;
+    let g = grain.clamp(4, 4096) as i32;
     let gf = g as f32;
     Canvas::from_fn(n, n, true, |u, v| {
         let c = cellular(u * gf, v * gf, g, g, 0.9, s(1));
@@ -282,9 +341,10 @@ fn print(
     } else {
         palette.iter().map(|&c| rgb(c)).collect()
     };
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_0f_9a17);
-    let g = (count.max(1) as f32).sqrt().ceil() as usize;
-    let keep = count.max(1) as f32 / (g * g) as f32;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x005e_ed0f_9a17);
+    let count = count.clamp(1, 4096);
+    let g = (count as f32).sqrt().ceil() as usize;
+    let keep = count as f32 / (g * g) as f32;
     let px = 1.0 / n as f32;
     for j in 0..g {
         for i in 0..g {
@@ -396,8 +456,8 @@ fn tiles(
     let [color, color2, grout] = colors;
     let [grout_width, variation, speckle, marble] = params;
     let s = |k: u32| sub_seed(seed, k);
-    let nx = grid[0].max(1) as i32;
-    let mut ny = grid[1].max(1) as i32;
+    let nx = grid[0].clamp(1, 256) as i32;
+    let mut ny = grid[1].clamp(1, 256) as i32;
     if layout == TileLayout::Running && ny % 2 == 1 {
         ny += 1;
     }
@@ -405,7 +465,11 @@ fn tiles(
         // Keep the checkerboard consistent across the wrap.
         ny += ny % 2;
     }
-    let nxc = if layout == TileLayout::Checker { nx + nx % 2 } else { nx };
+    let nxc = if layout == TileLayout::Checker {
+        nx + nx % 2
+    } else {
+        nx
+    };
     let tpx = n as f32 / nxc as f32;
     let tpy = n as f32 / ny as f32;
     let gw = (grout_width * tpx.min(tpy) * 0.5).max(0.6);
@@ -413,7 +477,11 @@ fn tiles(
         let ty = v * ny as f32;
         let j = ty.floor() as i32;
         let fy = ty - ty.floor();
-        let shift = if layout == TileLayout::Running && j % 2 == 1 { 0.5 } else { 0.0 };
+        let shift = if layout == TileLayout::Running && j % 2 == 1 {
+            0.5
+        } else {
+            0.0
+        };
         let tx = u * nxc as f32 + shift;
         let i = tx.floor() as i32;
         let fx = tx - tx.floor();
@@ -494,7 +562,7 @@ fn leaves(n: usize, dark: Vec3, light: Vec3, leaf_size: f32, count: u32, seed: u
     let px = 1.0 / n as f32;
     let dark_hsv = to_hsv(dark);
     let light_hsv = to_hsv(light);
-    for _ in 0..count.max(1) {
+    for _ in 0..count.clamp(1, 10_000) {
         let c = Vec2::new(rng.random::<f32>(), rng.random::<f32>());
         let ang = rng.random_range(0.0..TAU);
         let len = leaf_size.clamp(0.02, 0.6) * rng.random_range(0.7..1.3);
@@ -610,7 +678,11 @@ fn spines(n: usize, palette: &[Rgb], tile_m: f32, seed: u64) -> Canvas {
         bands: Vec<(f32, f32, Vec3)>,
         title: (f32, f32, u32),
     }
-    let accents = [Vec3::new(0.85, 0.7, 0.3), Vec3::new(0.08, 0.07, 0.06), Vec3::new(0.92, 0.9, 0.82)];
+    let accents = [
+        Vec3::new(0.85, 0.7, 0.3),
+        Vec3::new(0.08, 0.07, 0.06),
+        Vec3::new(0.92, 0.9, 0.82),
+    ];
     let mut books = Vec::new();
     let mut x = 0.0;
     for w in widths {
@@ -626,18 +698,31 @@ fn spines(n: usize, palette: &[Rgb], tile_m: f32, seed: u64) -> Canvas {
         let bands = (0..nb)
             .map(|_| {
                 let at = rng.random_range(0.03..0.97);
-                (at, rng.random_range(0.006..0.03), accents[rng.random_range(0..3)])
+                (
+                    at,
+                    rng.random_range(0.006..0.03),
+                    accents[rng.random_range(0..3)],
+                )
             })
             .collect();
         let ta = rng.random_range(0.1..0.45);
         let title = (ta, ta + rng.random_range(0.15..0.45), rng.random::<u32>());
-        books.push(Book { x0: x, x1: x + w, color, bands, title });
+        books.push(Book {
+            x0: x,
+            x1: x + w,
+            color,
+            bands,
+            title,
+        });
         x += w;
     }
     let column: Vec<usize> = (0..n)
         .map(|xi| {
             let u = (xi as f32 + 0.5) / n as f32;
-            books.iter().position(|b| u < b.x1).unwrap_or(books.len() - 1)
+            books
+                .iter()
+                .position(|b| u < b.x1)
+                .unwrap_or(books.len() - 1)
         })
         .collect();
     let px = 1.0 / n as f32;
@@ -662,7 +747,11 @@ fn spines(n: usize, palette: &[Rgb], tile_m: f32, seed: u64) -> Canvas {
             let glyph = hash(k, 0, th);
             let gap = glyph & 0x7 == 0;
             if !gap && (glyph >> (3 + gx * 3 + gy)) & 1 == 1 && ly > 0.15 {
-                c = if luma_f(b.color) > 0.5 { Vec3::splat(0.1) } else { Vec3::new(0.9, 0.85, 0.7) };
+                c = if luma_f(b.color) > 0.5 {
+                    Vec3::splat(0.1)
+                } else {
+                    Vec3::new(0.9, 0.85, 0.7)
+                };
             }
         }
         let edge = (u - b.x0).min(b.x1 - u) / px;
@@ -679,7 +768,11 @@ fn soil(n: usize, color: Vec3, seed: u64) -> Canvas {
     let s = |k: u32| sub_seed(seed, k);
     Canvas::from_fn(n, n, true, |u, v| {
         let c = cellular(u * 28.0, v * 28.0, 28, 28, 1.0, s(1));
-        let pebble = if c.id & 3 == 0 { smoothstep(0.4, 0.3, c.f1) } else { 0.0 };
+        let pebble = if c.id & 3 == 0 {
+            smoothstep(0.4, 0.3, c.f1)
+        } else {
+            0.0
+        };
         let crumb = fbm(u * 16.0, v * 16.0, 16, 16, 3, 0.5, s(2));
         let grit = hash01(pix(u, n), pix(v, n), s(3));
         let base = color
@@ -711,15 +804,15 @@ fn pick<T: Copy>(rng: &mut impl Rng, xs: &[T]) -> T {
 
 /// Wood tones: (light, dark).
 pub(crate) const WOOD_TONES: [(Rgb, Rgb); 9] = [
-    ([196, 154, 108], [142, 98, 58]),  // oak
-    ([112, 76, 52], [62, 40, 27]),     // walnut
-    ([165, 94, 62], [112, 54, 34]),    // cherry
+    ([196, 154, 108], [142, 98, 58]),   // oak
+    ([112, 76, 52], [62, 40, 27]),      // walnut
+    ([165, 94, 62], [112, 54, 34]),     // cherry
     ([224, 198, 160], [186, 150, 108]), // maple / birch
-    ([172, 118, 68], [118, 74, 40]),   // teak
-    ([70, 52, 42], [34, 25, 20]),      // ebonised
+    ([172, 118, 68], [118, 74, 40]),    // teak
+    ([70, 52, 42], [34, 25, 20]),       // ebonised
     ([172, 166, 156], [118, 112, 102]), // grey wash
     ([228, 218, 202], [192, 178, 158]), // white wash
-    ([150, 112, 78], [96, 66, 44]),    // mid brown
+    ([150, 112, 78], [96, 66, 44]),     // mid brown
 ];
 
 /// Upholstery colours.
@@ -778,14 +871,30 @@ pub(super) fn random_spec(family: Family, rng: &mut impl Rng) -> TextureSpec {
                 dark: jitter(dark, rng, 0.015, 0.1, 0.08),
                 rings: rng.random_range(14..40),
                 distortion: rng.random_range(0.2..0.9),
-                knots: if rng.random_bool(0.4) { 0 } else { rng.random_range(1..4) },
-                planks: if rng.random_bool(0.5) { 0 } else { rng.random_range(3..7) },
+                knots: if rng.random_bool(0.4) {
+                    0
+                } else {
+                    rng.random_range(1..4)
+                },
+                planks: if rng.random_bool(0.5) {
+                    0
+                } else {
+                    rng.random_range(3..7)
+                },
                 tile_m: rng.random_range(0.6..1.0),
                 seed,
             }
         }
         Family::Fabric => {
-            let weave = pick(rng, &[Weave::Plain, Weave::Twill, Weave::Herringbone, Weave::Basket]);
+            let weave = pick(
+                rng,
+                &[
+                    Weave::Plain,
+                    Weave::Twill,
+                    Weave::Herringbone,
+                    Weave::Basket,
+                ],
+            );
             let warp = jitter(pick(rng, &FABRIC_COLOURS), rng, 0.02, 0.15, 0.12);
             let weft = if rng.random_bool(0.6) {
                 jitter(warp, rng, 0.01, 0.1, 0.15)
@@ -813,9 +922,17 @@ pub(super) fn random_spec(family: Family, rng: &mut impl Rng) -> TextureSpec {
         Family::Print => {
             let light_ground = rng.random_bool(0.7);
             let ground = if light_ground {
-                to_rgb(hsv(rng.random(), rng.random_range(0.0..0.15), rng.random_range(0.85..0.97)))
+                to_rgb(hsv(
+                    rng.random(),
+                    rng.random_range(0.0..0.15),
+                    rng.random_range(0.85..0.97),
+                ))
             } else {
-                to_rgb(hsv(rng.random(), rng.random_range(0.3..0.7), rng.random_range(0.15..0.35)))
+                to_rgb(hsv(
+                    rng.random(),
+                    rng.random_range(0.3..0.7),
+                    rng.random_range(0.15..0.35),
+                ))
             };
             let k = rng.random_range(2..5);
             let h0 = rng.random::<f32>();
@@ -831,7 +948,10 @@ pub(super) fn random_spec(family: Family, rng: &mut impl Rng) -> TextureSpec {
             TextureSpec::Print {
                 ground,
                 palette,
-                motif: pick(rng, &[Motif::Flowers, Motif::Dots, Motif::Geometric, Motif::Sprigs]),
+                motif: pick(
+                    rng,
+                    &[Motif::Flowers, Motif::Dots, Motif::Geometric, Motif::Sprigs],
+                ),
                 count: rng.random_range(10..36),
                 motif_size: rng.random_range(0.035..0.08),
                 tile_m: rng.random_range(0.3..0.6),
@@ -858,11 +978,23 @@ pub(super) fn random_spec(family: Family, rng: &mut impl Rng) -> TextureSpec {
             } else {
                 jitter(color, rng, 0.02, 0.2, 0.1)
             };
-            let grout = pick(rng, &[[200, 198, 192], [232, 230, 226], [90, 90, 92], [150, 146, 140]]);
+            let grout = pick(
+                rng,
+                &[
+                    [200, 198, 192],
+                    [232, 230, 226],
+                    [90, 90, 92],
+                    [150, 146, 140],
+                ],
+            );
             let (grid, layout, size) = match rng.random_range(0..3) {
                 0 => {
                     let k = rng.random_range(2..5);
-                    let layout = if rng.random_bool(0.25) { TileLayout::Checker } else { TileLayout::Grid };
+                    let layout = if rng.random_bool(0.25) {
+                        TileLayout::Checker
+                    } else {
+                        TileLayout::Grid
+                    };
                     ([k, k], layout, rng.random_range(0.1..0.35))
                 }
                 1 => {
@@ -880,7 +1012,11 @@ pub(super) fn random_spec(family: Family, rng: &mut impl Rng) -> TextureSpec {
                 grout_width: rng.random_range(0.02..0.06),
                 variation: rng.random_range(0.03..0.15),
                 speckle: rng.random_range(0.0..0.6),
-                marble: if rng.random_bool(0.3) { rng.random_range(0.3..0.9) } else { 0.0 },
+                marble: if rng.random_bool(0.3) {
+                    rng.random_range(0.3..0.9)
+                } else {
+                    0.0
+                },
                 tile_m: size * grid[0] as f32,
                 seed,
             }
@@ -909,34 +1045,75 @@ pub(super) fn random_spec(family: Family, rng: &mut impl Rng) -> TextureSpec {
                 ink: s[3],
                 pattern: pick(
                     rng,
-                    &[RugPattern::Medallion, RugPattern::Lattice, RugPattern::Stripes, RugPattern::Abstract],
+                    &[
+                        RugPattern::Medallion,
+                        RugPattern::Lattice,
+                        RugPattern::Stripes,
+                        RugPattern::Abstract,
+                    ],
                 ),
                 size_m: [rng.random_range(1.2..2.4), rng.random_range(1.7..3.2)],
                 seed,
             }
         }
         Family::Leaves => TextureSpec::Leaves {
-            dark: to_rgb(hsv(rng.random_range(0.22..0.33), rng.random_range(0.5..0.8), rng.random_range(0.22..0.38))),
-            light: to_rgb(hsv(rng.random_range(0.2..0.3), rng.random_range(0.45..0.75), rng.random_range(0.55..0.8))),
+            dark: to_rgb(hsv(
+                rng.random_range(0.22..0.33),
+                rng.random_range(0.5..0.8),
+                rng.random_range(0.22..0.38),
+            )),
+            light: to_rgb(hsv(
+                rng.random_range(0.2..0.3),
+                rng.random_range(0.45..0.75),
+                rng.random_range(0.55..0.8),
+            )),
             leaf_size: rng.random_range(0.12..0.25),
             count: rng.random_range(80..150),
             tile_m: rng.random_range(0.25..0.45),
             seed,
         },
         Family::Ceramic => TextureSpec::Ceramic {
-            color: jitter(pick(rng, &[[242, 241, 236], [236, 234, 228], [246, 244, 240], [228, 226, 220]]), rng, 0.01, 0.2, 0.01),
+            color: jitter(
+                pick(
+                    rng,
+                    &[
+                        [242, 241, 236],
+                        [236, 234, 228],
+                        [246, 244, 240],
+                        [228, 226, 220],
+                    ],
+                ),
+                rng,
+                0.01,
+                0.2,
+                0.01,
+            ),
             speckle: rng.random_range(0.15..0.6),
             tile_m: 0.3,
             seed,
         },
         Family::Metal => TextureSpec::Metal {
-            color: pick(rng, &[[170, 172, 175], [96, 98, 102], [182, 152, 94], [44, 44, 46], [204, 206, 208], [150, 112, 80]]),
+            color: pick(
+                rng,
+                &[
+                    [170, 172, 175],
+                    [96, 98, 102],
+                    [182, 152, 94],
+                    [44, 44, 46],
+                    [204, 206, 208],
+                    [150, 112, 80],
+                ],
+            ),
             brush: rng.random_range(0.3..1.0),
             tile_m: rng.random_range(0.3..0.6),
             seed,
         },
         Family::Plastic => TextureSpec::Plastic {
-            color: to_rgb(hsv(rng.random(), rng.random_range(0.0..0.6), rng.random_range(0.1..0.95))),
+            color: to_rgb(hsv(
+                rng.random(),
+                rng.random_range(0.0..0.6),
+                rng.random_range(0.1..0.95),
+            )),
             stipple: rng.random_range(0.3..1.0),
             tile_m: rng.random_range(0.2..0.4),
             seed,
@@ -945,7 +1122,14 @@ pub(super) fn random_spec(family: Family, rng: &mut impl Rng) -> TextureSpec {
             image: if rng.random_bool(0.6) {
                 None
             } else {
-                Some(pick(rng, &[PictureStyle::Landscape, PictureStyle::Abstract, PictureStyle::Geometric]))
+                Some(pick(
+                    rng,
+                    &[
+                        PictureStyle::Landscape,
+                        PictureStyle::Abstract,
+                        PictureStyle::Geometric,
+                    ],
+                ))
             },
             size_m: [1.0, 0.5625],
             seed,
@@ -963,7 +1147,14 @@ pub(super) fn random_spec(family: Family, rng: &mut impl Rng) -> TextureSpec {
                 })
                 .collect();
             TextureSpec::Picture {
-                style: pick(rng, &[PictureStyle::Landscape, PictureStyle::Abstract, PictureStyle::Geometric]),
+                style: pick(
+                    rng,
+                    &[
+                        PictureStyle::Landscape,
+                        PictureStyle::Abstract,
+                        PictureStyle::Geometric,
+                    ],
+                ),
                 palette,
                 size_m: [rng.random_range(0.4..1.0), rng.random_range(0.3..0.8)],
                 seed,
@@ -976,11 +1167,19 @@ pub(super) fn random_spec(family: Family, rng: &mut impl Rng) -> TextureSpec {
                     if rng.random_bool(0.2) {
                         pick(rng, &[[226, 218, 196], [30, 30, 32], [240, 240, 236]])
                     } else {
-                        to_rgb(hsv(rng.random(), rng.random_range(0.35..0.8), rng.random_range(0.25..0.75)))
+                        to_rgb(hsv(
+                            rng.random(),
+                            rng.random_range(0.35..0.8),
+                            rng.random_range(0.25..0.75),
+                        ))
                     }
                 })
                 .collect();
-            TextureSpec::Spines { palette, tile_m: rng.random_range(0.6..1.0), seed }
+            TextureSpec::Spines {
+                palette,
+                tile_m: rng.random_range(0.6..1.0),
+                seed,
+            }
         }
         Family::Soil => TextureSpec::Soil {
             color: jitter([78, 56, 40], rng, 0.02, 0.15, 0.15),

@@ -90,7 +90,11 @@ pub enum PictureStyle {
     Geometric,
 }
 
-/// A procedural texture, fully described (closed set; serde tag `family`).
+/// A procedural texture, fully described (closed set; serde tag `family`, snake_case).
+///
+/// Common fields: colours are sRGB bytes; `tile_m` is the physical size (metres) of one repeat
+/// of a repeating texture; `size_m` the physical (width, height) a decal covers once; `seed`
+/// drives all noise and layout, so the same spec always renders the same image.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "family", rename_all = "snake_case")]
 pub enum TextureSpec {
@@ -231,11 +235,7 @@ pub enum TextureSpec {
         seed: u64,
     },
     /// Potting soil: dark crumbs and pebbles.
-    Soil {
-        color: Rgb,
-        tile_m: f32,
-        seed: u64,
-    },
+    Soil { color: Rgb, tile_m: f32, seed: u64 },
 }
 
 /// The family of a [`TextureSpec`], for sampling random specs.

@@ -66,8 +66,8 @@ pub fn fbm(x: f32, y: f32, px: i32, py: i32, octaves: u32, gain: f32, seed: u32)
         norm += amp;
         amp *= gain;
         f *= 2.0;
-        ppx *= 2;
-        ppy *= 2;
+        ppx = ppx.saturating_mul(2);
+        ppy = ppy.saturating_mul(2);
     }
     sum / norm
 }

@@ -92,15 +92,6 @@ pub fn sd_capsule(p: Vec2, a: Vec2, b: Vec2, r: f32) -> f32 {
     (pa - ba * h).length() - r
 }
 
-/// Signed distance (approximate) to an ellipse with semi-axes `r`.
-pub fn sd_ellipse(p: Vec2, r: Vec2) -> f32 {
-    let k = (p / r).length();
-    if k < 1e-6 {
-        return -r.min_element();
-    }
-    (k - 1.0) * r.min_element()
-}
-
 /// Signed distance to an equilateral-ish triangle of circumradius `r` pointing up (-y).
 pub fn sd_triangle(p: Vec2, r: f32) -> f32 {
     let k = 3.0f32.sqrt();
@@ -122,7 +113,11 @@ pub fn leaf_shape(p: Vec2, len: f32, w: f32) -> (f32, f32) {
     let d_side = p.y.abs() - half;
     let d_end = p.x.abs() - 0.5 * len;
     let d = d_side.max(d_end);
-    let across = if half > 1e-6 { (p.y.abs() / half).min(1.0) } else { 1.0 };
+    let across = if half > 1e-6 {
+        (p.y.abs() / half).min(1.0)
+    } else {
+        1.0
+    };
     (d, across)
 }
 
@@ -135,16 +130,25 @@ pub fn unrotate(p: Vec2, angle: f32) -> Vec2 {
 /// A float RGB image. With `wrap` set, splats that cross an edge continue on the other side
 /// (tileable textures); otherwise they are clipped (decals: rugs, pictures, screens).
 pub struct Canvas {
+    /// Width in pixels.
     pub w: usize,
+    /// Height in pixels.
     pub h: usize,
+    /// Pixels, rows top to bottom, RGB in [0, 1] (sRGB-encoded values).
     pub px: Vec<Vec3>,
+    /// Whether splats wrap around the edges (tileable) instead of being clipped.
     pub wrap: bool,
 }
 
 impl Canvas {
     /// A canvas filled with `c`.
     pub fn new(w: usize, h: usize, c: Vec3, wrap: bool) -> Canvas {
-        Canvas { w, h, px: vec![c; w * h], wrap }
+        Canvas {
+            w,
+            h,
+            px: vec![c; w * h],
+            wrap,
+        }
     }
 
     /// A canvas whose every pixel is `f(u, v)` at the pixel centre, `u, v ∈ (0, 1)`.
@@ -230,7 +234,11 @@ impl Canvas {
             let b = to_rgb(*c);
             rgba.extend_from_slice(&[b[0], b[1], b[2], 255]);
         }
-        Texture { width: self.w as u32, height: self.h as u32, rgba }
+        Texture {
+            width: self.w as u32,
+            height: self.h as u32,
+            rgba,
+        }
     }
 }
 
@@ -254,7 +262,6 @@ mod tests {
         assert!(sd_capsule(Vec2::new(0.5, 0.05), Vec2::ZERO, Vec2::X, 0.1) < 0.0);
         assert!(sd_triangle(Vec2::ZERO, 1.0) < 0.0);
         assert!(sd_triangle(Vec2::new(0.0, 2.0), 1.0) > 0.0);
-        assert!(sd_ellipse(Vec2::new(0.5, 0.0), Vec2::new(1.0, 0.2)) < 0.0);
         assert!(leaf_shape(Vec2::ZERO, 1.0, 0.2).0 < 0.0);
         assert!(leaf_shape(Vec2::new(0.0, 0.3), 1.0, 0.2).0 > 0.0);
     }
@@ -262,11 +269,15 @@ mod tests {
     #[test]
     fn splat_wraps_or_clips() {
         let mut c = Canvas::new(8, 8, Vec3::ZERO, true);
-        c.splat(Vec2::new(0.0, 0.0), Vec2::splat(0.1), |_, _| Some((Vec3::ONE, 1.0)));
+        c.splat(Vec2::new(0.0, 0.0), Vec2::splat(0.1), |_, _| {
+            Some((Vec3::ONE, 1.0))
+        });
         assert_eq!(c.px[0], Vec3::ONE);
         assert_eq!(c.px[7 * 8 + 7], Vec3::ONE);
         let mut d = Canvas::new(8, 8, Vec3::ZERO, false);
-        d.splat(Vec2::new(0.0, 0.0), Vec2::splat(0.1), |_, _| Some((Vec3::ONE, 1.0)));
+        d.splat(Vec2::new(0.0, 0.0), Vec2::splat(0.1), |_, _| {
+            Some((Vec3::ONE, 1.0))
+        });
         assert_eq!(d.px[0], Vec3::ONE);
         assert_eq!(d.px[7 * 8 + 7], Vec3::ZERO);
     }

@@ -15,17 +15,32 @@ use super::{PictureStyle, RugPattern, TextureSpec};
 /// Renders a decal spec (rugs, pictures, screens); repeating specs go to their renderer.
 pub(super) fn render_decal(spec: &TextureSpec, n: usize) -> Canvas {
     match spec {
-        TextureSpec::Carpet { field, border, accent, ink, pattern, size_m, seed } => carpet(
+        TextureSpec::Carpet {
+            field,
+            border,
+            accent,
+            ink,
+            pattern,
+            size_m,
+            seed,
+        } => carpet(
             n,
             [rgb(*field), rgb(*border), rgb(*accent), rgb(*ink)],
             *pattern,
             *size_m,
             *seed,
         ),
-        TextureSpec::Screen { image, size_m, seed } => screen(n, *image, *size_m, *seed),
-        TextureSpec::Picture { style, palette, size_m, seed } => {
-            picture(n, *style, palette, *size_m, *seed)
-        }
+        TextureSpec::Screen {
+            image,
+            size_m,
+            seed,
+        } => screen(n, *image, *size_m, *seed),
+        TextureSpec::Picture {
+            style,
+            palette,
+            size_m,
+            seed,
+        } => picture(n, *style, palette, *size_m, *seed),
         other => super::families::render_repeating(other, n),
     }
 }
@@ -71,7 +86,12 @@ fn carpet(n: usize, cols: [Vec3; 4], pattern: RugPattern, size_m: [f32; 2], seed
             let zigzag = rng
                 .random_bool(0.4)
                 .then(|| palette[rng.random_range(0..palette.len())]);
-            bands.push(Band { y0: y, y1: (y + h).min(hl), color, zigzag });
+            bands.push(Band {
+                y0: y,
+                y1: (y + h).min(hl),
+                color,
+                zigzag,
+            });
             y += h;
         }
     }
@@ -94,7 +114,14 @@ fn carpet(n: usize, cols: [Vec3; 4], pattern: RugPattern, size_m: [f32; 2], seed
         let y = v * l;
         let e = x.min(w - x).min(y).min(l - y);
         let pile = 1.0
-            + 0.1 * (value(u * n as f32 / 3.0, v * n as f32 / 3.0, 1 << 20, 1 << 20, s(1)) - 0.5)
+            + 0.1
+                * (value(
+                    u * n as f32 / 3.0,
+                    v * n as f32 / 3.0,
+                    1 << 20,
+                    1 << 20,
+                    s(1),
+                ) - 0.5)
             + 0.06 * (hash01((u * n as f32) as i32, (v * n as f32) as i32, s(2)) - 0.5)
             + 0.05 * fbm(u * 4.0, v * 4.0, 1 << 10, 1 << 10, 3, 0.5, s(3));
         let near_side = x.min(w - x) < y.min(l - y);
@@ -103,9 +130,7 @@ fn carpet(n: usize, cols: [Vec3; 4], pattern: RugPattern, size_m: [f32; 2], seed
             let across = e - b1 * 0.5;
             let ph = ((along / period).fract() - 0.5) * period;
             let dm = ph.abs() + across.abs();
-            if e < px_m * 1.5 || (e - b1).abs() < px_m * 1.2 {
-                ink
-            } else if dm < b1 * 0.14 {
+            if e < px_m * 1.5 || (e - b1).abs() < px_m * 1.2 || dm < b1 * 0.14 {
                 ink
             } else if dm < b1 * 0.34 {
                 accent
@@ -175,7 +200,12 @@ fn carpet(n: usize, cols: [Vec3; 4], pattern: RugPattern, size_m: [f32; 2], seed
                             0 => q.length() - b.size.x * 0.5,
                             1 => sd_box(q, b.size * 0.5),
                             2 => (q.length() - b.size.x * 0.5).abs() - 0.02,
-                            _ => sd_capsule(q, Vec2::new(-b.size.x, 0.0), Vec2::new(b.size.x, 0.0), 0.012),
+                            _ => sd_capsule(
+                                q,
+                                Vec2::new(-b.size.x, 0.0),
+                                Vec2::new(b.size.x, 0.0),
+                                0.012,
+                            ),
                         };
                         if d < 0.0 {
                             c = b.color;
@@ -214,7 +244,11 @@ fn medallion(fx: f32, fy: f32, hw: f32, hl: f32, floret_p: f32, px: f32, cols: [
     }
     let dc = (hw - fx.abs()) / (hw * 0.4) + (hl - fy.abs()) / (hl * 0.4);
     if dc < 1.0 {
-        return if line(dc, 1.0, scale * 0.66) { ink } else { mix(accent, border, 0.35) };
+        return if line(dc, 1.0, scale * 0.66) {
+            ink
+        } else {
+            mix(accent, border, 0.35)
+        };
     }
     // Field with florets on a grid.
     let g = Vec2::new(fx, fy) / floret_p;
@@ -224,7 +258,11 @@ fn medallion(fx: f32, fy: f32, hw: f32, hl: f32, floret_p: f32, px: f32, cols: [
     let r = floret_p * (0.12 + 0.14 * (2.0 * th).cos().abs());
     let d = local.length() - r;
     if d < 0.0 {
-        if local.length() < floret_p * 0.06 { ink } else { accent }
+        if local.length() < floret_p * 0.06 {
+            ink
+        } else {
+            accent
+        }
     } else if d < px * 1.2 {
         ink
     } else {
@@ -269,13 +307,32 @@ fn landscape(n: usize, aspect: f32, rng: &mut ChaCha8Rng) -> Canvas {
     let seed = rng.random::<u32>();
     let horizon = rng.random_range(0.42..0.62);
     let (sky_top, sky_hor, sun_col) = match rng.random_range(0..3) {
-        0 => (Vec3::new(0.22, 0.42, 0.78), Vec3::new(0.74, 0.84, 0.95), Vec3::new(1.0, 0.97, 0.85)),
-        1 => (Vec3::new(0.18, 0.18, 0.42), Vec3::new(0.98, 0.6, 0.35), Vec3::new(1.0, 0.85, 0.5)),
-        _ => (Vec3::new(0.52, 0.56, 0.62), Vec3::new(0.82, 0.82, 0.8), Vec3::new(0.95, 0.95, 0.9)),
+        0 => (
+            Vec3::new(0.22, 0.42, 0.78),
+            Vec3::new(0.74, 0.84, 0.95),
+            Vec3::new(1.0, 0.97, 0.85),
+        ),
+        1 => (
+            Vec3::new(0.18, 0.18, 0.42),
+            Vec3::new(0.98, 0.6, 0.35),
+            Vec3::new(1.0, 0.85, 0.5),
+        ),
+        _ => (
+            Vec3::new(0.52, 0.56, 0.62),
+            Vec3::new(0.82, 0.82, 0.8),
+            Vec3::new(0.95, 0.95, 0.9),
+        ),
     };
-    let sun = Vec2::new(rng.random_range(0.15..0.85), rng.random_range(0.08..(horizon - 0.12)));
+    let sun = Vec2::new(
+        rng.random_range(0.15..0.85),
+        rng.random_range(0.08..(horizon - 0.12)),
+    );
     let sun_r = rng.random_range(0.03..0.06);
-    let mountain = hsv(rng.random_range(0.55..0.75), rng.random_range(0.15..0.4), rng.random_range(0.3..0.5));
+    let mountain = hsv(
+        rng.random_range(0.55..0.75),
+        rng.random_range(0.15..0.4),
+        rng.random_range(0.3..0.5),
+    );
     struct Ridge {
         base: f32,
         amp: f32,
@@ -297,13 +354,29 @@ fn landscape(n: usize, aspect: f32, rng: &mut ChaCha8Rng) -> Canvas {
         })
         .collect();
     let ground = [
-        hsv(rng.random_range(0.2..0.32), rng.random_range(0.4..0.7), rng.random_range(0.35..0.6)),
-        hsv(rng.random_range(0.1..0.2), rng.random_range(0.35..0.6), rng.random_range(0.45..0.7)),
-        hsv(rng.random_range(0.22..0.3), rng.random_range(0.5..0.8), rng.random_range(0.25..0.45)),
+        hsv(
+            rng.random_range(0.2..0.32),
+            rng.random_range(0.4..0.7),
+            rng.random_range(0.35..0.6),
+        ),
+        hsv(
+            rng.random_range(0.1..0.2),
+            rng.random_range(0.35..0.6),
+            rng.random_range(0.45..0.7),
+        ),
+        hsv(
+            rng.random_range(0.22..0.3),
+            rng.random_range(0.5..0.8),
+            rng.random_range(0.25..0.45),
+        ),
     ];
-    let lake = rng
-        .random_bool(0.45)
-        .then(|| (rng.random_range(0.2..0.8), rng.random_range(0.15..0.35), rng.random_range(0.04..0.1)));
+    let lake = rng.random_bool(0.45).then(|| {
+        (
+            rng.random_range(0.2..0.8),
+            rng.random_range(0.15..0.35),
+            rng.random_range(0.04..0.1),
+        )
+    });
     let sky = |y: f32| mix(sky_top, sky_hor, (y / horizon).clamp(0.0, 1.0).powf(0.8));
     let mut cv = Canvas::from_fn(n, n, false, |u, v| {
         let x = u * aspect;
@@ -314,16 +387,22 @@ fn landscape(n: usize, aspect: f32, rng: &mut ChaCha8Rng) -> Canvas {
         c += sun_col * 0.25 * (-(ds / (sun_r * 4.0)).powi(2)).exp();
         let cl = fbm(x * 3.0, v * 9.0, 1 << 12, 1 << 12, 5, 0.55, seed);
         let cloud = smoothstep(0.05, 0.4, cl) * (1.0 - v / horizon).clamp(0.0, 1.0).sqrt();
-        c = mix(c, mix(Vec3::ONE, sky_hor, 0.3) * (0.85 + 0.15 * cl), cloud * 0.85);
+        c = mix(
+            c,
+            mix(Vec3::ONE, sky_hor, 0.3) * (0.85 + 0.15 * cl),
+            cloud * 0.85,
+        );
         // Mountains, back to front.
         for r in &ridges {
             let h = r.base
                 - r.amp
                     * (0.65 * ridged(x * r.freq, 0.5, 1 << 12, 1, 4, r.seed)
-                        + 0.35 * (fbm(x * r.freq * 2.0, 0.5, 1 << 12, 1, 3, 0.5, r.seed + 7) * 0.5
-                            + 0.5));
+                        + 0.35
+                            * (fbm(x * r.freq * 2.0, 0.5, 1 << 12, 1, 3, 0.5, r.seed + 7) * 0.5
+                                + 0.5));
             if v > h {
-                let rock = 0.85 + 0.3 * fbm(x * 18.0, v * 18.0, 1 << 12, 1 << 12, 3, 0.5, r.seed + 3);
+                let rock =
+                    0.85 + 0.3 * fbm(x * 18.0, v * 18.0, 1 << 12, 1 << 12, 3, 0.5, r.seed + 3);
                 let mut m = r.color * rock;
                 if v < h + 0.015 && h < horizon - 0.2 {
                     m = mix(m, Vec3::splat(0.95), 0.8);
@@ -335,7 +414,14 @@ fn landscape(n: usize, aspect: f32, rng: &mut ChaCha8Rng) -> Canvas {
         let hill = horizon + 0.02 * fbm(x * 3.0, 0.5, 1 << 12, 1, 3, 0.5, seed + 11);
         if v > hill {
             let depth = (v - hill) + 0.03;
-            let cell = cellular(x * 1.5 / depth, (v - hill) * 6.0 / depth, 1 << 12, 1 << 12, 0.8, seed + 13);
+            let cell = cellular(
+                x * 1.5 / depth,
+                (v - hill) * 6.0 / depth,
+                1 << 12,
+                1 << 12,
+                0.8,
+                seed + 13,
+            );
             let g = ground[(cell.id % 3) as usize];
             let hedge = smoothstep(0.0, 0.05, cell.f2 - cell.f1);
             let grass = 0.85 + 0.3 * fbm(x * 40.0, v * 40.0, 1 << 14, 1 << 14, 2, 0.5, seed + 17);
@@ -344,7 +430,9 @@ fn landscape(n: usize, aspect: f32, rng: &mut ChaCha8Rng) -> Canvas {
                 let q = Vec2::new((u - lx) / lw, (v - hill - lh) / lh);
                 if q.length() < 1.0 {
                     let refl = sky((2.0 * horizon - v).max(0.0)) * 0.8;
-                    let ripple = (v * 700.0 + 6.0 * fbm(x * 8.0, v * 30.0, 1 << 12, 1 << 12, 2, 0.5, seed + 19)).sin();
+                    let ripple = (v * 700.0
+                        + 6.0 * fbm(x * 8.0, v * 30.0, 1 << 12, 1 << 12, 2, 0.5, seed + 19))
+                    .sin();
                     c = refl * (0.92 + 0.08 * ripple);
                 }
             }
@@ -353,31 +441,47 @@ fn landscape(n: usize, aspect: f32, rng: &mut ChaCha8Rng) -> Canvas {
     });
     // Trees, back to front.
     let mut trees: Vec<(f32, f32)> = (0..rng.random_range(4..16))
-        .map(|_| (rng.random_range(0.0..1.0), rng.random_range(horizon + 0.03..0.97)))
+        .map(|_| {
+            (
+                rng.random_range(0.0..1.0),
+                rng.random_range(horizon + 0.03..0.97),
+            )
+        })
         .collect();
     trees.sort_by(|a, b| a.1.total_cmp(&b.1));
     let px = 1.0 / n as f32;
     for (tx, ty) in trees {
         let size = 0.03 + 0.14 * (ty - horizon) / (1.0 - horizon);
         let conifer = rng.random_bool(0.5);
-        let green = hsv(rng.random_range(0.22..0.36), rng.random_range(0.4..0.8), rng.random_range(0.12..0.35));
+        let green = hsv(
+            rng.random_range(0.22..0.36),
+            rng.random_range(0.4..0.8),
+            rng.random_range(0.12..0.35),
+        );
         let trunk = Vec3::new(0.25, 0.17, 0.1);
-        cv.splat(Vec2::new(tx, ty - size * 0.5), Vec2::new(size / aspect, size * 0.6), |p, _| {
-            let q = Vec2::new(p.x * aspect, p.y);
-            let t = sd_box(q - Vec2::new(0.0, size * 0.38), Vec2::new(size * 0.05, size * 0.14));
-            let crown = if conifer {
-                sd_triangle((q + Vec2::new(0.0, size * 0.05)) / 0.9, size * 0.32) * 0.9
-            } else {
-                (Vec2::new(q.x, (q.y + size * 0.12) * 1.2)).length() - size * 0.3
-            };
-            if crown < px {
-                let lit = 1.0 + 0.35 * (-q.x / size).clamp(-0.5, 0.5);
-                let leafy = 0.85 + 0.3 * hash01((q.x * 900.0) as i32, (q.y * 900.0) as i32, 3);
-                Some((green * lit * leafy, coverage(crown, px)))
-            } else {
-                (t < px).then(|| (trunk, coverage(t, px)))
-            }
-        });
+        cv.splat(
+            Vec2::new(tx, ty - size * 0.5),
+            Vec2::new(size / aspect, size * 0.6),
+            |p, _| {
+                let q = Vec2::new(p.x * aspect, p.y);
+                let t = sd_box(
+                    q - Vec2::new(0.0, size * 0.38),
+                    Vec2::new(size * 0.05, size * 0.14),
+                );
+                let crown = if conifer {
+                    sd_triangle((q + Vec2::new(0.0, size * 0.05)) / 0.9, size * 0.32) * 0.9
+                } else {
+                    (Vec2::new(q.x, (q.y + size * 0.12) * 1.2)).length() - size * 0.3
+                };
+                if crown < px {
+                    let lit = 1.0 + 0.35 * (-q.x / size).clamp(-0.5, 0.5);
+                    let leafy = 0.85 + 0.3 * hash01((q.x * 900.0) as i32, (q.y * 900.0) as i32, 3);
+                    Some((green * lit * leafy, coverage(crown, px)))
+                } else {
+                    (t < px).then(|| (trunk, coverage(t, px)))
+                }
+            },
+        );
     }
     cv
 }
@@ -445,7 +549,13 @@ fn mondrian(n: usize, aspect: f32, palette: &[Vec3], rng: &mut ChaCha8Rng) -> Ca
     let white = Vec3::new(0.94, 0.92, 0.86);
     let fills: Vec<Vec3> = cells
         .iter()
-        .map(|_| if rng.random_bool(0.55) { white } else { palette[rng.random_range(0..palette.len())] })
+        .map(|_| {
+            if rng.random_bool(0.55) {
+                white
+            } else {
+                palette[rng.random_range(0..palette.len())]
+            }
+        })
         .collect();
     // Some cells carry an inner motif: 1 = diagonal stripes, 2 = a disc, 3 = dots.
     let motifs: Vec<u8> = cells
@@ -465,7 +575,8 @@ fn mondrian(n: usize, aspect: f32, palette: &[Vec3], rng: &mut ChaCha8Rng) -> Ca
             if u >= c[0] && u <= c[2] && v >= c[1] && v <= c[3] {
                 let dx = (u - c[0]).min(c[2] - u) * aspect;
                 let dy = (v - c[1]).min(c[3] - v);
-                let inner_x = c[0] > 0.0 && u - c[0] < line / aspect || c[2] < 1.0 && c[2] - u < line / aspect;
+                let inner_x = c[0] > 0.0 && u - c[0] < line / aspect
+                    || c[2] < 1.0 && c[2] - u < line / aspect;
                 let inner_y = c[1] > 0.0 && v - c[1] < line || c[3] < 1.0 && c[3] - v < line;
                 if (inner_x && dx < line) || (inner_y && dy < line) {
                     return ink;
@@ -482,7 +593,11 @@ fn mondrian(n: usize, aspect: f32, palette: &[Vec3], rng: &mut ChaCha8Rng) -> Ca
                     }
                     _ => false,
                 };
-                return if on { mix(fills[k], accent, 0.7) } else { fills[k] };
+                return if on {
+                    mix(fills[k], accent, 0.7)
+                } else {
+                    fills[k]
+                };
             }
         }
         white
@@ -516,8 +631,8 @@ fn screen(n: usize, image: Option<PictureStyle>, size_m: [f32; 2], seed: u64) ->
             // A window and its mullion, blurred, plus a soft horizon of furniture below it.
             let mullion = (u - win.x).abs() < 0.006 || (v - win.y).abs() < 0.006;
             let window = smoothstep(0.03, -0.01, w) * if mullion { 0.025 } else { 0.06 };
-            let room = smoothstep(0.02, -0.02, v - sill - 0.03 * (u * 9.0 + sill * 7.0).sin())
-                * 0.012;
+            let room =
+                smoothstep(0.02, -0.02, v - sill - 0.03 * (u * 9.0 + sill * 7.0).sin()) * 0.012;
             base + Vec3::splat(grad + dust + window + room)
         }),
     };

@@ -35,16 +35,26 @@ pub(crate) fn seam_check(t: &Texture) -> (f32, f32) {
     let (w, h) = (t.width as usize, t.height as usize);
     let l = luma(t);
     let col_diff = |a: usize, b: usize| {
-        (0..h).map(|y| (l[y * w + a] - l[y * w + b]).abs()).sum::<f32>() / h as f32
+        (0..h)
+            .map(|y| (l[y * w + a] - l[y * w + b]).abs())
+            .sum::<f32>()
+            / h as f32
     };
     let row_diff = |a: usize, b: usize| {
-        (0..w).map(|x| (l[a * w + x] - l[b * w + x]).abs()).sum::<f32>() / w as f32
+        (0..w)
+            .map(|x| (l[a * w + x] - l[b * w + x]).abs())
+            .sum::<f32>()
+            / w as f32
     };
     let cols = (1..w).map(|x| col_diff(x - 1, x)).fold(0.0, f32::max);
     let rows = (1..h).map(|y| row_diff(y - 1, y)).fold(0.0, f32::max);
     let (sc, sr) = (col_diff(w - 1, 0), row_diff(h - 1, 0));
     let (lc, lr) = (cols * 1.3 + 2.0, rows * 1.3 + 2.0);
-    if sc - lc > sr - lr { (sc, lc) } else { (sr, lr) }
+    if sc - lc > sr - lr {
+        (sc, lc)
+    } else {
+        (sr, lr)
+    }
 }
 
 /// Number of corner-like keypoints: local maxima (5×5) of the Shi–Tomasi response (smaller
@@ -110,7 +120,9 @@ pub(crate) fn corner_count(t: &Texture) -> usize {
 
 fn samples(family: Family, n: usize) -> Vec<TextureSpec> {
     let mut rng = ChaCha8Rng::seed_from_u64(1000 + family as u64);
-    (0..n).map(|_| TextureSpec::random(family, &mut rng)).collect()
+    (0..n)
+        .map(|_| TextureSpec::random(family, &mut rng))
+        .collect()
 }
 
 #[test]
@@ -140,7 +152,10 @@ fn textures_are_not_flat() {
         for spec in samples(family, 4) {
             let t = render(&spec, 256);
             let e = gradient_energy(&t);
-            assert!(e > min_energy, "{family:?} too flat: energy {e:.2} ({spec:?})");
+            assert!(
+                e > min_energy,
+                "{family:?} too flat: energy {e:.2} ({spec:?})"
+            );
         }
     }
 }
@@ -172,7 +187,10 @@ fn repeating_textures_tile_seamlessly() {
             }
             let t = render(&spec, 128);
             let (seam, limit) = seam_check(&t);
-            assert!(seam <= limit, "{family:?}: seam {seam:.2} > {limit:.2} ({spec:?})");
+            assert!(
+                seam <= limit,
+                "{family:?}: seam {seam:.2} > {limit:.2} ({spec:?})"
+            );
         }
     }
 }
@@ -188,7 +206,11 @@ fn the_seam_test_catches_a_non_tiling_texture() {
             rgba.extend_from_slice(&[v, v, v, 255]);
         }
     }
-    let t = Texture { width: w as u32, height: w as u32, rgba };
+    let t = Texture {
+        width: w as u32,
+        height: w as u32,
+        rgba,
+    };
     let (seam, limit) = seam_check(&t);
     assert!(seam > limit);
     // Smooth noise that is not periodic over the texture has a seam too.
@@ -198,13 +220,18 @@ fn the_seam_test_catches_a_non_tiling_texture() {
     .to_texture();
     let (seam, limit) = seam_check(&t);
     assert!(seam > limit, "{seam} {limit}");
-    assert!(gradient_energy(&render(&TextureSpec::Plaster {
-        color: [200, 200, 200],
-        noise: 0.0,
-        roller: 0.0,
-        tile_m: 1.0,
-        seed: 1,
-    }, 64)) < 0.5);
+    assert!(
+        gradient_energy(&render(
+            &TextureSpec::Plaster {
+                color: [200, 200, 200],
+                noise: 0.0,
+                roller: 0.0,
+                tile_m: 1.0,
+                seed: 1,
+            },
+            64
+        )) < 0.5
+    );
 }
 
 #[test]

@@ -82,7 +82,10 @@ impl Footprint {
 
     fn inside(&self, r: &Rect, margin: f32) -> bool {
         self.corners().iter().all(|p| {
-            p.x >= r.x0 + margin && p.x <= r.x1 - margin && p.y >= r.z0 + margin && p.y <= r.z1 - margin
+            p.x >= r.x0 + margin
+                && p.x <= r.x1 - margin
+                && p.y >= r.z0 + margin
+                && p.y <= r.z1 - margin
         })
     }
 
@@ -111,10 +114,30 @@ struct Wall {
 fn walls_of(r: &Rect) -> [Wall; 4] {
     let (w, d) = (r.width(), r.depth());
     [
-        Wall { start: Vec2::new(r.x0, r.z0), dir: Vec2::X, inward: Vec2::Y, len: w },
-        Wall { start: Vec2::new(r.x1, r.z0), dir: Vec2::Y, inward: -Vec2::X, len: d },
-        Wall { start: Vec2::new(r.x1, r.z1), dir: -Vec2::X, inward: -Vec2::Y, len: w },
-        Wall { start: Vec2::new(r.x0, r.z1), dir: -Vec2::Y, inward: Vec2::X, len: d },
+        Wall {
+            start: Vec2::new(r.x0, r.z0),
+            dir: Vec2::X,
+            inward: Vec2::Y,
+            len: w,
+        },
+        Wall {
+            start: Vec2::new(r.x1, r.z0),
+            dir: Vec2::Y,
+            inward: -Vec2::X,
+            len: d,
+        },
+        Wall {
+            start: Vec2::new(r.x1, r.z1),
+            dir: -Vec2::X,
+            inward: -Vec2::Y,
+            len: w,
+        },
+        Wall {
+            start: Vec2::new(r.x0, r.z1),
+            dir: -Vec2::Y,
+            inward: Vec2::X,
+            len: d,
+        },
     ]
 }
 
@@ -221,8 +244,17 @@ impl Furnisher<'_> {
         id
     }
 
+    /// Draws an item; floor plants wider than a metre are redrawn (a few times) so that halls
+    /// and corners are not filled by one bush.
     fn sample(&mut self, kind: FurnitureKind) -> Furniture {
-        furniture::generate(kind, self.rng)
+        let mut item = furniture::generate(kind, self.rng);
+        for _ in 0..4 {
+            if kind != FurnitureKind::Plant || item.size_m[0].max(item.size_m[2]) <= 1.0 {
+                break;
+            }
+            item = furniture::generate(kind, self.rng);
+        }
+        item
     }
 }
 
@@ -289,7 +321,8 @@ fn try_wall(
         let fits = match item.mount {
             Mount::Floor => {
                 st.fits(&fp, false)
-                    && (!needs_front(item.kind) || st.fits(&fp.front_strip(FRONT_CLEARANCE_M), true))
+                    && (!needs_front(item.kind)
+                        || st.fits(&fp.front_strip(FRONT_CLEARANCE_M), true))
             }
             Mount::Wall { .. } => st.fits_on_wall(&fp),
         };
@@ -301,7 +334,12 @@ fn try_wall(
 }
 
 /// Tries to put `item` somewhere in the open, facing one of the four directions (or any yaw).
-fn try_open(st: &RoomState, item: &Furniture, rng: &mut ChaCha8Rng, any_yaw: bool) -> Option<Footprint> {
+fn try_open(
+    st: &RoomState,
+    item: &Furniture,
+    rng: &mut ChaCha8Rng,
+    any_yaw: bool,
+) -> Option<Footprint> {
     let r = st.interior;
     let reach = item.size_m[0].max(item.size_m[2]) * 0.5 + 0.05;
     if r.width() < 2.0 * reach || r.depth() < 2.0 * reach {
@@ -466,16 +504,23 @@ pub fn furnish(
             doors: Vec::new(),
         };
         let walls = walls_of(&interior);
-        for dw in plan.doorways.iter().filter(|d| d.rooms.contains(&(r as u32))) {
+        for dw in plan
+            .doorways
+            .iter()
+            .filter(|d| d.rooms.contains(&(r as u32)))
+        {
             let c = Vec2::new(dw.center.x, dw.center.z);
             for (wi, wall) in walls.iter().enumerate() {
                 let rel = c - wall.start;
                 let behind = rel.dot(wall.inward);
                 if (behind + plan.wall_thickness_m * 0.5).abs() < 1e-3 {
                     let along = rel.dot(wall.dir);
-                    st.doors.push((wi, along - dw.width_m * 0.5, along + dw.width_m * 0.5));
+                    st.doors
+                        .push((wi, along - dw.width_m * 0.5, along + dw.width_m * 0.5));
                     st.walkways.push(Footprint {
-                        center: wall.start + wall.dir * along + wall.inward * (DOOR_WALKWAY_M * 0.5),
+                        center: wall.start
+                            + wall.dir * along
+                            + wall.inward * (DOOR_WALKWAY_M * 0.5),
                         half: Vec2::new(dw.width_m * 0.5 + 0.1, DOOR_WALKWAY_M * 0.5),
                         yaw: yaw_towards(wall.inward),
                         y0: 0.0,
@@ -486,7 +531,9 @@ pub fn furnish(
         }
         let mut room_type = plan.rooms[r].room_type;
         // A bedroom is a room with a bed: where none fits, the room becomes an office.
-        if room_type == RoomType::Bedroom && !(0..8).any(|_| place(&mut f, &mut st, content, r as u32, Slot::Bed)) {
+        if room_type == RoomType::Bedroom
+            && !(0..8).any(|_| place(&mut f, &mut st, content, r as u32, Slot::Bed))
+        {
             room_type = RoomType::Office;
             plan.rooms[r].room_type = room_type;
         }
@@ -515,7 +562,13 @@ fn quiet_wall(st: &RoomState) -> usize {
 }
 
 /// Places one slot; false when it did not fit.
-fn place(f: &mut Furnisher, st: &mut RoomState, content: &mut RoomContent, room: u32, slot: Slot) -> bool {
+fn place(
+    f: &mut Furnisher,
+    st: &mut RoomState,
+    content: &mut RoomContent,
+    room: u32,
+    slot: Slot,
+) -> bool {
     let mut put = |f: &mut Furnisher, st: &mut RoomState, item: &Furniture, fp: Footprint| {
         st.taken.push(fp);
         if needs_front(item.kind) {
@@ -651,7 +704,9 @@ fn place(f: &mut Furnisher, st: &mut RoomState, content: &mut RoomContent, room:
                     } else {
                         (k as f32 - 0.5) * tfp.half.x
                     };
-                    let c = tfp.center + side * offset + fwd * s * (tfp.half.y + chair.size_m[2] * 0.5 + 0.03);
+                    let c = tfp.center
+                        + side * offset
+                        + fwd * s * (tfp.half.y + chair.size_m[2] * 0.5 + 0.03);
                     let fp = footprint_of(&chair, c, yaw_towards(-fwd * s), 0.0);
                     if st.fits(&fp, false) {
                         put(f, st, &chair, fp);
@@ -702,7 +757,38 @@ pub fn wall_texture(room_type: RoomType, rng: &mut ChaCha8Rng) -> TextureSpec {
         _ if rng.random_bool(0.3) => Family::Print,
         _ => Family::Plaster,
     };
-    TextureSpec::random(family, rng)
+    mute_wallpaper(TextureSpec::random(family, rng))
+}
+
+/// Wallpaper is a print on a light ground with its motif colours drawn towards the ground (prints
+/// drawn for fabrics are louder than walls usually are).
+fn mute_wallpaper(spec: TextureSpec) -> TextureSpec {
+    let mix = |a: [u8; 3], b: [u8; 3], t: f32| {
+        [0, 1, 2].map(|k| (a[k] as f32 + (b[k] as f32 - a[k] as f32) * t).round() as u8)
+    };
+    match spec {
+        TextureSpec::Print {
+            ground,
+            palette,
+            motif,
+            count,
+            motif_size,
+            tile_m,
+            seed,
+        } => {
+            let ground = mix(ground, [236, 230, 218], 0.75);
+            TextureSpec::Print {
+                palette: palette.into_iter().map(|c| mix(c, ground, 0.45)).collect(),
+                ground,
+                motif,
+                count,
+                motif_size,
+                tile_m,
+                seed,
+            }
+        }
+        other => other,
+    }
 }
 
 /// Ceilings are painted plaster.

@@ -233,7 +233,8 @@ fn assign_types(rects: &[Rect], rng: &mut ChaCha8Rng) -> Vec<PlanRoom> {
             continue;
         }
         let r = rects[i];
-        let narrow = r.width().min(r.depth()) < 2.7 && r.width().max(r.depth()) > 2.2 * r.width().min(r.depth());
+        let narrow = r.width().min(r.depth()) < 2.7
+            && r.width().max(r.depth()) > 2.2 * r.width().min(r.depth());
         types[i] = if narrow {
             RoomType::Hall
         } else if !must.is_empty() {
@@ -284,7 +285,8 @@ fn connect(
             if chosen[k] {
                 continue;
             }
-            let blocked = (is_bath(e.a) && doors_of[e.a] > 0) || (is_bath(e.b) && doors_of[e.b] > 0);
+            let blocked =
+                (is_bath(e.a) && doors_of[e.a] > 0) || (is_bath(e.b) && doors_of[e.b] > 0);
             if pass == 0 && blocked {
                 continue;
             }
@@ -308,12 +310,24 @@ fn connect(
         let height_m = snap(rng.random_range(spec.door_height_m[0]..=spec.door_height_m[1]));
         let lo = e.lo + margin + width_m * 0.5;
         let hi = e.hi - margin - width_m * 0.5;
-        let c = snap(if hi > lo { rng.random_range(lo..=hi) } else { (lo + hi) * 0.5 });
+        let c = snap(if hi > lo {
+            rng.random_range(lo..=hi)
+        } else {
+            (lo + hi) * 0.5
+        });
         let (center, normal) = if e.along_z {
-            let sign = if rooms[e.b].rect.center().x > e.at { 1.0 } else { -1.0 };
+            let sign = if rooms[e.b].rect.center().x > e.at {
+                1.0
+            } else {
+                -1.0
+            };
             (Vec3::new(e.at, 0.0, c), Vec3::new(sign, 0.0, 0.0))
         } else {
-            let sign = if rooms[e.b].rect.center().y > e.at { 1.0 } else { -1.0 };
+            let sign = if rooms[e.b].rect.center().y > e.at {
+                1.0
+            } else {
+                -1.0
+            };
             (Vec3::new(c, 0.0, e.at), Vec3::new(0.0, 0.0, sign))
         };
         doorways.push(Doorway {

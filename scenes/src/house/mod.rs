@@ -72,7 +72,9 @@ impl HouseSpec {
         ];
         for (name, [lo, hi]) in ranges {
             if !(lo > 0.0 && lo <= hi && hi.is_finite()) {
-                return Err(format!("{name}: range [{lo}, {hi}] must be positive and ordered"));
+                return Err(format!(
+                    "{name}: range [{lo}, {hi}] must be positive and ordered"
+                ));
             }
         }
         if self.rooms[0] < 1 || self.rooms[0] > self.rooms[1] || self.rooms[1] > 16 {
@@ -90,7 +92,10 @@ impl HouseSpec {
         if self.min_room_side_m < 2.0 {
             return Err("min_room_side_m must be at least 2.0".into());
         }
-        for (name, px) in [("goal_texture_px", self.goal_texture_px), ("texture_px", self.texture_px)] {
+        for (name, px) in [
+            ("goal_texture_px", self.goal_texture_px),
+            ("texture_px", self.texture_px),
+        ] {
             if !(16..=2048).contains(&px) || !px.is_power_of_two() {
                 return Err(format!("{name}: {px} must be a power of two in [16, 2048]"));
             }

@@ -70,8 +70,11 @@ pub fn room_structure(
     let floor_spec = super::furnish::floor_texture(room.room_type, rng);
     let wall_spec = super::furnish::wall_texture(room.room_type, rng);
     let ceiling_spec = super::furnish::ceiling_texture(rng);
-    let (floor_tile, wall_tile, ceiling_tile) =
-        (floor_spec.tile_m(), wall_spec.tile_m(), ceiling_spec.tile_m());
+    let (floor_tile, wall_tile, ceiling_tile) = (
+        floor_spec.tile_m(),
+        wall_spec.tile_m(),
+        ceiling_spec.tile_m(),
+    );
     let floor_mat = material(materials, format!("room_{r}_floor"), floor_spec, px);
     let wall_mat = material(materials, format!("room_{r}_wall"), wall_spec, px);
     let ceiling_mat = material(materials, format!("room_{r}_ceiling"), ceiling_spec, px);
@@ -169,7 +172,14 @@ pub fn room_structure(
         fix_normal(&mut walls, along);
         push_quad(&mut walls, right, thick, up, Vec2::ZERO, wall_tile);
         fix_normal(&mut walls, -along);
-        push_quad(&mut walls, left + up, thick, along * dw.width_m, Vec2::ZERO, wall_tile);
+        push_quad(
+            &mut walls,
+            left + up,
+            thick,
+            along * dw.width_m,
+            Vec2::ZERO,
+            wall_tile,
+        );
         fix_normal(&mut walls, -Vec3::Y);
         let uv0 = Vec2::new(left.x, left.z);
         push_quad(&mut floor, left, thick, along * dw.width_m, uv0, floor_tile);

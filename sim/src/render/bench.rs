@@ -38,8 +38,8 @@ impl Default for BenchOptions {
     }
 }
 
-/// Measured throughput; fps are medians over the repeated runs (per machine: the sum over
-/// threads of each thread's median).
+/// Measured throughput; fps are medians over the repeated runs (per machine: all threads' frames
+/// over the wall time of a repetition, all threads started together).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BenchReport {
     pub scene: String,
@@ -54,11 +54,11 @@ pub struct BenchReport {
     pub goal_drawn_triangles_mean: f64,
     /// Agent camera, RGB + depth + ids read back, one renderer.
     pub agent_rgbd_fps_process: f64,
-    /// Same, one renderer per thread, summed.
+    /// Same, one renderer per thread side by side: all frames over the wall time.
     pub agent_rgbd_fps_machine: f64,
     /// Agent camera, depth + ids only, one renderer.
     pub agent_depth_fps_process: f64,
-    /// Same, one renderer per thread, summed.
+    /// Same, one renderer per thread side by side: all frames over the wall time.
     pub agent_depth_fps_machine: f64,
     /// Goal camera (512² by default), RGB + depth + ids, one renderer.
     pub goal_rgbd_fps_process: f64,
@@ -113,8 +113,10 @@ fn measure(
     Ok((median(fps), drawn))
 }
 
-/// Per-machine throughput: `threads` renderers side by side, RGB-D then depth-only, each
-/// phase started together behind a barrier. Returns (rgbd fps, depth fps), summed.
+/// Per-machine throughput: `threads` renderers side by side, RGB-D then depth-only. Each timed
+/// repetition starts all threads together behind a barrier and ends when the last one is done;
+/// its figure is all frames rendered over that wall time (so a thread that finishes early never
+/// inflates the sum). Returns the medians (rgbd fps, depth fps).
 fn measure_machine(
     scene: &Scene,
     poses: &[Mat4],
@@ -122,44 +124,35 @@ fn measure_machine(
     threads: usize,
 ) -> Result<(f64, f64), RenderError> {
     let barrier = Barrier::new(threads);
-    let results: Vec<Result<(f64, f64), RenderError>> = std::thread::scope(|s| {
+    let wall_secs: Vec<Result<Vec<f64>, RenderError>> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)
-            .map(|_| {
+            .map(|t| {
                 let barrier = &barrier;
                 s.spawn(move || {
                     let mut setup = Renderer::new(&options.renderer).and_then(|r| {
                         let g = r.upload(scene)?;
                         Ok((r, g))
                     });
-                    let mut out = (0.0, 0.0);
+                    // Wall time of each repetition, as seen by thread 0.
+                    let mut walls = Vec::new();
                     // Every thread reaches every barrier, even after an error.
-                    for (phase, want_rgb) in [(0, true), (1, false)] {
-                        if let Ok((r, g)) = &mut setup
-                            && let Err(e) = run(r, g, &options.agent, poses, want_rgb)
-                        {
-                            setup = Err(e);
-                        }
-                        barrier.wait();
-                        if let Ok((r, g)) = &mut setup {
-                            let mut fps = Vec::with_capacity(options.repeats);
-                            for _ in 0..options.repeats {
-                                match run(r, g, &options.agent, poses, want_rgb) {
-                                    Ok((f, _)) => fps.push(f),
-                                    Err(e) => {
-                                        setup = Err(e);
-                                        break;
-                                    }
-                                }
+                    for want_rgb in [true, false] {
+                        for rep in 0..=options.repeats {
+                            barrier.wait();
+                            let start = Instant::now();
+                            if let Ok((r, g)) = &mut setup
+                                && let Err(e) = run(r, g, &options.agent, poses, want_rgb)
+                            {
+                                setup = Err(e);
                             }
-                            if phase == 0 {
-                                out.0 = median(fps);
-                            } else {
-                                out.1 = median(fps);
+                            barrier.wait();
+                            // Repetition 0 warms up.
+                            if t == 0 && rep > 0 {
+                                walls.push(start.elapsed().as_secs_f64().max(1e-9));
                             }
                         }
-                        barrier.wait();
                     }
-                    setup.map(|_| out)
+                    setup.map(|_| walls)
                 })
             })
             .collect();
@@ -171,13 +164,17 @@ fn measure_machine(
             })
             .collect()
     });
-    let mut total = (0.0, 0.0);
-    for r in results {
-        let (a, b) = r?;
-        total.0 += a;
-        total.1 += b;
+    let mut walls = Vec::new();
+    for (t, w) in wall_secs.into_iter().enumerate() {
+        let w = w?;
+        if t == 0 {
+            walls = w;
+        }
     }
-    Ok(total)
+    let frames = (threads * poses.len()) as f64;
+    let (rgbd, depth) = walls.split_at(options.repeats);
+    let fps = |ws: &[f64]| median(ws.iter().map(|w| frames / w).collect());
+    Ok((fps(rgbd), fps(depth)))
 }
 
 /// Measures rendering throughput of `scene` over `poses` (world_from_camera of the agent

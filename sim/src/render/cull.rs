@@ -313,6 +313,23 @@ mod tests {
     }
 
     #[test]
+    fn rooms_seen_through_a_door_get_the_door_rect() {
+        let g = corridor();
+        let cam = CameraSpec::agent();
+        let pos = Vec3::new(0.0, 1.3, -1.0);
+        let clip = cam.clip_from_camera() * camera_pose(pos, 0.0, 0.0).inverse();
+        let rects = g.visible(clip, pos, Vec2::new(2.0 / 480.0, 2.0 / 640.0));
+        assert_eq!(rects[0], Some(Rect::FULL));
+        let door = rects[1].expect("room 1 visible");
+        // The door (1 m wide, 3 m ahead) spans x in NDC about ±(0.5/3)/tan(21°) = ±0.43.
+        assert!(door.min.x > -0.5 && door.max.x < 0.5, "{door:?}");
+        assert!(door.max.y < 1.0 && door.min.y > -1.0, "{door:?}");
+        // Room 2 is seen through both doors: its rect lies within room 1's.
+        let far = rects[2].expect("room 2 visible");
+        assert!(door.contains(&far), "{far:?} not inside {door:?}");
+    }
+
+    #[test]
     fn outside_every_room_falls_back_to_the_frustum() {
         let g = corridor();
         let v = vis(&g, Vec3::new(0.0, 1.3, 5.0), 0.0);

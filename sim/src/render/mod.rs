@@ -1,16 +1,24 @@
 //! Headless rendering of a [`Scene`](ieve_scenes::Scene): RGB, z-depth and instance ids.
 //!
 //! - [`CameraSpec`] is plain serde data (size, hfov, depth clip range); [`camera_pose`] builds a
-//!   world_from_camera matrix from position, yaw and pitch with Habitat's conventions.
+//!   world_from_camera matrix from position, yaw and pitch with Habitat's conventions. The
+//!   projection is the standard pinhole: f = (W/2)/tan(hfov/2), principal point
+//!   ((W-1)/2, (H-1)/2) in pixel indices, near [`NEAR_M`], far [`FAR_M`].
 //! - [`Renderer::new`] opens a headless device: a real GPU when there is one, else Mesa's
 //!   lavapipe (Vulkan on the CPU), else GL. `WGPU_BACKEND=vulkan|gl` is honoured.
-//! - [`Renderer::upload`] turns a scene into a [`GpuScene`] once: vertex and index buffers and
-//!   one sRGB texture array (every texture resampled to one size, full mip chain).
-//! - [`Renderer::render`] / [`Renderer::render_batch`] draw into reused targets and read back
-//!   a [`Frame`]. Depth and ids go through an `Rg32Uint` colour target (f32 bits of the
-//!   view-space depth, instance id), which works on Vulkan and GL alike; a hardware depth
-//!   buffer does the z-test only. The colour target is rendered only when asked for.
-//! - Cells (rooms) are frustum-culled and portal-culled (see `cull`), exactly in effect.
+//! - [`Renderer::upload`] turns a scene into a [`GpuScene`] once: two vertex streams (position +
+//!   instance for every pass; normal, uv, layer for colour), indices, and one texture array
+//!   (every texture resampled to one square power-of-two size, full mip chain filtered in
+//!   linear light on the CPU, trilinear + repeat sampler).
+//! - [`Renderer::render`] / [`Renderer::render_into`] / [`Renderer::render_batch`] draw into
+//!   targets cached per image size and read back a [`Frame`]. Depth and ids go through an
+//!   `Rg32Uint` colour target (f32 bits of the view-space depth, instance id), which works on
+//!   Vulkan and GL alike; a hardware depth buffer does the z-test only. The colour target is
+//!   drawn only when asked for; its lighting (Lambert from a fixed overhead-ish direction plus
+//!   ambient, per vertex) is applied in gamma space to the sRGB texels, so no per-pixel sRGB
+//!   decode or encode is paid on a CPU rasteriser.
+//! - Cells (rooms) are frustum-culled and portal-culled, and cells seen through doorways are
+//!   scissored to the doorway's screen rect; both are exact in effect (see `cull`).
 //! - [`bench`] measures frames per second per process and per machine.
 
 mod bench;

@@ -18,11 +18,12 @@ use super::cull::{CullGraph, Rect};
 use super::texture;
 use super::{BackendChoice, Frame, RenderError, RendererOptions, SHADER_SOURCES};
 
-/// Colour target: square roots of linear colour (cheap to write on a CPU rasteriser, fine in
-/// the darks), turned into sRGB bytes by [`SQRT_TO_SRGB`] at readback.
+/// Colour target: sRGB-encoded bytes written as plain unorm (the shader lights in gamma space;
+/// a CPU rasteriser pays dearly for sRGB encoding on write).
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
-/// Material textures: sRGB, decoded to linear light when sampled.
-const MATERIAL_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// Material textures: sRGB-encoded texels (mips filtered in linear light on the CPU), sampled
+/// as they are.
+const MATERIAL_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const IDS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Uint;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// Bytes per pixel of the colour and id targets.
@@ -30,65 +31,6 @@ const COLOR_BYTES_PX: u32 = 4;
 const IDS_BYTES_PX: u32 = 8;
 /// One camera's slot in the dynamic-offset uniform buffer (WebGPU's largest alignment).
 const UNIFORM_STRIDE: u64 = 256;
-
-/// sRGB byte of the linear value (q / 255)², for every byte q of the colour target.
-static SQRT_TO_SRGB: [u8; 256] = sqrt_to_srgb_table();
-
-const fn sqrt_to_srgb_table() -> [u8; 256] {
-    // Built at compile time; sRGB encode by bisection on the decode curve's byte thresholds
-    // would need floats in const fn, which are stable, so compute directly.
-    let mut t = [0u8; 256];
-    let mut q = 0;
-    while q < 256 {
-        let v = q as f64 / 255.0;
-        let l = v * v;
-        let c = if l <= 0.003_130_8 {
-            l * 12.92
-        } else {
-            1.055 * pow_1_over_2_4(l) - 0.055
-        };
-        let b = c * 255.0 + 0.5;
-        t[q] = if b >= 255.0 { 255 } else if b <= 0.0 { 0 } else { b as u8 };
-        q += 1;
-    }
-    t
-}
-
-/// x^(1/2.4) for x in (0, 1] without `powf` (not const): exp(ln(x) / 2.4) by series.
-const fn pow_1_over_2_4(x: f64) -> f64 {
-    // ln(x) via atanh series: ln(x) = 2 atanh((x-1)/(x+1)).
-    let y = (x - 1.0) / (x + 1.0);
-    let y2 = y * y;
-    let mut term = y;
-    let mut ln = 0.0;
-    let mut k = 0;
-    while k < 200 {
-        ln += term / (2 * k + 1) as f64;
-        term *= y2;
-        k += 1;
-    }
-    ln *= 2.0;
-    // exp(z) for z = ln / 2.4 ≤ 0 by Taylor series with range halving.
-    let mut z = ln / 2.4;
-    let mut halvings = 0;
-    while z < -0.5 {
-        z *= 0.5;
-        halvings += 1;
-    }
-    let mut e = 1.0;
-    let mut t = 1.0;
-    let mut n = 1;
-    while n < 30 {
-        t *= z / n as f64;
-        e += t;
-        n += 1;
-    }
-    while halvings > 0 {
-        e *= e;
-        halvings -= 1;
-    }
-    e
-}
 
 static NEXT_RENDERER_ID: AtomicU64 = AtomicU64::new(1);
 
@@ -334,7 +276,9 @@ fn request_adapter(
 fn is_gpu(device_type: wgpu::DeviceType) -> bool {
     matches!(
         device_type,
-        wgpu::DeviceType::DiscreteGpu | wgpu::DeviceType::IntegratedGpu | wgpu::DeviceType::VirtualGpu
+        wgpu::DeviceType::DiscreteGpu
+            | wgpu::DeviceType::IntegratedGpu
+            | wgpu::DeviceType::VirtualGpu
     )
 }
 
@@ -623,7 +567,7 @@ impl Renderer {
     pub fn upload(&self, scene: &Scene) -> Result<GpuScene, RenderError> {
         let invalid = |why: String| RenderError::InvalidScene(format!("{}: {why}", scene.name));
         let vertex_count = scene.vertices.len();
-        if scene.indices.len() % 3 != 0 {
+        if !scene.indices.len().is_multiple_of(3) {
             return Err(invalid(format!(
                 "{} indices is not a multiple of 3",
                 scene.indices.len()
@@ -657,8 +601,8 @@ impl Renderer {
             let r = &cell.indices;
             if r.start > r.end
                 || r.end as usize > scene.indices.len()
-                || r.start % 3 != 0
-                || r.end % 3 != 0
+                || !r.start.is_multiple_of(3)
+                || !r.end.is_multiple_of(3)
             {
                 return Err(invalid(format!(
                     "cell {c} ({}) has index range {r:?} (indices: {})",
@@ -666,6 +610,14 @@ impl Renderer {
                     scene.indices.len()
                 )));
             }
+        }
+        let mut starts: Vec<&Range<u32>> = cells.iter().map(|c| &c.indices).collect();
+        starts.sort_by_key(|r| r.start);
+        if let Some(w) = starts.windows(2).find(|w| w[0].end > w[1].start) {
+            return Err(invalid(format!(
+                "cells' index ranges {:?} and {:?} overlap",
+                w[0], w[1]
+            )));
         }
         for (p, portal) in scene.portals.iter().enumerate() {
             if portal.cells.iter().any(|&c| c as usize >= cells.len()) {
@@ -796,7 +748,16 @@ impl Renderer {
             positions.push(VertexPosition::zeroed());
             materials.push(VertexMaterial::zeroed());
         }
+        // Within each cell, triangles go to the device in reverse order: furniture and small
+        // objects, usually added after the room's shell, then come first and the early depth
+        // test skips shading the floor and walls behind them (~10% on lavapipe). Culling on or
+        // off draws the same order, so results do not depend on culling.
         let mut indices = scene.indices.clone();
+        for c in &cells {
+            let range = c.indices.start as usize..c.indices.end as usize;
+            let triangles: &mut [[u32; 3]] = bytemuck::cast_slice_mut(&mut indices[range]);
+            triangles.reverse();
+        }
         if indices.is_empty() {
             indices.extend_from_slice(&[0, 0, 0]);
         }
@@ -922,7 +883,8 @@ impl Renderer {
             self.uniform_slots = grown;
         }
         self.uniform_bytes.clear();
-        self.uniform_bytes.resize((slots * UNIFORM_STRIDE) as usize, 0);
+        self.uniform_bytes
+            .resize((slots * UNIFORM_STRIDE) as usize, 0);
         let mut clip_from_worlds = Vec::with_capacity(views.len());
         for (i, v) in views.iter().enumerate() {
             let view_from_world = v.world_from_camera.inverse();
@@ -1105,8 +1067,7 @@ impl Renderer {
                     view_formats: &[],
                 })
             };
-            let copyable =
-                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+            let copyable = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
             let color = texture("color target", COLOR_FORMAT, copyable);
             let ids = texture("depth+id target", IDS_FORMAT, copyable);
             let depth = texture(
@@ -1183,8 +1144,7 @@ impl Renderer {
         }
 
         let mut result = Ok(());
-        for (((v, p), (ids, color)), frame) in views.iter().zip(pending).zip(&buffers).zip(frames)
-        {
+        for (((v, p), (ids, color)), frame) in views.iter().zip(pending).zip(&buffers).zip(frames) {
             result = decode(&v.camera, p, ids, *color, frame);
             if result.is_err() {
                 break;
@@ -1222,7 +1182,8 @@ fn decode(
             .depth_m
             .chunks_exact_mut(width as usize)
             .zip(frame.instance.chunks_exact_mut(width as usize));
-        for (row, (depth_row, id_row)) in tight_rows(&data, width * IDS_BYTES_PX, height).zip(rows_out)
+        for (row, (depth_row, id_row)) in
+            tight_rows(&data, width * IDS_BYTES_PX, height).zip(rows_out)
         {
             for ((px, d), id) in row.chunks_exact(8).zip(depth_row).zip(id_row) {
                 let z = f32::from_bits(u32::from_ne_bytes([px[0], px[1], px[2], px[3]]));
@@ -1240,11 +1201,7 @@ fn decode(
             for (row, out) in tight_rows(&data, width * COLOR_BYTES_PX, height)
                 .zip(rgb.chunks_exact_mut(width as usize * 3))
             {
-                for (px, o) in row.chunks_exact(4).zip(out.chunks_exact_mut(3)) {
-                    o[0] = SQRT_TO_SRGB[px[0] as usize];
-                    o[1] = SQRT_TO_SRGB[px[1] as usize];
-                    o[2] = SQRT_TO_SRGB[px[2] as usize];
-                }
+                rgba_to_rgb(row, out);
             }
         }
         None => frame.rgb = None,
@@ -1252,9 +1209,60 @@ fn decode(
     Ok(())
 }
 
+/// Drops every fourth byte, four pixels (16 → 12 bytes) at a time with 32-bit shifts.
+fn rgba_to_rgb(rgba: &[u8], rgb: &mut [u8]) {
+    let mut src = rgba.chunks_exact(16);
+    let mut dst = rgb.chunks_exact_mut(12);
+    let word = |s: &[u8], i: usize| u32::from_le_bytes([s[i], s[i + 1], s[i + 2], s[i + 3]]);
+    for (s, d) in (&mut src).zip(&mut dst) {
+        let (p0, p1, p2, p3) = (word(s, 0), word(s, 4), word(s, 8), word(s, 12));
+        d[0..4].copy_from_slice(&((p0 & 0x00ff_ffff) | (p1 << 24)).to_le_bytes());
+        d[4..8].copy_from_slice(&(((p1 >> 8) & 0xffff) | (p2 << 16)).to_le_bytes());
+        d[8..12].copy_from_slice(&(((p2 >> 16) & 0xff) | (p3 << 8)).to_le_bytes());
+    }
+    for (s, d) in src
+        .remainder()
+        .chunks_exact(4)
+        .zip(dst.into_remainder().chunks_exact_mut(3))
+    {
+        d.copy_from_slice(&s[..3]);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rgba_becomes_rgb() {
+        let rgba: Vec<u8> = (0..4 * 7).map(|i| i as u8).collect();
+        let mut rgb = vec![0; 3 * 7];
+        rgba_to_rgb(&rgba, &mut rgb);
+        let want: Vec<u8> = (0..4 * 7).filter(|i| i % 4 != 3).map(|i| i as u8).collect();
+        assert_eq!(rgb, want);
+    }
+
+    #[test]
+    fn scissor_covers_every_pixel_centre_in_the_rect() {
+        let size = (100, 50);
+        assert_eq!(scissor_px(&Rect::FULL, size), Some(None));
+        let r = Rect {
+            min: Vec2::new(-0.5, 0.0),
+            max: Vec2::new(0.1, 0.5),
+        };
+        // x: NDC [-0.5, 0.1] → px [25, 55]; y: NDC [0, 0.5] → rows [12.5, 25].
+        assert_eq!(scissor_px(&r, size), Some(Some([25, 12, 30, 13])));
+        let outside = Rect {
+            min: Vec2::new(1.5, 0.0),
+            max: Vec2::new(2.0, 0.5),
+        };
+        assert_eq!(scissor_px(&outside, size), None);
+        let huge = Rect {
+            min: Vec2::splat(-3.0),
+            max: Vec2::splat(3.0),
+        };
+        assert_eq!(scissor_px(&huge, size), Some(None));
+    }
 
     #[test]
     fn padding_is_stripped() {

@@ -284,6 +284,17 @@ mod tests {
         };
         let chain = mip_chain(&checker, 0, 2).expect("valid");
         assert!(chain[1][0].abs_diff(188) <= 1, "{:?}", chain[1]);
-        assert!(mip_chain(&Texture { width: 2, height: 2, rgba: vec![] }, 3, 2).is_err());
+        assert!(
+            mip_chain(
+                &Texture {
+                    width: 2,
+                    height: 2,
+                    rgba: vec![]
+                },
+                3,
+                2
+            )
+            .is_err()
+        );
     }
 }

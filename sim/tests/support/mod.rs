@@ -82,7 +82,15 @@ impl Geometry {
     }
 
     /// A closed vertical cylinder standing on `base`.
-    pub fn cylinder(&mut self, base: Vec3, radius: f32, height: f32, segments: u32, tex: u32, id: u32) {
+    pub fn cylinder(
+        &mut self,
+        base: Vec3,
+        radius: f32,
+        height: f32,
+        segments: u32,
+        tex: u32,
+        id: u32,
+    ) {
         let top = base + Vec3::Y * height;
         let at = |i: u32| {
             let a = i as f32 / segments as f32 * std::f32::consts::TAU;
@@ -94,9 +102,19 @@ impl Geometry {
             let u0 = i as f32 / segments as f32;
             let u1 = (i + 1) as f32 / segments as f32;
             self.quad(
-                [base + d0 * radius, base + d1 * radius, top + d1 * radius, top + d0 * radius],
+                [
+                    base + d0 * radius,
+                    base + d1 * radius,
+                    top + d1 * radius,
+                    top + d0 * radius,
+                ],
                 n,
-                [Vec2::new(u0, 0.0), Vec2::new(u1, 0.0), Vec2::new(u1, 1.0), Vec2::new(u0, 1.0)],
+                [
+                    Vec2::new(u0, 0.0),
+                    Vec2::new(u1, 0.0),
+                    Vec2::new(u1, 1.0),
+                    Vec2::new(u0, 1.0),
+                ],
                 tex,
                 id,
             );
@@ -118,22 +136,38 @@ impl Geometry {
                     instance: id,
                 });
             }
-            self.indices.extend_from_slice(&[b, b + 1, b + 2, b + 3, b + 4, b + 5]);
+            self.indices
+                .extend_from_slice(&[b, b + 1, b + 2, b + 3, b + 4, b + 5]);
         }
     }
 
     /// A UV sphere.
-    pub fn sphere(&mut self, centre: Vec3, radius: f32, rings: u32, segments: u32, tex: u32, id: u32) {
+    pub fn sphere(
+        &mut self,
+        centre: Vec3,
+        radius: f32,
+        rings: u32,
+        segments: u32,
+        tex: u32,
+        id: u32,
+    ) {
         let base = self.vertices.len() as u32;
         for r in 0..=rings {
             let theta = r as f32 / rings as f32 * std::f32::consts::PI;
             for s in 0..=segments {
                 let phi = s as f32 / segments as f32 * std::f32::consts::TAU;
-                let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+                let n = Vec3::new(
+                    theta.sin() * phi.cos(),
+                    theta.cos(),
+                    -theta.sin() * phi.sin(),
+                );
                 self.vertices.push(Vertex {
                     position: centre + n * radius,
                     normal: n,
-                    uv: Vec2::new(s as f32 / segments as f32 * 4.0, r as f32 / rings as f32 * 2.0),
+                    uv: Vec2::new(
+                        s as f32 / segments as f32 * 4.0,
+                        r as f32 / rings as f32 * 2.0,
+                    ),
                     texture: tex,
                     instance: id,
                 });
@@ -144,7 +178,8 @@ impl Geometry {
             for s in 0..segments {
                 let (a, b) = (base + r * row + s, base + (r + 1) * row + s);
                 // Counter-clockwise seen from outside.
-                self.indices.extend_from_slice(&[a, b, a + 1, a + 1, b, b + 1]);
+                self.indices
+                    .extend_from_slice(&[a, b, a + 1, a + 1, b, b + 1]);
             }
         }
     }
@@ -160,8 +195,8 @@ pub fn texture(kind: u32, a: [u8; 3], b: [u8; 3], size: u32) -> Texture {
     for y in 0..size {
         for x in 0..size {
             let pick = match kind {
-                0 => ((x / (size / 8)) + (y / (size / 8))) % 2 == 0,
-                1 => (x / (size / 16)) % 2 == 0,
+                0 => ((x / (size / 8)) + (y / (size / 8))).is_multiple_of(2),
+                1 => (x / (size / 16)).is_multiple_of(2),
                 _ => (x.wrapping_mul(2_654_435_761) ^ y.wrapping_mul(40_503)) % 7 < 3,
             };
             let c = if pick { a } else { b };
@@ -187,7 +222,12 @@ pub fn wall_scene() -> Scene {
     b.add_texture(texture(0, [255, 255, 255], [255, 255, 255], 16));
     b.begin_cell("wall", None);
     let mut g = Geometry::default();
-    g.cuboid(Vec3::new(-20.0, -20.0, WALL_Z_M - 0.2), Vec3::new(20.0, 20.0, WALL_Z_M), 0, 0);
+    g.cuboid(
+        Vec3::new(-20.0, -20.0, WALL_Z_M - 0.2),
+        Vec3::new(20.0, 20.0, WALL_Z_M),
+        0,
+        0,
+    );
     g.cuboid(BOX_MIN, BOX_MAX, 0, BOX_ID);
     b.add_vertices(&g.vertices, &g.indices);
     b.finish("wall", annotation("wall"))
@@ -203,14 +243,21 @@ pub const ROWS: u32 = 2;
 
 /// Room r's footprint origin (x0, z0); rooms in a 3 × 2 grid, row 0 at z ∈ [-4, 0].
 pub fn room_origin(r: u32) -> Vec2 {
-    Vec2::new((r % COLS) as f32 * ROOM_M, -((r / COLS) as f32 + 1.0) * ROOM_M)
+    Vec2::new(
+        (r % COLS) as f32 * ROOM_M,
+        -((r / COLS) as f32 + 1.0) * ROOM_M,
+    )
 }
 
 pub fn room_interior(r: u32) -> Aabb {
     let o = room_origin(r);
     Aabb {
         min: Vec3::new(o.x + HALF_WALL_M, 0.0, o.y + HALF_WALL_M),
-        max: Vec3::new(o.x + ROOM_M - HALF_WALL_M, HEIGHT_M, o.y + ROOM_M - HALF_WALL_M),
+        max: Vec3::new(
+            o.x + ROOM_M - HALF_WALL_M,
+            HEIGHT_M,
+            o.y + ROOM_M - HALF_WALL_M,
+        ),
     }
 }
 
@@ -240,8 +287,18 @@ pub fn house() -> Scene {
         let o = room_origin(r);
         let (x0, z0, x1, z1) = (o.x, o.y, o.x + ROOM_M, o.y + ROOM_M);
         let mut g = Geometry::default();
-        g.cuboid(Vec3::new(x0, -0.1, z0), Vec3::new(x1, 0.0, z1), floor_tex, 0);
-        g.cuboid(Vec3::new(x0, HEIGHT_M, z0), Vec3::new(x1, HEIGHT_M + 0.1, z1), wall_tex, 0);
+        g.cuboid(
+            Vec3::new(x0, -0.1, z0),
+            Vec3::new(x1, 0.0, z1),
+            floor_tex,
+            0,
+        );
+        g.cuboid(
+            Vec3::new(x0, HEIGHT_M, z0),
+            Vec3::new(x1, HEIGHT_M + 0.1, z1),
+            wall_tex,
+            0,
+        );
         // Walls: (fixed coordinate range across the wall, along-wall axis is x?, neighbour).
         let (col, row) = (r % COLS, r / COLS);
         let neighbour = |dc: i32, dr: i32| -> Option<(u32, u32)> {
@@ -288,15 +345,32 @@ pub fn house() -> Scene {
         let p = |dx: f32, dz: f32| Vec3::new(x0 + dx, 0.0, z0 + dz);
         // Table: top and four legs.
         let t = p(1.2 + 0.2 * (r % 3) as f32, 1.6);
-        g.cuboid(t + Vec3::new(0.0, 0.72, 0.0), t + Vec3::new(1.2, 0.76, 0.8), wood_tex, id(0));
+        g.cuboid(
+            t + Vec3::new(0.0, 0.72, 0.0),
+            t + Vec3::new(1.2, 0.76, 0.8),
+            wood_tex,
+            id(0),
+        );
         for (lx, lz) in [(0.05, 0.05), (1.1, 0.05), (0.05, 0.7), (1.1, 0.7)] {
             g.cylinder(t + Vec3::new(lx, 0.0, lz), 0.03, 0.72, 12, wood_tex, id(0));
         }
         // Couch.
         g.cuboid(p(0.3, 3.0), p(2.3, 3.8) + Vec3::Y * 0.45, fabric_tex, id(1));
-        g.cuboid(p(0.3, 3.6) + Vec3::Y * 0.45, p(2.3, 3.8) + Vec3::Y * 0.9, fabric_tex, id(1));
+        g.cuboid(
+            p(0.3, 3.6) + Vec3::Y * 0.45,
+            p(2.3, 3.8) + Vec3::Y * 0.9,
+            fabric_tex,
+            id(1),
+        );
         for x in [0.3, 2.1] {
-            g.cylinder(p(x + 0.1, 3.4) + Vec3::Y * 0.45, 0.1, 0.2, 16, fabric_tex, id(1));
+            g.cylinder(
+                p(x + 0.1, 3.4) + Vec3::Y * 0.45,
+                0.1,
+                0.2,
+                16,
+                fabric_tex,
+                id(1),
+            );
         }
         // Plant: pot and foliage.
         g.cylinder(p(3.3, 0.6), 0.18, 0.35, 20, wood_tex, id(2));
@@ -309,8 +383,22 @@ pub fn house() -> Scene {
     b.begin_cell("lamp", None);
     let mut g = Geometry::default();
     let o = room_origin(5);
-    g.cylinder(Vec3::new(o.x + 3.4, 0.0, o.y + 3.4), 0.05, 1.5, 16, wall_tex, 99);
-    g.sphere(Vec3::new(o.x + 3.4, 1.65, o.y + 3.4), 0.18, 10, 16, wall_tex, 99);
+    g.cylinder(
+        Vec3::new(o.x + 3.4, 0.0, o.y + 3.4),
+        0.05,
+        1.5,
+        16,
+        wall_tex,
+        99,
+    );
+    g.sphere(
+        Vec3::new(o.x + 3.4, 1.65, o.y + 3.4),
+        0.18,
+        10,
+        16,
+        wall_tex,
+        99,
+    );
     b.add_vertices(&g.vertices, &g.indices);
 
     for &(a, bb) in &DOORS {
@@ -370,7 +458,11 @@ pub fn house_poses() -> Vec<Mat4> {
         }
     }
     poses.push(camera_pose(Vec3::new(6.0, 1.31, 3.0), 0.0, 0.0));
-    poses.push(camera_pose(Vec3::new(-2.0, 1.31, -4.0), -std::f32::consts::FRAC_PI_2, 0.0));
+    poses.push(camera_pose(
+        Vec3::new(-2.0, 1.31, -4.0),
+        -std::f32::consts::FRAC_PI_2,
+        0.0,
+    ));
     poses
 }
 

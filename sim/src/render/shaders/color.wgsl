@@ -1,6 +1,6 @@
-// Textured pass: colour (sRGB texture array, trilinear, Lambert lighting computed per vertex,
-// stored as sqrt of linear colour)
-// plus z-depth and instance id into an Rg32Uint target.
+// Textured pass: colour (texture array of sRGB-encoded texels, trilinear; Lambert + ambient
+// lighting computed per vertex and applied in gamma space, so the target holds sRGB bytes
+// without a per-pixel encode) plus z-depth and instance id into an Rg32Uint target.
 
 struct Camera {
     clip_from_world: mat4x4<f32>,
@@ -41,7 +41,8 @@ fn vs_color(
     out.instance = instance;
     out.uv = uv;
     out.layer = layer;
-    out.light = AMBIENT + DIFFUSE * max(dot(normal.xyz, LIGHT_DIR), 0.0);
+    // Linear-light factor, raised to 1/2.2 to scale gamma-encoded colour.
+    out.light = pow(AMBIENT + DIFFUSE * max(dot(normal.xyz, LIGHT_DIR), 0.0), 1.0 / 2.2);
     return out;
 }
 
@@ -54,8 +55,7 @@ struct FsOut {
 fn fs_color(in: VsOut) -> FsOut {
     let albedo = textureSample(materials, material_sampler, in.uv, in.layer).rgb;
     var out: FsOut;
-    // The target stores sqrt(linear colour); readback maps it to sRGB bytes.
-    out.color = vec4<f32>(sqrt(min(albedo * in.light, vec3<f32>(1.0))), 1.0);
+    out.color = vec4<f32>(min(albedo * in.light, vec3<f32>(1.0)), 1.0);
     out.ids = vec2<u32>(bitcast<u32>(in.depth_m), in.instance);
     return out;
 }
