@@ -10,6 +10,10 @@
 //! Conventions (Habitat's): metres, right-handed, +y up; a camera looks along its local -z with
 //! +y up and +x right.
 
+pub mod episode;
+pub mod metrics;
+pub mod nav;
+pub mod physics;
 pub mod render;
 
 pub use render::{

@@ -1,0 +1,282 @@
+//! The robot's body and motion: Hello Robot Stretch as Habitat's IIN challenge models it, a rigid
+//! zero-turn-radius cylinder (1.41 m × 0.17 m) moved by capped continuous velocity actions and
+//! kept out of the scene's static geometry by rapier's kinematic character controller.
+//!
+//! One step (Habitat's order): the camera pitch changes first, then the body translates along
+//! its *old* heading, then it turns about +y. Each action component in [-1, 1] maps to
+//! `lo + (v + 1)(hi − lo)/2` of its range and is clipped; out-of-range values are clipped and
+//! counted, non-finite ones are an error. A step collides when the body moved less than commanded
+//! (`moved² + 1e-5 < commanded²`, Habitat's rule).
+//!
+//! The collider is the cylinder's part above `max_climb_m` (Habitat's navmesh climbs 10 cm), so
+//! rugs and thresholds do not stop it; the floor never touches it. The body stays on its floor:
+//! the controller's vertical component is discarded (a planar robot).
+
+use glam::Vec3;
+use ieve_scenes::Scene;
+use rapier3d::control::{CharacterLength, KinematicCharacterController};
+use rapier3d::math::Pose;
+use rapier3d::prelude::{ColliderBuilder, PhysicsWorld, RigidBodyBuilder, SharedShape};
+use serde::{Deserialize, Serialize};
+
+/// The robot's body, camera and action caps (plain data).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EmbodimentSpec {
+    pub height_m: f32,
+    pub radius_m: f32,
+    /// Camera height above the floor.
+    pub camera_height_m: f32,
+    /// Obstacles lower than this are stepped over (not collided with).
+    pub max_climb_m: f32,
+    /// Linear velocity range is [0, this] per step (no reverse).
+    pub max_linear_m_per_step: f32,
+    /// Angular velocity range is [−this, this] per step.
+    pub max_angular_deg_per_step: f32,
+    /// Camera pitch velocity range is [−this, this] per step.
+    pub max_pitch_deg_per_step: f32,
+    /// Camera pitch limits [down, up], radians.
+    pub pitch_limits_rad: [f32; 2],
+    /// Slide along obstacles (true) or stop at the first contact (Habitat's `try_step_no_sliding`).
+    pub sliding: bool,
+}
+
+impl Default for EmbodimentSpec {
+    fn default() -> Self {
+        EmbodimentSpec {
+            height_m: 1.41,
+            radius_m: 0.17,
+            camera_height_m: 1.31,
+            max_climb_m: 0.10,
+            max_linear_m_per_step: 0.35,
+            max_angular_deg_per_step: 60.0,
+            max_pitch_deg_per_step: 60.0,
+            pitch_limits_rad: [-1.57, 0.43],
+            sliding: true,
+        }
+    }
+}
+
+impl EmbodimentSpec {
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("height_m", self.height_m),
+            ("radius_m", self.radius_m),
+            ("max_linear_m_per_step", self.max_linear_m_per_step),
+            ("max_angular_deg_per_step", self.max_angular_deg_per_step),
+            ("max_pitch_deg_per_step", self.max_pitch_deg_per_step),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("embodiment: {name} = {v} must be positive"));
+            }
+        }
+        if !(0.0..self.height_m).contains(&self.max_climb_m) {
+            return Err(format!("embodiment: max_climb_m = {} must lie in [0, height_m)", self.max_climb_m));
+        }
+        if !(self.camera_height_m > 0.0 && self.camera_height_m <= self.height_m) {
+            return Err(format!("embodiment: camera_height_m = {} must lie in (0, height_m]", self.camera_height_m));
+        }
+        let [lo, hi] = self.pitch_limits_rad;
+        if !(lo <= 0.0 && hi >= 0.0 && lo.is_finite() && hi.is_finite()) {
+            return Err(format!("embodiment: pitch_limits_rad {:?} must bracket 0", self.pitch_limits_rad));
+        }
+        Ok(())
+    }
+}
+
+/// Habitat's continuous velocity action; every component is nominally in [-1, 1].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct VelocityAction {
+    pub linear_velocity: f32,
+    pub angular_velocity: f32,
+    pub camera_pitch_velocity: f32,
+    /// The episode ends (stop is called) when this is > 0.
+    pub velocity_stop: f32,
+}
+
+/// Where the robot is: its floor point, heading and camera pitch.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RobotState {
+    /// Centre of the body's footprint on the floor.
+    pub position: Vec3,
+    /// Heading about +y; 0 faces −z, positive turns left.
+    pub yaw_rad: f32,
+    /// Camera pitch; positive looks up.
+    pub pitch_rad: f32,
+}
+
+impl RobotState {
+    /// The unit heading on the floor (x, 0, z).
+    pub fn forward(&self) -> Vec3 {
+        Vec3::new(-self.yaw_rad.sin(), 0.0, -self.yaw_rad.cos())
+    }
+}
+
+/// What one step did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepOutcome {
+    /// The body moved less than commanded.
+    pub collided: bool,
+    /// velocity_stop > 0: the agent called stop (no motion is applied then).
+    pub stop: bool,
+    /// How many action components were outside [-1, 1] and clipped.
+    pub clipped: u32,
+    /// Distance actually moved, m.
+    pub moved_m: f32,
+}
+
+/// A non-finite action component.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("action field `{field}` is {value}: actions must be finite numbers")]
+pub struct ActionError {
+    pub field: &'static str,
+    pub value: f32,
+}
+
+/// The scene's static collision geometry and the robot's collider shape.
+pub struct Physics {
+    spec: EmbodimentSpec,
+    world: PhysicsWorld,
+    shape: SharedShape,
+    controller: KinematicCharacterController,
+    /// Height of the collider's centre above the floor point.
+    center_above_floor_m: f32,
+}
+
+impl std::fmt::Debug for Physics {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Physics").field("spec", &self.spec).finish_non_exhaustive()
+    }
+}
+
+/// Physics set-up failures.
+#[derive(Debug, thiserror::Error)]
+pub enum PhysicsError {
+    #[error("{0}")]
+    Spec(String),
+    #[error("scene {scene}: cannot build its collision mesh: {message}")]
+    Mesh { scene: String, message: String },
+}
+
+impl Physics {
+    /// Builds the collision world from every triangle of the scene (walls, furniture, floors).
+    pub fn new(scene: &Scene, spec: &EmbodimentSpec) -> Result<Physics, PhysicsError> {
+        spec.validate().map_err(PhysicsError::Spec)?;
+        let mut world = PhysicsWorld::new();
+        let vertices: Vec<Vec3> = scene.vertices.iter().map(|v| v.position).collect();
+        let indices: Vec<[u32; 3]> = scene
+            .indices
+            .chunks_exact(3)
+            .map(|t| [t[0], t[1], t[2]])
+            // Degenerate triangles are rejected by the trimesh builder; they block nothing.
+            .filter(|t| {
+                let [a, b, c] = t.map(|i| vertices[i as usize]);
+                (b - a).cross(c - a).length_squared() > 1e-14
+            })
+            .collect();
+        if !indices.is_empty() {
+            let collider = ColliderBuilder::trimesh(vertices, indices).map_err(|e| PhysicsError::Mesh {
+                scene: scene.name.clone(),
+                message: format!("{e:?}"),
+            })?;
+            world.insert(RigidBodyBuilder::fixed(), collider);
+        }
+        // The query pipeline's BVH is built by a step: without it every collider is invisible.
+        world.step();
+        let half_height = (spec.height_m - spec.max_climb_m) * 0.5;
+        let controller = KinematicCharacterController {
+            up: Vec3::Y,
+            offset: CharacterLength::Absolute(0.01),
+            slide: spec.sliding,
+            autostep: None,
+            snap_to_ground: None,
+            ..KinematicCharacterController::default()
+        };
+        Ok(Physics {
+            spec: spec.clone(),
+            world,
+            shape: SharedShape::cylinder(half_height, spec.radius_m),
+            controller,
+            center_above_floor_m: spec.max_climb_m + half_height,
+        })
+    }
+
+    pub fn spec(&self) -> &EmbodimentSpec {
+        &self.spec
+    }
+
+    /// Whether the body would overlap the scene standing at `position` (a floor point).
+    pub fn is_colliding_at(&self, position: Vec3) -> bool {
+        let pose = Pose::from_translation(position + Vec3::Y * self.center_above_floor_m);
+        let queries = self.world.query_pipeline();
+        queries.intersect_shape(pose, self.shape.as_ref()).next().is_some()
+    }
+
+    /// Applies one action to `state` (pitch, then translation along the old heading, then turn).
+    pub fn step(&self, state: &mut RobotState, action: &VelocityAction) -> Result<StepOutcome, ActionError> {
+        let fields = [
+            ("linear_velocity", action.linear_velocity),
+            ("angular_velocity", action.angular_velocity),
+            ("camera_pitch_velocity", action.camera_pitch_velocity),
+            ("velocity_stop", action.velocity_stop),
+        ];
+        for (field, value) in fields {
+            if !value.is_finite() {
+                return Err(ActionError { field, value });
+            }
+        }
+        let clipped = fields.iter().filter(|(_, v)| v.abs() > 1.0).count() as u32;
+        if action.velocity_stop > 0.0 {
+            return Ok(StepOutcome {
+                stop: true,
+                clipped,
+                ..StepOutcome::default()
+            });
+        }
+        // v in [-1, 1] → lo + (v + 1)(hi − lo)/2, clipped to [lo, hi].
+        let scale = |v: f32, lo: f32, hi: f32| (lo + (v.clamp(-1.0, 1.0) + 1.0) * (hi - lo) * 0.5).clamp(lo, hi);
+        let s = &self.spec;
+        let linear_m = scale(action.linear_velocity, 0.0, s.max_linear_m_per_step);
+        let turn = s.max_angular_deg_per_step.to_radians();
+        let angular_rad = scale(action.angular_velocity, -turn, turn);
+        let tilt = s.max_pitch_deg_per_step.to_radians();
+        let pitch_rad = scale(action.camera_pitch_velocity, -tilt, tilt);
+
+        state.pitch_rad = (state.pitch_rad + pitch_rad).clamp(s.pitch_limits_rad[0], s.pitch_limits_rad[1]);
+        let commanded = state.forward() * linear_m;
+        let moved = self.translate(state.position, commanded);
+        state.position += moved;
+        state.yaw_rad = wrap_angle(state.yaw_rad + angular_rad);
+        let moved_m = moved.length();
+        Ok(StepOutcome {
+            collided: moved_m * moved_m + 1e-5 < linear_m * linear_m,
+            stop: false,
+            clipped,
+            moved_m,
+        })
+    }
+
+    /// The horizontal part of the motion the controller allows from `position` for `desired`.
+    fn translate(&self, position: Vec3, desired: Vec3) -> Vec3 {
+        if desired.length_squared() == 0.0 {
+            return Vec3::ZERO;
+        }
+        let pose = Pose::from_translation(position + Vec3::Y * self.center_above_floor_m);
+        let queries = self.world.query_pipeline();
+        let out = self
+            .controller
+            .move_shape(1.0, &queries, self.shape.as_ref(), &pose, desired, |_| {});
+        Vec3::new(out.translation.x, 0.0, out.translation.z)
+    }
+}
+
+/// Wraps an angle to (−π, π].
+pub fn wrap_angle(a: f32) -> f32 {
+    let two_pi = std::f32::consts::TAU;
+    let mut x = (a + std::f32::consts::PI).rem_euclid(two_pi) - std::f32::consts::PI;
+    if x <= -std::f32::consts::PI {
+        x += two_pi;
+    }
+    x
+}
