@@ -1,6 +1,7 @@
 //! `ieve`: the command line over the ieve crates. Parse → build a validated plan → run → exit
 //! code; all the work lives in the library crates.
 
+mod episodes;
 mod images;
 
 use std::path::{Path, PathBuf};
@@ -32,6 +33,27 @@ enum Command {
     },
     /// Render RGB, depth, instance and semantic images of a scene from one camera pose.
     Render(RenderArgs),
+    /// Generate IIN episodes (Habitat's InstanceImageNav format).
+    Episodes {
+        #[command(subcommand)]
+        command: EpisodesCommand,
+    },
+    /// Run an agent over episodes: `<out>/episodes.jsonl` (appended, resumable) and
+    /// `<out>/summary.json`.
+    Run {
+        #[arg(long, value_parser = parse_agent)]
+        agent: ieve_sim::baselines::BaselineKind,
+        /// A split folder or its `<split>.json.gz`.
+        #[arg(long)]
+        episodes: PathBuf,
+        /// Folder holding the scenes (default: each episode's scene_id as a path).
+        #[arg(long)]
+        scenes: Option<PathBuf>,
+        #[arg(long)]
+        limit: Option<usize>,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Benchmarks that print figures.
     Bench {
         #[command(subcommand)]
@@ -52,6 +74,34 @@ enum ScenesCommand {
         #[arg(long)]
         limit: Option<u32>,
     },
+}
+
+#[derive(Subcommand)]
+enum EpisodesCommand {
+    /// Sample goals (view points, image goals) and episodes over a split's houses.
+    Generate {
+        #[arg(long)]
+        split: Split,
+        /// Folder of the split's houses (default: scenes/<split>).
+        #[arg(long)]
+        scenes: Option<PathBuf>,
+        /// Episodes per house (default: 1,000 over the split; 4 per smoke house).
+        #[arg(long)]
+        per_scene: Option<usize>,
+        /// Output root; the split goes to <out>/<split>/ (default: <scenes>/episodes).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn parse_agent(s: &str) -> Result<ieve_sim::baselines::BaselineKind, String> {
+    match s {
+        "shortest-path" => Ok(ieve_sim::baselines::BaselineKind::ShortestPath),
+        "random" => Ok(ieve_sim::baselines::BaselineKind::Random),
+        _ => Err(format!(
+            "unknown agent {s:?} (expected shortest-path or random)"
+        )),
+    }
 }
 
 #[derive(Args)]
@@ -97,6 +147,16 @@ enum BenchCommand {
         #[arg(long, default_value_t = 5)]
         repeats: usize,
     },
+    /// Environment steps per second (physics + RGB, depth and ids every step).
+    Sim {
+        /// Episodes whose first episode is stepped.
+        #[arg(long, default_value = "scenes/smoke/episodes/smoke")]
+        episodes: PathBuf,
+        #[arg(long, default_value_t = 500)]
+        steps: u32,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
@@ -131,6 +191,22 @@ fn run(cli: Cli) -> Result<()> {
             command: ScenesCommand::Generate { split, out, limit },
         } => generate(split, out, limit),
         Command::Render(args) => render(args),
+        Command::Episodes {
+            command:
+                EpisodesCommand::Generate {
+                    split,
+                    scenes,
+                    per_scene,
+                    out,
+                },
+        } => episodes::generate(split, scenes, per_scene, out),
+        Command::Run {
+            agent,
+            episodes,
+            scenes,
+            limit,
+            out,
+        } => episodes::run(agent, &episodes, scenes.as_deref(), limit, &out),
         Command::Bench {
             command:
                 BenchCommand::Render {
@@ -139,6 +215,14 @@ fn run(cli: Cli) -> Result<()> {
                     repeats,
                 },
         } => bench_render(&scene, out.as_deref(), repeats),
+        Command::Bench {
+            command:
+                BenchCommand::Sim {
+                    episodes,
+                    steps,
+                    out,
+                },
+        } => bench_sim(&episodes, steps, out.as_deref()),
     }
 }
 
@@ -279,6 +363,36 @@ fn bench_render(scene_path: &Path, out: Option<&Path>, repeats: usize) -> Result
     if let Some(out) = out {
         let json = serde_json::to_vec_pretty(&report)?;
         write_atomic(out, &json)?;
+    }
+    Ok(())
+}
+
+fn bench_sim(episodes: &Path, steps: u32, out: Option<&Path>) -> Result<()> {
+    let dataset = ieve_sim::episode::EpisodeDataset::read(episodes)?;
+    let (episode, goal) = dataset
+        .episodes
+        .first()
+        .and_then(|e| dataset.goal(e).map(|g| (e, g)))
+        .with_context(|| format!("{}: no episode with its goal", episodes.display()))?;
+    let spec = ieve_sim::env::EnvSpec::default();
+    let world = ieve_sim::env::World::new(
+        ieve_scenes::load_scene(Path::new(&episode.scene_id))?,
+        &spec,
+    )?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut figures = Vec::new();
+    for threads in [1, cores] {
+        let b = ieve_sim::env::bench_steps(&world, &spec, episode, goal, threads, steps)?;
+        let label = if threads == 1 {
+            "1 env".to_string()
+        } else {
+            format!("{threads} envs (one per core)")
+        };
+        println!("sim steps, {label}: {:.1} steps/s", b.steps_per_s);
+        figures.push(b);
+    }
+    if let Some(out) = out {
+        write_atomic(out, &serde_json::to_vec_pretty(&figures)?)?;
     }
     Ok(())
 }

@@ -10,11 +10,14 @@
 //! Conventions (Habitat's): metres, right-handed, +y up; a camera looks along its local -z with
 //! +y up and +x right.
 
+pub mod baselines;
+pub mod env;
 pub mod episode;
 pub mod metrics;
 pub mod nav;
 pub mod physics;
 pub mod render;
+pub mod sampling;
 
 pub use render::{
     AdapterSummary, BackendChoice, BenchOptions, BenchReport, CameraSpec, CameraView, Frame,

@@ -72,14 +72,23 @@ impl EmbodimentSpec {
             }
         }
         if !(0.0..self.height_m).contains(&self.max_climb_m) {
-            return Err(format!("embodiment: max_climb_m = {} must lie in [0, height_m)", self.max_climb_m));
+            return Err(format!(
+                "embodiment: max_climb_m = {} must lie in [0, height_m)",
+                self.max_climb_m
+            ));
         }
         if !(self.camera_height_m > 0.0 && self.camera_height_m <= self.height_m) {
-            return Err(format!("embodiment: camera_height_m = {} must lie in (0, height_m]", self.camera_height_m));
+            return Err(format!(
+                "embodiment: camera_height_m = {} must lie in (0, height_m]",
+                self.camera_height_m
+            ));
         }
         let [lo, hi] = self.pitch_limits_rad;
         if !(lo <= 0.0 && hi >= 0.0 && lo.is_finite() && hi.is_finite()) {
-            return Err(format!("embodiment: pitch_limits_rad {:?} must bracket 0", self.pitch_limits_rad));
+            return Err(format!(
+                "embodiment: pitch_limits_rad {:?} must bracket 0",
+                self.pitch_limits_rad
+            ));
         }
         Ok(())
     }
@@ -146,7 +155,9 @@ pub struct Physics {
 
 impl std::fmt::Debug for Physics {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Physics").field("spec", &self.spec).finish_non_exhaustive()
+        f.debug_struct("Physics")
+            .field("spec", &self.spec)
+            .finish_non_exhaustive()
     }
 }
 
@@ -176,10 +187,11 @@ impl Physics {
             })
             .collect();
         if !indices.is_empty() {
-            let collider = ColliderBuilder::trimesh(vertices, indices).map_err(|e| PhysicsError::Mesh {
-                scene: scene.name.clone(),
-                message: format!("{e:?}"),
-            })?;
+            let collider =
+                ColliderBuilder::trimesh(vertices, indices).map_err(|e| PhysicsError::Mesh {
+                    scene: scene.name.clone(),
+                    message: format!("{e:?}"),
+                })?;
             world.insert(RigidBodyBuilder::fixed(), collider);
         }
         // The query pipeline's BVH is built by a step: without it every collider is invisible.
@@ -210,11 +222,18 @@ impl Physics {
     pub fn is_colliding_at(&self, position: Vec3) -> bool {
         let pose = Pose::from_translation(position + Vec3::Y * self.center_above_floor_m);
         let queries = self.world.query_pipeline();
-        queries.intersect_shape(pose, self.shape.as_ref()).next().is_some()
+        queries
+            .intersect_shape(pose, self.shape.as_ref())
+            .next()
+            .is_some()
     }
 
     /// Applies one action to `state` (pitch, then translation along the old heading, then turn).
-    pub fn step(&self, state: &mut RobotState, action: &VelocityAction) -> Result<StepOutcome, ActionError> {
+    pub fn step(
+        &self,
+        state: &mut RobotState,
+        action: &VelocityAction,
+    ) -> Result<StepOutcome, ActionError> {
         let fields = [
             ("linear_velocity", action.linear_velocity),
             ("angular_velocity", action.angular_velocity),
@@ -235,7 +254,9 @@ impl Physics {
             });
         }
         // v in [-1, 1] → lo + (v + 1)(hi − lo)/2, clipped to [lo, hi].
-        let scale = |v: f32, lo: f32, hi: f32| (lo + (v.clamp(-1.0, 1.0) + 1.0) * (hi - lo) * 0.5).clamp(lo, hi);
+        let scale = |v: f32, lo: f32, hi: f32| {
+            (lo + (v.clamp(-1.0, 1.0) + 1.0) * (hi - lo) * 0.5).clamp(lo, hi)
+        };
         let s = &self.spec;
         let linear_m = scale(action.linear_velocity, 0.0, s.max_linear_m_per_step);
         let turn = s.max_angular_deg_per_step.to_radians();
@@ -243,7 +264,8 @@ impl Physics {
         let tilt = s.max_pitch_deg_per_step.to_radians();
         let pitch_rad = scale(action.camera_pitch_velocity, -tilt, tilt);
 
-        state.pitch_rad = (state.pitch_rad + pitch_rad).clamp(s.pitch_limits_rad[0], s.pitch_limits_rad[1]);
+        state.pitch_rad =
+            (state.pitch_rad + pitch_rad).clamp(s.pitch_limits_rad[0], s.pitch_limits_rad[1]);
         let commanded = state.forward() * linear_m;
         let moved = self.translate(state.position, commanded);
         state.position += moved;
@@ -264,9 +286,9 @@ impl Physics {
         }
         let pose = Pose::from_translation(position + Vec3::Y * self.center_above_floor_m);
         let queries = self.world.query_pipeline();
-        let out = self
-            .controller
-            .move_shape(1.0, &queries, self.shape.as_ref(), &pose, desired, |_| {});
+        let out =
+            self.controller
+                .move_shape(1.0, &queries, self.shape.as_ref(), &pose, desired, |_| {});
         Vec3::new(out.translation.x, 0.0, out.translation.z)
     }
 }

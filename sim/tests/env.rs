@@ -1,0 +1,163 @@
+//! End to end on a generated house: sampled goals and episodes obey the generator's rules, the
+//! shortest-path follower solves them (Success ≥ 0.99, SPL ≥ 0.9), and runs are deterministic
+//! for any thread count.
+
+use std::sync::OnceLock;
+
+use ieve_scenes::house::HouseSpec;
+use ieve_sim::baselines::{RandomAgent, ShortestPathFollower, run_episode};
+use ieve_sim::env::{EnvSpec, World};
+use ieve_sim::metrics::{EpisodeResult, Summary};
+use ieve_sim::render::{Renderer, RendererOptions};
+use ieve_sim::sampling::{SamplingSpec, SceneRequest, SceneSamples, sample_scene};
+
+struct Fixture {
+    world: World,
+    samples: SceneSamples,
+}
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("ieve-env-test-{}", std::process::id()));
+        let w =
+            ieve_scenes::splits::write_house(&dir, "envtest", 101, &HouseSpec::smoke()).unwrap();
+        let scene = ieve_scenes::load_scene(&w.glb).unwrap();
+        let world = World::new(scene, &EnvSpec::default()).unwrap();
+        let mut renderer = Renderer::new(&RendererOptions::default()).expect("a wgpu adapter");
+        let request = SceneRequest {
+            scene_id: "scenes/test/envtest.glb".into(),
+            episodes: 12,
+            seed: 5,
+            first_episode_id: 0,
+        };
+        let t = std::time::Instant::now();
+        let samples = sample_scene(
+            &world.scene,
+            &world.nav,
+            &mut renderer,
+            &SamplingSpec::default(),
+            &request,
+        )
+        .unwrap();
+        eprintln!(
+            "sampled {} goals, {} episodes in {:.1} s; skipped {:?}",
+            samples.goals.len(),
+            samples.episodes.len(),
+            t.elapsed().as_secs_f64(),
+            samples.skipped_instances
+        );
+        Fixture { world, samples }
+    })
+}
+
+#[test]
+fn sampled_episodes_follow_the_generator_rules() {
+    let f = fixture();
+    let s = &f.samples;
+    assert_eq!(s.episodes.len(), 12);
+    assert!(s.goals.len() >= 3, "{} goals", s.goals.len());
+    let spec = SamplingSpec::default();
+    for (key, g) in &s.goals {
+        assert!(key.starts_with("envtest_"));
+        assert!(!g.view_points.is_empty() && !g.image_goals.is_empty());
+        assert!(g.image_goals.len() <= spec.max_image_goals);
+        let inst = f.world.scene.annotation.instance(g.object_id).unwrap();
+        for vp in &g.view_points {
+            assert!(
+                f.world.nav.is_navigable(vp.position()),
+                "view point off navigable space"
+            );
+            assert!(
+                inst.obb.contains(vp.position(), 1.0 + 1e-3)
+                    || inst.obb.center.distance(vp.position()) < 3.0
+            );
+        }
+        for ig in &g.image_goals {
+            assert!(
+                ig.object_coverage > 0.7
+                    && (60.0..=120.0).contains(&ig.hfov)
+                    && ig.hfov.fract() == 0.0
+            );
+            assert!(ig.frame_coverage > 0.0232 * g.object_surface_area + 0.02);
+            assert!(
+                (0.8 - 1e-4..=1.5 + 1e-4).contains(&(ig.position[1] - f.world.nav.floor_y_m()))
+            );
+        }
+    }
+    for e in &s.episodes {
+        let goal = &s.goals[&e.goal_key()];
+        assert!((goal.image_goals.len() as u32) > e.goal_image_id);
+        assert!((1.0..=30.0).contains(&e.info.geodesic_distance));
+        assert!(e.info.geodesic_distance / e.info.euclidean_distance >= 1.05 - 1e-4);
+        assert!(f.world.nav.island_radius(e.start_position_vec()) >= 1.5);
+    }
+}
+
+fn run_all(threads: usize, follower: bool) -> Vec<EpisodeResult> {
+    let f = fixture();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        use rayon::prelude::*;
+        f.samples
+            .episodes
+            .par_iter()
+            .map(|e| {
+                let mut renderer = Renderer::new(&RendererOptions::default()).unwrap();
+                let gpu = renderer.upload(&f.world.scene).unwrap();
+                let goal = &f.samples.goals[&e.goal_key()];
+                let spec = EnvSpec::default();
+                if follower {
+                    run_episode(
+                        &f.world,
+                        &gpu,
+                        &spec,
+                        &mut renderer,
+                        e,
+                        goal,
+                        &mut ShortestPathFollower::default(),
+                    )
+                } else {
+                    let seed = e.episode_id.parse::<u64>().unwrap();
+                    run_episode(
+                        &f.world,
+                        &gpu,
+                        &spec,
+                        &mut renderer,
+                        e,
+                        goal,
+                        &mut RandomAgent::new(seed),
+                    )
+                }
+            })
+            .collect()
+    })
+}
+
+#[test]
+fn shortest_path_follower_solves_the_episodes() {
+    let results = run_all(2, true);
+    let s = Summary::from_results(&results);
+    eprintln!("{s:?}");
+    for r in &results {
+        assert!(r.error.is_none(), "{r:?}");
+    }
+    assert!(s.success >= 0.99, "success {}: {results:?}", s.success);
+    assert!(s.spl >= 0.9, "spl {}", s.spl);
+}
+
+#[test]
+fn runs_do_not_depend_on_the_thread_count() {
+    let strip = |rs: Vec<EpisodeResult>| -> Vec<EpisodeResult> {
+        rs.into_iter()
+            .map(|r| EpisodeResult {
+                wall_secs: 0.0,
+                ..r
+            })
+            .collect()
+    };
+    assert_eq!(strip(run_all(1, false)), strip(run_all(2, false)));
+}

@@ -1,0 +1,162 @@
+//! The committed smoke episodes: what the generator makes, valid against the scenes, solved by
+//! the shortest-path follower through `ieve run`, and a resumed run equals an uninterrupted one.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use ieve_sim::episode::{Checks, EpisodeDataset};
+use ieve_sim::metrics::Summary;
+
+fn repo() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn tmp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ieve-episodes-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn ieve(args: &[&str]) -> std::process::Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_ieve"))
+        .current_dir(repo())
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "ieve {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+const SMOKE: &str = "scenes/smoke/episodes/smoke";
+
+#[test]
+fn committed_smoke_episodes_are_what_the_generator_makes() {
+    let out = tmp_dir("gen");
+    ieve(&[
+        "episodes",
+        "generate",
+        "--split",
+        "smoke",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let fresh = out.join("smoke");
+    for f in [
+        "smoke.json.gz",
+        "content/smoke-000.json.gz",
+        "content/smoke-001.json.gz",
+        "content/smoke-002.json.gz",
+    ] {
+        let a = std::fs::read(fresh.join(f)).unwrap();
+        let b = std::fs::read(repo().join(SMOKE).join(f)).unwrap();
+        assert!(
+            a == b,
+            "{f} differs from a fresh `ieve episodes generate --split smoke`"
+        );
+    }
+}
+
+#[test]
+fn committed_smoke_episodes_validate_against_their_scenes() {
+    let annotations: Vec<_> = (0..3)
+        .map(|i| {
+            ieve_scenes::gltf_io::read_annotation(
+                &repo().join(format!("scenes/smoke/smoke-00{i}.annotation.json")),
+            )
+            .unwrap()
+        })
+        .collect();
+    let checks = Checks::new()
+        .with_annotations(annotations.iter())
+        .with_scene_resolver(|id: &str| repo().join(id).exists());
+    let d = EpisodeDataset::read_with(repo().join(SMOKE), &checks).unwrap();
+    assert!(
+        d.episodes.len() >= 10,
+        "{} smoke episodes",
+        d.episodes.len()
+    );
+    let scenes: std::collections::BTreeSet<_> = d
+        .episodes
+        .iter()
+        .map(|e| e.scene_name().to_string())
+        .collect();
+    assert_eq!(scenes.len(), 3, "every smoke house has episodes");
+}
+
+#[test]
+fn shortest_path_follower_solves_the_smoke_episodes_and_resume_equals_one_run() {
+    let whole = tmp_dir("whole");
+    ieve(&[
+        "run",
+        "--agent",
+        "shortest-path",
+        "--episodes",
+        SMOKE,
+        "--out",
+        whole.to_str().unwrap(),
+    ]);
+    let summary: Summary =
+        serde_json::from_slice(&std::fs::read(whole.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary.errors, 0);
+    assert!(summary.success >= 0.99, "{summary:?}");
+    assert!(summary.spl >= 0.9, "{summary:?}");
+
+    // Interrupted after 5 episodes (and a torn last line), then resumed.
+    let parts = tmp_dir("parts");
+    ieve(&[
+        "run",
+        "--agent",
+        "shortest-path",
+        "--episodes",
+        SMOKE,
+        "--limit",
+        "5",
+        "--out",
+        parts.to_str().unwrap(),
+    ]);
+    let log = parts.join("episodes.jsonl");
+    let mut text = std::fs::read_to_string(&log).unwrap();
+    assert_eq!(text.lines().count(), 5);
+    text.push_str("{\"episode_id\": \"9");
+    std::fs::write(&log, text).unwrap();
+    ieve(&[
+        "run",
+        "--agent",
+        "shortest-path",
+        "--episodes",
+        SMOKE,
+        "--out",
+        parts.to_str().unwrap(),
+    ]);
+    let resumed: Summary =
+        serde_json::from_slice(&std::fs::read(parts.join("summary.json")).unwrap()).unwrap();
+    let strip = |s: Summary| Summary {
+        mean_wall_secs: 0.0,
+        ..s
+    };
+    assert_eq!(strip(resumed), strip(summary));
+}
+
+#[test]
+fn run_reports_bad_episode_files_by_name() {
+    let dir = tmp_dir("bad");
+    std::fs::create_dir_all(dir.join("x")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_ieve"))
+        .current_dir(repo())
+        .args(["run", "--agent", "random", "--episodes"])
+        .arg(dir.join("x"))
+        .arg("--out")
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("x.json.gz") || err.contains(&*dir.join("x").to_string_lossy()),
+        "{err}"
+    );
+}
