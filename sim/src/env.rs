@@ -182,7 +182,7 @@ impl<'w> Env<'w> {
         }
         let field = world.nav.distance_field(&points);
         let d0 = distance_to_goal(&field, start.position);
-        let metrics = EpisodeMetrics::new(start.position, d0).with_spec(spec.metrics.clone());
+        let metrics = EpisodeMetrics::new(start.position, d0).with_spec(spec.metrics);
         let goal_camera = CameraSpec {
             width_px: spec.goal_image_px,
             height_px: spec.goal_image_px,

@@ -838,9 +838,9 @@ fn house_scene(name: &str, seed: u64, spec: &ieve_scenes::house::HouseSpec) -> S
     b.finish(name, house.annotation)
 }
 
-/// Ten-room houses of the val seeds: build time, every doorway navigable. Rooms cut off by
-/// furniture (the generator may leave less than the agent's width between a doorway and a
-/// piece of furniture: val seed 20037 does) are reported, not failed.
+/// Ten-room houses of the val seeds: build time, every doorway navigable and every room
+/// reachable (regression: furniture once left less than the agent's width past a doorway, cutting
+/// rooms of val seeds 20037 and 20038 off).
 #[test]
 fn ten_room_houses_build_fast_with_every_doorway_open() {
     let spec = ieve_scenes::house::HouseSpec::standard();
@@ -872,8 +872,13 @@ fn ten_room_houses_build_fast_with_every_doorway_open() {
             "{name}: {:?}",
             report.blocked_doorways
         );
+        assert!(
+            report.unreachable_rooms.is_empty(),
+            "{name}: rooms cut off {:?}",
+            report.unreachable_rooms
+        );
         found += 1;
-        if found == 3 {
+        if found == 6 {
             break;
         }
     }

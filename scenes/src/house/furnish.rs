@@ -18,6 +18,10 @@ use crate::annotation::{Category, Instance, Obb, RoomType};
 const DOOR_WALKWAY_M: f32 = 0.9;
 /// Depth of the strip kept free in front of beds, couches, toilets, counters, desks …, m.
 const FRONT_CLEARANCE_M: f32 = 0.45;
+/// Free space kept around the robot's path (its radius, 0.17 m, plus margin), m.
+const ROBOT_CLEARANCE_M: f32 = 0.22;
+/// Items whose bottom is above this do not block the robot (its height is 1.41 m), m.
+const ROBOT_HEIGHT_M: f32 = 1.41;
 /// Tries per item before it is skipped.
 const TRIES: usize = 60;
 
@@ -87,6 +91,14 @@ impl Footprint {
                 && p.y >= r.z0 + margin
                 && p.y <= r.z1 - margin
         })
+    }
+
+    /// Distance in plan from `p` to the rectangle (0 inside).
+    fn distance_to(&self, p: Vec2) -> f32 {
+        let [ax, az] = self.axes();
+        let d = p - self.center;
+        let local = Vec2::new(d.dot(ax).abs() - self.half.x, d.dot(az).abs() - self.half.y);
+        local.max(Vec2::ZERO).length()
     }
 
     /// The strip of `depth` in front of the item (local +z side).
@@ -166,6 +178,81 @@ impl RoomState {
             && !self.taken.iter().any(|t| t.overlaps(fp))
             && !self.walkways.iter().any(|k| k.overlaps(fp))
             && (companion || !self.fronts.iter().any(|k| k.overlaps(fp)))
+    }
+
+    /// Whether a floor item fits and leaves the room open: the robot (with some margin) can
+    /// still get from each doorway to every other and reach most of the free floor.
+    fn fits_floor(&self, fp: &Footprint, companion: bool) -> bool {
+        self.fits(fp, companion) && self.keeps_room_open(fp)
+    }
+
+    /// Flood fill on a 5 cm grid of the floor minus everything within `ROBOT_CLEARANCE_M` of
+    /// the walls and of the items standing lower than the robot, with `extra` added.
+    fn keeps_room_open(&self, extra: &Footprint) -> bool {
+        const CELL_M: f32 = 0.05;
+        let Some(seed) = self.walkways.first() else {
+            return true;
+        };
+        let r = self.interior;
+        let (nx, nz) = ((r.width() / CELL_M) as usize, (r.depth() / CELL_M) as usize);
+        let blockers: Vec<&Footprint> = self
+            .taken
+            .iter()
+            .chain(std::iter::once(extra))
+            .filter(|t| t.y0 < ROBOT_HEIGHT_M)
+            .collect();
+        let center = |i: usize, j: usize| {
+            Vec2::new(
+                r.x0 + (i as f32 + 0.5) * CELL_M,
+                r.z0 + (j as f32 + 0.5) * CELL_M,
+            )
+        };
+        let free: Vec<bool> = (0..nx * nz)
+            .map(|k| {
+                let p = center(k % nx, k / nx);
+                let wall = (p.x - r.x0).min(r.x1 - p.x).min(p.y - r.z0).min(r.z1 - p.y);
+                wall >= ROBOT_CLEARANCE_M
+                    && blockers
+                        .iter()
+                        .all(|b| b.distance_to(p) >= ROBOT_CLEARANCE_M)
+            })
+            .collect();
+        let cell_of = |p: Vec2| {
+            let (i, j) = (
+                ((p.x - r.x0) / CELL_M) as usize,
+                ((p.y - r.z0) / CELL_M) as usize,
+            );
+            (i < nx && j < nz).then_some(j * nx + i)
+        };
+        let Some(start) = cell_of(seed.center).filter(|&k| free[k]) else {
+            return false;
+        };
+        let mut reached = vec![false; free.len()];
+        let mut stack = vec![start];
+        reached[start] = true;
+        let mut count = 0usize;
+        while let Some(k) = stack.pop() {
+            count += 1;
+            let (i, j) = (k % nx, k / nx);
+            let neighbours = [
+                (i > 0).then(|| k - 1),
+                (i + 1 < nx).then(|| k + 1),
+                (j > 0).then(|| k - nx),
+                (j + 1 < nz).then(|| k + nx),
+            ];
+            for n in neighbours.into_iter().flatten() {
+                if free[n] && !reached[n] {
+                    reached[n] = true;
+                    stack.push(n);
+                }
+            }
+        }
+        let doors_joined = self
+            .walkways
+            .iter()
+            .all(|w| cell_of(w.center).is_some_and(|k| reached[k]));
+        let free_count = free.iter().filter(|&&f| f).count();
+        doors_joined && count * 10 >= free_count * 6
     }
 
     /// Whether a wall item fits: clear of other items only.
@@ -320,7 +407,7 @@ fn try_wall(
         let fp = footprint_of(item, center, yaw_towards(wall.inward), y0);
         let fits = match item.mount {
             Mount::Floor => {
-                st.fits(&fp, false)
+                st.fits_floor(&fp, false)
                     && (!needs_front(item.kind)
                         || st.fits(&fp.front_strip(FRONT_CLEARANCE_M), true))
             }
@@ -356,7 +443,7 @@ fn try_open(
             rng.random_range(0..4) as f32 * std::f32::consts::FRAC_PI_2
         };
         let fp = footprint_of(item, c, yaw, 0.0);
-        if st.fits(&fp, false) {
+        if st.fits_floor(&fp, false) {
             return Some(fp);
         }
     }
@@ -643,7 +730,7 @@ fn place(
                     + fwd * (item.size_m[2] * 0.5 + 0.02)
                     + side * s * (bed.half_extents.x + item.size_m[0] * 0.5 + 0.05);
                 let fp = footprint_of(&item, c, yaw, 0.0);
-                if st.fits(&fp, false) {
+                if st.fits_floor(&fp, false) {
                     put(f, st, &item, fp);
                 }
             }
@@ -708,7 +795,7 @@ fn place(
                         + side * offset
                         + fwd * s * (tfp.half.y + chair.size_m[2] * 0.5 + 0.03);
                     let fp = footprint_of(&chair, c, yaw_towards(-fwd * s), 0.0);
-                    if st.fits(&fp, false) {
+                    if st.fits_floor(&fp, false) {
                         put(f, st, &chair, fp);
                     }
                 }
@@ -725,7 +812,7 @@ fn place(
             let fwd = Vec2::new(dfp.yaw.sin(), dfp.yaw.cos());
             let c = dfp.center + fwd * (dfp.half.y + chair.size_m[2] * 0.5 + 0.05);
             let fp = footprint_of(&chair, c, yaw_towards(-fwd), 0.0);
-            if st.fits(&fp, true) {
+            if st.fits_floor(&fp, true) {
                 put(f, st, &chair, fp);
             }
             true
