@@ -315,7 +315,10 @@ impl Progress {
             s.0 += 1;
             s.1 += success as usize;
             let width = 30;
-            let filled = (s.0 * width).checked_div(self.total).unwrap_or(width).min(width);
+            let filled = (s.0 * width)
+                .checked_div(self.total)
+                .unwrap_or(width)
+                .min(width);
             let rate = s.0 as f64 / self.started.elapsed().as_secs_f64().max(1e-9) * 3600.0;
             eprint!(
                 "\r[{}{}] {}/{} episodes, success {:.2}, {:.0} episodes/h ",

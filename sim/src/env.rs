@@ -318,9 +318,12 @@ impl<'w> Env<'w> {
     pub fn finish(self) -> EpisodeResult {
         let d = self.distance_to_goal_m();
         let wall = self.started.elapsed().as_secs_f64();
-        self.metrics
-            .finish(self.stopped, d, wall)
-            .for_episode(self.episode_id, self.scene_id)
+        let result = self.metrics.finish(self.stopped, d, wall);
+        EpisodeResult {
+            clipped_actions: self.clipped_total,
+            ..result
+        }
+        .for_episode(self.episode_id, self.scene_id)
     }
 }
 

@@ -1,14 +1,18 @@
-//! The simulator core of ieve.
+//! The simulator core of ieve: everything between a loaded scene and an episode's metrics.
 //!
-//! Today this crate holds the headless renderer ([`render`]): a wgpu device (a real GPU when
-//! there is one, Mesa's lavapipe or GL otherwise) that draws an [`ieve_scenes::Scene`] from a
-//! pinhole camera into RGB, metric z-depth and instance-id images, with per-room frustum and
-//! portal culling as its main speed lever on a CPU rasteriser.
+//! - [`render`]: the headless wgpu renderer (a real GPU when there is one, Mesa's lavapipe or GL
+//!   otherwise) drawing a scene from a pinhole camera into RGB, metric z-depth and instance ids,
+//!   with room/portal culling as its speed lever on a CPU rasteriser.
+//! - [`physics`]: the Stretch cylinder, velocity actions and Habitat's step rule on rapier's
+//!   character controller. [`nav`]: the navigable grid, islands and fast-marching geodesics.
+//! - [`episode`]: habitat-lab's InstanceImageNav files; [`sampling`] makes goals (view points,
+//!   image goals) and episodes for a scene; [`metrics`]: DistanceToGoal → Success → SPL.
+//! - [`env`]: one episode stepped by actions and observed; [`baselines`]: the shortest-path
+//!   follower and the random agent, and the episode loop.
 //!
-//! Later it will also hold the physics of the agent, navigation, episodes and metrics.
-//!
-//! Conventions (Habitat's): metres, right-handed, +y up; a camera looks along its local -z with
-//! +y up and +x right.
+//! Data flows scene → (render, physics, nav) → sampling / env → metrics; nothing here depends on
+//! an agent. Conventions (Habitat's): metres, right-handed, +y up; a camera looks along its
+//! local −z with +y up and +x right.
 
 pub mod baselines;
 pub mod env;

@@ -206,6 +206,9 @@ pub struct EpisodeResult {
     pub soft_spl: f32,
     /// Wall-clock time of the episode, seconds.
     pub wall_secs: f64,
+    /// Action components that were outside [-1, 1] and clipped, over the episode.
+    #[serde(default)]
+    pub clipped_actions: u32,
     /// Why the episode failed to run, if it did; such a result counts as a failure.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -232,6 +235,7 @@ impl EpisodeResult {
             spl: 0.0,
             soft_spl: 0.0,
             wall_secs: 0.0,
+            clipped_actions: 0,
             error: Some(error.into()),
         }
     }
@@ -324,6 +328,7 @@ impl EpisodeMetrics {
             spl: spl(s, d0, p),
             soft_spl: soft_spl(d, d0, p),
             wall_secs,
+            clipped_actions: 0,
             error: None,
         }
     }

@@ -161,3 +161,74 @@ fn runs_do_not_depend_on_the_thread_count() {
     };
     assert_eq!(strip(run_all(1, false)), strip(run_all(2, false)));
 }
+
+/// An agent that sends an out-of-range value, then a NaN.
+struct Wild(u32);
+
+impl ieve_sim::baselines::Agent for Wild {
+    fn act(
+        &mut self,
+        _env: &ieve_sim::env::Env,
+        _obs: &ieve_sim::env::Observations,
+    ) -> ieve_sim::physics::VelocityAction {
+        self.0 += 1;
+        let linear_velocity = match self.0 {
+            1..=3 => 3.0,
+            _ => f32::NAN,
+        };
+        ieve_sim::physics::VelocityAction {
+            linear_velocity,
+            velocity_stop: -1.0,
+            ..Default::default()
+        }
+    }
+}
+
+#[test]
+fn clipped_actions_are_counted_and_nan_ends_the_episode_with_an_error() {
+    let f = fixture();
+    let e = &f.samples.episodes[0];
+    let mut renderer = Renderer::new(&RendererOptions::default()).unwrap();
+    let gpu = renderer.upload(&f.world.scene).unwrap();
+    let goal = &f.samples.goals[&e.goal_key()];
+    let r = run_episode(
+        &f.world,
+        &gpu,
+        &EnvSpec::default(),
+        &mut renderer,
+        e,
+        goal,
+        &mut Wild(0),
+    );
+    let err = r.error.expect("a NaN action is an error");
+    assert!(
+        err.contains("linear_velocity") && err.contains(&e.episode_id),
+        "{err}"
+    );
+    assert_eq!(r.success, 0.0);
+
+    // Out-of-range values alone: clipped and counted, the episode runs to its step limit.
+    struct Loud;
+    impl ieve_sim::baselines::Agent for Loud {
+        fn act(
+            &mut self,
+            _env: &ieve_sim::env::Env,
+            _obs: &ieve_sim::env::Observations,
+        ) -> ieve_sim::physics::VelocityAction {
+            ieve_sim::physics::VelocityAction {
+                linear_velocity: -4.0,
+                angular_velocity: 2.0,
+                velocity_stop: -1.0,
+                ..Default::default()
+            }
+        }
+    }
+    let spec = EnvSpec {
+        max_steps: 5,
+        ..EnvSpec::default()
+    };
+    let r = run_episode(&f.world, &gpu, &spec, &mut renderer, e, goal, &mut Loud);
+    assert!(r.error.is_none());
+    assert_eq!((r.steps, r.clipped_actions), (5, 10));
+    assert_eq!(r.path_length_m, 0.0, "linear −1 (clipped) does not move");
+}
