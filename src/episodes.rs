@@ -136,12 +136,14 @@ pub fn generate(
     Ok(())
 }
 
-/// Resolves an episode's scene: its `scene_id` as a path, else `<scenes>/<basename>.glb`.
-fn scene_path(episode: &Episode, scenes: Option<&Path>) -> PathBuf {
-    let direct = PathBuf::from(&episode.scene_id);
+/// Resolves a `scene_id`: as a path, or `<scenes>/<basename>.glb` when a scenes folder is given.
+fn scene_path(scene_id: &str, scenes: Option<&Path>) -> PathBuf {
     match scenes {
-        Some(dir) => dir.join(format!("{}.glb", episode.scene_name())),
-        None => direct,
+        Some(dir) => dir.join(format!(
+            "{}.glb",
+            ieve_sim::episode::scene_basename(scene_id)
+        )),
+        None => PathBuf::from(scene_id),
     }
 }
 
@@ -153,14 +155,30 @@ pub fn run(
     limit: Option<usize>,
     out: &Path,
 ) -> Result<()> {
-    let checks = Checks::new().with_scene_resolver(|id: &str| {
-        let e = Episode {
-            scene_id: id.to_string(),
-            ..placeholder_episode()
-        };
-        scene_path(&e, scenes).exists()
-    });
+    let checks = Checks::new().with_scene_resolver(|id: &str| scene_path(id, scenes).exists());
     let dataset = EpisodeDataset::read_with(episodes_path, &checks)?;
+    // Object ids and categories against the scenes' annotations (our `.glb` + annotation files).
+    let mut annotations = Vec::new();
+    for id in dataset
+        .episodes
+        .iter()
+        .map(|e| e.scene_id.as_str())
+        .collect::<std::collections::BTreeSet<_>>()
+    {
+        if let Ok((ann, _)) = ieve_scenes::gltf_io::scene_files(&scene_path(id, scenes)) {
+            annotations.push(ieve_scenes::gltf_io::read_annotation(&ann)?);
+        }
+    }
+    if annotations.len() == dataset.scene_names().len() {
+        dataset
+            .validate(&Checks::new().with_annotations(annotations.iter()))
+            .with_context(|| {
+                format!(
+                    "{}: episodes do not match their scenes",
+                    episodes_path.display()
+                )
+            })?;
+    }
     let mut episodes = dataset.episodes.clone();
     if let Some(n) = limit {
         episodes.truncate(n);
@@ -191,7 +209,10 @@ pub fn run(
     let spec = EnvSpec::default();
     let mut by_scene: BTreeMap<PathBuf, Vec<&Episode>> = BTreeMap::new();
     for e in &todo {
-        by_scene.entry(scene_path(e, scenes)).or_default().push(e);
+        by_scene
+            .entry(scene_path(&e.scene_id, scenes))
+            .or_default()
+            .push(e);
     }
     let progress = Progress::new(todo.len());
     for (path, eps) in by_scene {
@@ -257,25 +278,6 @@ fn seed_of(e: &Episode) -> u64 {
     e.episode_id.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
         (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
     })
-}
-
-fn placeholder_episode() -> Episode {
-    Episode {
-        episode_id: String::new(),
-        scene_id: String::new(),
-        start_position: [0.0; 3],
-        start_rotation: [0.0, 0.0, 0.0, 1.0],
-        info: ieve_sim::episode::EpisodeInfo {
-            geodesic_distance: 0.0,
-            euclidean_distance: 0.0,
-            extra: Default::default(),
-        },
-        goals: Vec::new(),
-        object_category: String::new(),
-        goal_object_id: String::new(),
-        goal_image_id: 0,
-        extra: Default::default(),
-    }
 }
 
 /// Results already in an `episodes.jsonl`, keyed (scene_id, episode_id); a torn last line (an

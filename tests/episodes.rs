@@ -160,3 +160,41 @@ fn run_reports_bad_episode_files_by_name() {
         "{err}"
     );
 }
+
+#[test]
+fn run_rejects_episodes_whose_goal_object_is_not_in_the_scene() {
+    let dir = tmp_dir("unknown-object");
+    std::fs::create_dir_all(&dir).unwrap();
+    let d = EpisodeDataset::read(repo().join(SMOKE)).unwrap();
+    let e = &d.episodes[0];
+    for i in 0..3 {
+        for ext in ["glb", "annotation.json"] {
+            let name = format!("smoke-00{i}.{ext}");
+            std::fs::copy(repo().join("scenes/smoke").join(&name), dir.join(&name)).unwrap();
+        }
+    }
+    // Drop the first episode's goal instance from its scene's annotation.
+    let ann_path = dir.join(format!("{}.annotation.json", e.scene_name()));
+    let mut ann: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&ann_path).unwrap()).unwrap();
+    let id: u64 = e.goal_object_id.parse().unwrap();
+    ann["instances"]
+        .as_array_mut()
+        .unwrap()
+        .retain(|i| i["id"].as_u64() != Some(id));
+    std::fs::write(&ann_path, serde_json::to_vec(&ann).unwrap()).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_ieve"))
+        .current_dir(repo())
+        .args(["run", "--agent", "random", "--episodes", SMOKE, "--scenes"])
+        .arg(&dir)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&e.goal_object_id) && err.contains("smoke"),
+        "{err}"
+    );
+}
