@@ -35,15 +35,20 @@ const SMOKE: &str = "scenes/smoke/episodes/smoke";
 
 #[test]
 fn committed_smoke_episodes_are_what_the_generator_makes() {
+    // On one thread: the committed files were made on two, and must not depend on it.
     let out = tmp_dir("gen");
-    ieve(&[
-        "episodes",
-        "generate",
-        "--split",
-        "smoke",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let status = Command::new(env!("CARGO_BIN_EXE_ieve"))
+        .current_dir(repo())
+        .env("RAYON_NUM_THREADS", "1")
+        .args(["episodes", "generate", "--split", "smoke", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
     let fresh = out.join("smoke");
     for f in [
         "smoke.json.gz",

@@ -276,6 +276,19 @@ pub struct Annotation {
 }
 
 impl Annotation {
+    /// An annotation with no rooms, doorways or instances (for scenes built in code).
+    pub fn empty(scene: &str) -> Annotation {
+        Annotation {
+            format: ANNOTATION_FORMAT.to_string(),
+            scene: scene.to_string(),
+            seed: None,
+            glb: format!("{scene}.glb"),
+            rooms: Vec::new(),
+            doorways: Vec::new(),
+            instances: Vec::new(),
+        }
+    }
+
     pub fn instance(&self, id: u32) -> Option<&Instance> {
         self.instances.iter().find(|i| i.id == id)
     }

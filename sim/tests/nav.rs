@@ -13,15 +13,7 @@ use ieve_sim::nav::{NavError, NavGrid, NavSpec, SplitMix64};
 // Hand-built scenes.
 
 fn annotation(name: &str) -> Annotation {
-    Annotation {
-        format: ieve_scenes::annotation::ANNOTATION_FORMAT.into(),
-        scene: name.into(),
-        seed: None,
-        glb: format!("{name}.glb"),
-        rooms: Vec::new(),
-        doorways: Vec::new(),
-        instances: Vec::new(),
-    }
+    Annotation::empty(name)
 }
 
 #[derive(Default)]

@@ -2,7 +2,7 @@
 //! no tunnelling, low obstacles stepped over, determinism.
 
 use glam::{Vec2, Vec3};
-use ieve_scenes::annotation::{ANNOTATION_FORMAT, Annotation};
+use ieve_scenes::annotation::Annotation;
 use ieve_scenes::{Scene, SceneBuilder, Vertex};
 use ieve_sim::physics::{EmbodimentSpec, Physics, RobotState, VelocityAction};
 
@@ -35,18 +35,6 @@ fn add_box(b: &mut SceneBuilder, min: Vec3, max: Vec3) {
     }
 }
 
-fn empty_annotation() -> Annotation {
-    Annotation {
-        format: ANNOTATION_FORMAT.into(),
-        scene: "t".into(),
-        seed: None,
-        glb: "t.glb".into(),
-        rooms: vec![],
-        doorways: vec![],
-        instances: vec![],
-    }
-}
-
 /// A floor slab, a thin wall (1 cm) across z = −2 and a rug-height box (5 cm) at z = +2.
 fn test_scene() -> Scene {
     let mut b = SceneBuilder::new();
@@ -61,7 +49,7 @@ fn test_scene() -> Scene {
         Vec3::new(10.0, 2.5, -2.0),
     );
     add_box(&mut b, Vec3::new(-1.0, 0.0, 1.5), Vec3::new(1.0, 0.05, 2.5));
-    b.finish("t", empty_annotation())
+    b.finish("t", Annotation::empty("t"))
 }
 
 fn forward(linear: f32, angular: f32) -> VelocityAction {

@@ -20,15 +20,7 @@ pub fn renderer_with(options: &RendererOptions) -> Renderer {
 }
 
 pub fn annotation(name: &str) -> Annotation {
-    Annotation {
-        format: ieve_scenes::annotation::ANNOTATION_FORMAT.into(),
-        scene: name.into(),
-        seed: None,
-        glb: format!("{name}.glb"),
-        rooms: Vec::new(),
-        doorways: Vec::new(),
-        instances: Vec::new(),
-    }
+    Annotation::empty(name)
 }
 
 /// Geometry under construction: vertices and indices relative to its first vertex.
