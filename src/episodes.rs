@@ -37,8 +37,22 @@ thread_local! {
     static RENDERER: RefCell<Option<ThreadRenderer>> = const { RefCell::new(None) };
 }
 
-/// Runs `f` with this thread's renderer and `world`'s scene uploaded to it (once per scene).
-fn with_renderer<T>(world: &World, f: impl FnOnce(&mut Renderer, &GpuScene) -> T) -> Result<T> {
+impl ThreadRenderer {
+    /// `world`'s scene on this renderer, uploaded on first use.
+    fn scene(&mut self, world: &World) -> Result<Arc<GpuScene>> {
+        if let Some((name, gpu)) = &self.scene
+            && *name == world.scene.name
+        {
+            return Ok(Arc::clone(gpu));
+        }
+        let gpu = Arc::new(self.renderer.upload(&world.scene)?);
+        self.scene = Some((world.scene.name.clone(), Arc::clone(&gpu)));
+        Ok(gpu)
+    }
+}
+
+/// Runs `f` with this thread's renderer, created on first use.
+fn with_renderer<T>(f: impl FnOnce(&mut ThreadRenderer) -> Result<T>) -> Result<T> {
     RENDERER.with(|cell| {
         let mut slot = cell.borrow_mut();
         if slot.is_none() {
@@ -47,16 +61,7 @@ fn with_renderer<T>(world: &World, f: impl FnOnce(&mut Renderer, &GpuScene) -> T
                 scene: None,
             });
         }
-        let t = slot.as_mut().context("renderer slot")?;
-        let gpu = match &t.scene {
-            Some((name, gpu)) if *name == world.scene.name => Arc::clone(gpu),
-            _ => {
-                let gpu = Arc::new(t.renderer.upload(&world.scene)?);
-                t.scene = Some((world.scene.name.clone(), Arc::clone(&gpu)));
-                gpu
-            }
-        };
-        Ok(f(&mut t.renderer, &gpu))
+        f(slot.as_mut().context("renderer slot")?)
     })
 }
 
@@ -101,9 +106,16 @@ pub fn generate(
                 seed: split.seed(i as u32) ^ 0x5EED_E915_0DE5,
                 first_episode_id: i * per_scene,
             };
-            let samples = with_renderer(&world, |r, _| {
-                sample_scene(&world.scene, &world.nav, r, &sampling, &request)
-            })??;
+            // Sampling uploads the scene itself (and each goal instance alone).
+            let samples = with_renderer(|t| {
+                Ok(sample_scene(
+                    &world.scene,
+                    &world.nav,
+                    &mut t.renderer,
+                    &sampling,
+                    &request,
+                )?)
+            })?;
             eprintln!(
                 "{name}: {} goals, {} episodes{}",
                 samples.goals.len(),
@@ -236,8 +248,17 @@ pub fn run(
                             BaselineKind::ShortestPath => Box::new(ShortestPathFollower::default()),
                             BaselineKind::Random => Box::new(RandomAgent::new(seed_of(e))),
                         };
-                        with_renderer(world, |r, gpu| {
-                            run_episode(world, gpu, &spec, r, e, goal, agent.as_mut())
+                        with_renderer(|t| {
+                            let gpu = t.scene(world)?;
+                            Ok(run_episode(
+                                world,
+                                &gpu,
+                                &spec,
+                                &mut t.renderer,
+                                e,
+                                goal,
+                                agent.as_mut(),
+                            ))
                         })
                         .unwrap_or_else(|err| {
                             EpisodeResult::errored(&e.episode_id, &e.scene_id, format!("{err:#}"))
