@@ -536,26 +536,10 @@ pub(super) fn rug(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         (uni(rng, 1.2, 2.5), uni(rng, 1.7, 3.5))
     };
     let t = uni(rng, 0.008, 0.015);
-    let spec = match TextureSpec::random(Family::Carpet, rng) {
-        TextureSpec::Carpet {
-            field,
-            border,
-            accent,
-            ink,
-            pattern,
-            seed,
-            ..
-        } => TextureSpec::Carpet {
-            field,
-            border,
-            accent,
-            ink,
-            pattern,
-            size_m: [w, l],
-            seed,
-        },
-        other => other,
-    };
+    let mut spec = TextureSpec::random(Family::Carpet, rng);
+    if let TextureSpec::Carpet { size_m, .. } = &mut spec {
+        *size_m = [w, l];
+    }
     let pattern = match &spec {
         TextureSpec::Carpet { pattern, .. } => format!("{pattern:?}").to_lowercase(),
         _ => String::new(),

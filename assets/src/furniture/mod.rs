@@ -377,53 +377,28 @@ pub(crate) fn near(rng: &mut ChaCha8Rng, c: Rgb, dh: f32, ds: f32, dv: f32) -> R
 
 /// Solid furniture wood (no plank seams).
 pub(crate) fn wood(rng: &mut ChaCha8Rng) -> TextureSpec {
-    match TextureSpec::random(Family::Wood, rng) {
-        TextureSpec::Wood {
-            light,
-            dark,
-            rings,
-            distortion,
-            knots,
-            seed,
-            ..
-        } => TextureSpec::Wood {
-            light,
-            dark,
-            rings,
-            distortion,
-            knots: knots.min(2),
-            planks: 0,
-            tile_m: uni(rng, 0.5, 0.9),
-            seed,
-        },
-        other => other,
+    let mut spec = TextureSpec::random(Family::Wood, rng);
+    if let TextureSpec::Wood {
+        knots,
+        planks,
+        tile_m,
+        ..
+    } = &mut spec
+    {
+        *knots = (*knots).min(2);
+        *planks = 0;
+        *tile_m = uni(rng, 0.5, 0.9);
     }
+    spec
 }
 
 /// Wood with plank seams (table tops, bed frames, floors).
 pub(crate) fn planked_wood(rng: &mut ChaCha8Rng) -> TextureSpec {
-    match wood(rng) {
-        TextureSpec::Wood {
-            light,
-            dark,
-            rings,
-            distortion,
-            knots,
-            tile_m,
-            seed,
-            ..
-        } => TextureSpec::Wood {
-            light,
-            dark,
-            rings,
-            distortion,
-            knots,
-            planks: rng.random_range(3..6),
-            tile_m,
-            seed,
-        },
-        other => other,
+    let mut spec = wood(rng);
+    if let TextureSpec::Wood { planks, .. } = &mut spec {
+        *planks = rng.random_range(3..6);
     }
+    spec
 }
 
 /// Upholstery: mostly woven fabric, sometimes leather or a print.

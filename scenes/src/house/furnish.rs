@@ -849,33 +849,20 @@ pub fn wall_texture(room_type: RoomType, rng: &mut ChaCha8Rng) -> TextureSpec {
 
 /// Wallpaper is a print on a light ground with its motif colours drawn towards the ground (prints
 /// drawn for fabrics are louder than walls usually are).
-fn mute_wallpaper(spec: TextureSpec) -> TextureSpec {
+fn mute_wallpaper(mut spec: TextureSpec) -> TextureSpec {
     let mix = |a: [u8; 3], b: [u8; 3], t: f32| {
         [0, 1, 2].map(|k| (a[k] as f32 + (b[k] as f32 - a[k] as f32) * t).round() as u8)
     };
-    match spec {
-        TextureSpec::Print {
-            ground,
-            palette,
-            motif,
-            count,
-            motif_size,
-            tile_m,
-            seed,
-        } => {
-            let ground = mix(ground, [236, 230, 218], 0.75);
-            TextureSpec::Print {
-                palette: palette.into_iter().map(|c| mix(c, ground, 0.45)).collect(),
-                ground,
-                motif,
-                count,
-                motif_size,
-                tile_m,
-                seed,
-            }
+    if let TextureSpec::Print {
+        ground, palette, ..
+    } = &mut spec
+    {
+        *ground = mix(*ground, [236, 230, 218], 0.75);
+        for c in palette.iter_mut() {
+            *c = mix(*c, *ground, 0.45);
         }
-        other => other,
     }
+    spec
 }
 
 /// Ceilings are painted plaster.
