@@ -3,6 +3,7 @@
 # Installs (only when missing):
 #   - Vulkan loader + Mesa lavapipe (software Vulkan) via apt, unless a GPU Vulkan driver is
 #     already installed (then the renderer uses the GPU).
+#   - the matcher's ONNX models and ONNX Runtime (scripts/setup-models.sh).
 # Needs: cargo (the Rust toolchain of the machine).
 set -euo pipefail
 
@@ -33,3 +34,6 @@ fi
 
 # Mesa warns when this is unset.
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
+
+# The matcher's ONNX models and the ONNX Runtime library (assets/models/).
+"$(dirname "${BASH_SOURCE[0]}")/setup-models.sh"

@@ -1,5 +1,6 @@
 //! `ieve episodes generate` and `ieve run`: sampling an IIN split over a split's houses, and
-//! running a reference agent over episodes in parallel with resumable, append-only output.
+//! running an agent (a reference agent or IEVE) over episodes in parallel with resumable,
+//! append-only output ([`run_batch`]).
 
 use std::cell::RefCell;
 use std::collections::BTreeMap;
@@ -8,6 +9,8 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, Result, bail};
+use ieve_agent::matching::Matcher;
+use ieve_agent::{EpisodeReport, IeveAgent, IeveConfig};
 use ieve_scenes::Split;
 use ieve_sim::baselines::{Agent, BaselineKind, RandomAgent, ShortestPathFollower, run_episode};
 use ieve_sim::env::{EnvSpec, World};
@@ -159,14 +162,111 @@ fn scene_path(scene_id: &str, scenes: Option<&Path>) -> PathBuf {
     }
 }
 
-/// `ieve run`.
-pub fn run(
-    agent: BaselineKind,
+/// Which agent a batch runs (plain data).
+#[derive(Clone, Debug, PartialEq)]
+pub enum AgentChoice {
+    Baseline(BaselineKind),
+    Ieve(Box<IeveConfig>),
+}
+
+impl AgentChoice {
+    pub fn name(&self) -> String {
+        match self {
+            AgentChoice::Baseline(BaselineKind::ShortestPath) => "shortest-path".into(),
+            AgentChoice::Baseline(BaselineKind::Random) => "random".into(),
+            AgentChoice::Ieve(c) => format!("ieve ({}, {}, {})", c.perception, c.switch, c.explore),
+        }
+    }
+}
+
+/// Options of a batch beyond the agent.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunOptions {
+    /// Folder holding the scenes (default: each episode's scene_id as a path).
+    pub scenes: Option<PathBuf>,
+    /// Only the first N episodes.
+    pub limit: Option<usize>,
+    /// IEVE: also write `<out>/viz/<scene>__<episode>.png`, the top-down map.
+    pub viz: bool,
+    /// Progress bar on stderr.
+    pub progress: bool,
+}
+
+/// What a batch produced (also written to `<out>/summary.json` and, for IEVE,
+/// `<out>/agent_summary.json`).
+#[derive(Clone, Debug)]
+pub struct BatchOutcome {
+    pub summary: Summary,
+    pub results: Vec<EpisodeResult>,
+    pub agent_summary: Option<IeveRunSummary>,
+}
+
+/// The IEVE agent's own figures over a batch's episodes (from `<out>/traces/`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct IeveRunSummary {
+    pub config: IeveConfig,
+    /// Episodes with a trace.
+    pub episodes: usize,
+    /// Goal images whose classification found no qualifying segment (searched for any
+    /// category instead).
+    pub classification_failures: usize,
+    pub steps: u64,
+    /// Share of steps that ran the matcher.
+    pub matcher_step_share: f64,
+    /// Mapping + planning per step (no perception, no matching), milliseconds: mean over all
+    /// steps, and the 95th percentile and maximum.
+    pub map_plan_ms_mean: f64,
+    pub map_plan_ms_p95: f64,
+    pub map_plan_ms_max: f64,
+    /// Mean matcher call (extract view + match), milliseconds, over steps that ran it.
+    pub matching_ms_mean: f64,
+    pub rejected_candidates: u64,
+    /// Episodes that confirmed a goal.
+    pub confirmed: usize,
+}
+
+fn trace_name(e: &Episode) -> String {
+    let clean = |s: &str| -> String {
+        s.chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect()
+    };
+    format!(
+        "{}__{}",
+        clean(ieve_sim::episode::scene_basename(&e.scene_id)),
+        clean(&e.episode_id)
+    )
+}
+
+/// The goal's position in the episode's start frame (X forward, Y left), metres.
+fn goal_in_start_frame(e: &Episode, goal: &ieve_sim::episode::Goal) -> (f32, f32) {
+    let start = e.start_position_vec();
+    let yaw = e.start_yaw_rad();
+    let fwd = glam::Vec3::new(-yaw.sin(), 0.0, -yaw.cos());
+    let left = glam::Vec3::new(-yaw.cos(), 0.0, yaw.sin());
+    let rel = glam::Vec3::from_array(goal.position) - start;
+    (rel.dot(fwd), rel.dot(left))
+}
+
+/// Runs `agent` over the episodes of `episodes_path` into `out` (in parallel over episodes,
+/// one renderer per thread; resumable): `episodes.jsonl` (one result per line, appended),
+/// `summary.json`, and for IEVE `traces/<scene>__<episode>.json` (an
+/// [`ieve_agent::EpisodeReport`]: per step pose, mode, candidate distance, ω, action),
+/// `agent_summary.json` and, with `viz`, `viz/<scene>__<episode>.png`. A failed episode is
+/// recorded with its error and the batch goes on. Results do not depend on the thread count.
+pub fn run_batch(
+    agent: &AgentChoice,
     episodes_path: &Path,
-    scenes: Option<&Path>,
-    limit: Option<usize>,
     out: &Path,
-) -> Result<()> {
+    opts: &RunOptions,
+) -> Result<BatchOutcome> {
+    let scenes = opts.scenes.as_deref();
     let checks = Checks::new().with_scene_resolver(|id: &str| scene_path(id, scenes).exists());
     let dataset = EpisodeDataset::read_with(episodes_path, &checks)?;
     // Object ids and categories against the scenes' annotations (our `.glb` + annotation files).
@@ -192,22 +292,49 @@ pub fn run(
             })?;
     }
     let mut episodes = dataset.episodes.clone();
-    if let Some(n) = limit {
+    if let Some(n) = opts.limit {
         episodes.truncate(n);
     }
+    // The IEVE agent's matcher is loaded once and shared by every thread.
+    let matcher = match agent {
+        AgentChoice::Ieve(config) => {
+            config.validate("ieve config")?;
+            if config.uses_matcher() {
+                Some(Arc::new(Matcher::new(&config.matcher).with_context(
+                    || format!("loading the {} matcher", config.matcher.kind),
+                )?))
+            } else {
+                None
+            }
+        }
+        AgentChoice::Baseline(_) => None,
+    };
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let traces_dir = out.join("traces");
+    let viz_dir = out.join("viz");
+    if matches!(agent, AgentChoice::Ieve(_)) {
+        std::fs::create_dir_all(&traces_dir)
+            .with_context(|| format!("creating {}", traces_dir.display()))?;
+        if opts.viz {
+            std::fs::create_dir_all(&viz_dir)
+                .with_context(|| format!("creating {}", viz_dir.display()))?;
+        }
+    }
     let log_path = out.join("episodes.jsonl");
     let done = read_done(&log_path)?;
     let todo: Vec<&Episode> = episodes
         .iter()
         .filter(|e| !done.contains_key(&(e.scene_id.clone(), e.episode_id.clone())))
         .collect();
-    eprintln!(
-        "{} episodes, {} already done in {}",
-        episodes.len(),
-        episodes.len() - todo.len(),
-        log_path.display()
-    );
+    if opts.progress {
+        eprintln!(
+            "{}: {} episodes, {} already done in {}",
+            agent.name(),
+            episodes.len(),
+            episodes.len() - todo.len(),
+            log_path.display()
+        );
+    }
     let mut file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
@@ -226,28 +353,19 @@ pub fn run(
             .or_default()
             .push(e);
     }
-    let progress = Progress::new(todo.len());
+    let progress = Progress::new(todo.len(), opts.progress);
     for (path, eps) in by_scene {
         let world = ieve_scenes::load_scene(&path)
             .map_err(anyhow::Error::from)
             .and_then(|s| World::new(s, &spec).map_err(anyhow::Error::from));
-        let results: Vec<EpisodeResult> = eps
-            .par_iter()
-            .map(|e| {
-                let r = match (&world, dataset.goal(e)) {
-                    (Err(err), _) => {
-                        EpisodeResult::errored(&e.episode_id, &e.scene_id, format!("{err:#}"))
-                    }
-                    (_, None) => EpisodeResult::errored(
-                        &e.episode_id,
-                        &e.scene_id,
-                        format!("goal {} missing", e.goal_key()),
-                    ),
-                    (Ok(world), Some(goal)) => {
-                        let mut agent: Box<dyn Agent> = match agent {
-                            BaselineKind::ShortestPath => Box::new(ShortestPathFollower::default()),
-                            BaselineKind::Random => Box::new(RandomAgent::new(seed_of(e))),
-                        };
+        eps.par_iter().for_each(|e| {
+            let errored = |msg: String| EpisodeResult::errored(&e.episode_id, &e.scene_id, msg);
+            let r = match (&world, dataset.goal(e)) {
+                (Err(err), _) => errored(format!("{err:#}")),
+                (_, None) => errored(format!("goal {} missing", e.goal_key())),
+                (Ok(world), Some(goal)) => {
+                    let seed = seed_of(e);
+                    let run = |agent: &mut dyn Agent| {
                         with_renderer(|t| {
                             let gpu = t.scene(world)?;
                             Ok(run_episode(
@@ -257,24 +375,50 @@ pub fn run(
                                 &mut t.renderer,
                                 e,
                                 goal,
-                                agent.as_mut(),
+                                agent,
                             ))
                         })
-                        .unwrap_or_else(|err| {
-                            EpisodeResult::errored(&e.episode_id, &e.scene_id, format!("{err:#}"))
-                        })
+                        .unwrap_or_else(|err| errored(format!("{err:#}")))
+                    };
+                    match agent {
+                        AgentChoice::Baseline(BaselineKind::ShortestPath) => {
+                            run(&mut ShortestPathFollower::default())
+                        }
+                        AgentChoice::Baseline(BaselineKind::Random) => {
+                            run(&mut RandomAgent::new(seed))
+                        }
+                        AgentChoice::Ieve(config) => {
+                            match IeveAgent::new((**config).clone(), matcher.clone()) {
+                                Err(err) => errored(err.to_string()),
+                                Ok(mut ieve) => {
+                                    let r = run(&mut ieve);
+                                    let name = trace_name(e);
+                                    let written = write_ieve_outputs(
+                                        &ieve,
+                                        &traces_dir.join(format!("{name}.json")),
+                                        opts.viz.then(|| viz_dir.join(format!("{name}.png"))),
+                                        goal_in_start_frame(e, goal),
+                                    );
+                                    match written {
+                                        Ok(()) => r,
+                                        Err(err) if r.error.is_none() => {
+                                            errored(format!("writing the trace: {err:#}"))
+                                        }
+                                        Err(_) => r,
+                                    }
+                                }
+                            }
+                        }
                     }
-                };
-                if let Ok(mut f) = log.lock() {
-                    let line = serde_json::to_string(&r).unwrap_or_default();
-                    let _ = writeln!(f, "{line}");
-                    let _ = f.flush();
                 }
-                progress.tick(r.success > 0.0);
-                r
-            })
-            .collect();
-        drop(results);
+            };
+            if let Ok(mut f) = log.lock() {
+                let line = serde_json::to_string(&r).unwrap_or_default();
+                let _ = writeln!(f, "{line}");
+                let _ = f.flush();
+            }
+            progress.tick(r.success > 0.0);
+        });
     }
     progress.finish();
     let all = read_done(&log_path)?;
@@ -291,7 +435,129 @@ pub fn run(
         &out.join("summary.json"),
         &serde_json::to_vec_pretty(&summary)?,
     )?;
-    println!("{}", serde_json::to_string_pretty(&summary)?);
+    let agent_summary = match agent {
+        AgentChoice::Ieve(config) => {
+            let s = ieve_summary(config, &episodes, &traces_dir)?;
+            write_atomic(
+                &out.join("agent_summary.json"),
+                &serde_json::to_vec_pretty(&s)?,
+            )?;
+            Some(s)
+        }
+        AgentChoice::Baseline(_) => None,
+    };
+    Ok(BatchOutcome {
+        summary,
+        results,
+        agent_summary,
+    })
+}
+
+fn write_ieve_outputs(
+    agent: &IeveAgent,
+    trace: &Path,
+    viz: Option<PathBuf>,
+    goal_xy_m: (f32, f32),
+) -> Result<()> {
+    let Some(report) = agent.report() else {
+        return Ok(());
+    };
+    write_atomic(trace, &serde_json::to_vec(report)?)?;
+    if let (Some(path), Some(map)) = (viz, agent.map()) {
+        let (confirmed, rejected) = agent.goal_cells();
+        let img = ieve_agent::viz::render_map(map, report, confirmed, rejected, Some(goal_xy_m), 2);
+        let mut bytes = Vec::new();
+        img.write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )?;
+        write_atomic(&path, &bytes)?;
+    }
+    Ok(())
+}
+
+/// The agent summary over the traces of `episodes` found in `traces_dir`.
+fn ieve_summary(
+    config: &IeveConfig,
+    episodes: &[Episode],
+    traces_dir: &Path,
+) -> Result<IeveRunSummary> {
+    let mut s = IeveRunSummary {
+        config: config.clone(),
+        episodes: 0,
+        classification_failures: 0,
+        steps: 0,
+        matcher_step_share: 0.0,
+        map_plan_ms_mean: 0.0,
+        map_plan_ms_p95: 0.0,
+        map_plan_ms_max: 0.0,
+        matching_ms_mean: 0.0,
+        rejected_candidates: 0,
+        confirmed: 0,
+    };
+    let mut map_plan: Vec<f32> = Vec::new();
+    let (mut matcher_steps, mut matching_ms) = (0u64, 0.0f64);
+    for e in episodes {
+        let path = traces_dir.join(format!("{}.json", trace_name(e)));
+        let Ok(bytes) = std::fs::read(&path) else {
+            continue;
+        };
+        let r: EpisodeReport = serde_json::from_slice(&bytes)
+            .with_context(|| format!("reading {}", path.display()))?;
+        s.episodes += 1;
+        s.classification_failures += r.classification_failed as usize;
+        s.steps += r.steps as u64;
+        s.rejected_candidates += r.rejected_candidates as u64;
+        s.confirmed += r.confirmed_at_step.is_some() as usize;
+        for t in &r.trace {
+            map_plan.push(t.map_plan_ms);
+            if t.matcher_ran {
+                matcher_steps += 1;
+                matching_ms += t.matching_ms as f64;
+            }
+        }
+    }
+    if !map_plan.is_empty() {
+        s.map_plan_ms_mean =
+            map_plan.iter().map(|&v| v as f64).sum::<f64>() / map_plan.len() as f64;
+        map_plan.sort_by(f32::total_cmp);
+        s.map_plan_ms_p95 = map_plan[(map_plan.len() * 95 / 100).min(map_plan.len() - 1)] as f64;
+        s.map_plan_ms_max = *map_plan.last().unwrap_or(&0.0) as f64;
+        s.matcher_step_share = matcher_steps as f64 / map_plan.len() as f64;
+    }
+    if matcher_steps > 0 {
+        s.matching_ms_mean = matching_ms / matcher_steps as f64;
+    }
+    Ok(s)
+}
+
+/// `ieve run`: [`run_batch`] with a progress bar, printing the summaries.
+pub fn run(agent: &AgentChoice, episodes_path: &Path, out: &Path, opts: &RunOptions) -> Result<()> {
+    let outcome = run_batch(
+        agent,
+        episodes_path,
+        out,
+        &RunOptions {
+            progress: true,
+            ..opts.clone()
+        },
+    )?;
+    for r in outcome.results.iter().filter(|r| r.error.is_some()) {
+        eprintln!(
+            "episode {} ({}) failed: {}",
+            r.episode_id,
+            r.scene_id,
+            r.error.as_deref().unwrap_or_default()
+        );
+    }
+    println!("{}", serde_json::to_string_pretty(&outcome.summary)?);
+    if let Some(s) = &outcome.agent_summary {
+        let mut v = serde_json::to_value(s)?;
+        if let Some(o) = v.as_object_mut() {
+            o.remove("config");
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    }
     Ok(())
 }
 
@@ -320,20 +586,25 @@ fn read_done(path: &Path) -> Result<BTreeMap<(String, String), EpisodeResult>> {
 /// A one-line progress bar on stderr.
 struct Progress {
     total: usize,
+    show: bool,
     state: Mutex<(usize, usize)>,
     started: std::time::Instant,
 }
 
 impl Progress {
-    fn new(total: usize) -> Self {
+    fn new(total: usize, show: bool) -> Self {
         Progress {
             total,
+            show,
             state: Mutex::new((0, 0)),
             started: std::time::Instant::now(),
         }
     }
 
     fn tick(&self, success: bool) {
+        if !self.show {
+            return;
+        }
         if let Ok(mut s) = self.state.lock() {
             s.0 += 1;
             s.1 += success as usize;
@@ -356,6 +627,8 @@ impl Progress {
     }
 
     fn finish(&self) {
-        eprintln!();
+        if self.show {
+            eprintln!();
+        }
     }
 }

@@ -1,8 +1,11 @@
 //! `ieve`: the command line over the ieve crates. Parse → build a validated plan → run → exit
 //! code; all the work lives in the library crates.
 
+mod bench;
 mod episodes;
 mod images;
+mod matching;
+mod reid;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -40,24 +43,18 @@ enum Command {
     },
     /// Run an agent over episodes: `<out>/episodes.jsonl` (appended, resumable) and
     /// `<out>/summary.json`.
-    Run {
-        #[arg(long, value_parser = parse_agent)]
-        agent: ieve_sim::baselines::BaselineKind,
-        /// A split folder or its `<split>.json.gz`.
-        #[arg(long)]
-        episodes: PathBuf,
-        /// Folder holding the scenes (default: each episode's scene_id as a path).
-        #[arg(long)]
-        scenes: Option<PathBuf>,
-        #[arg(long)]
-        limit: Option<usize>,
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Run(RunArgs),
     /// Benchmarks that print figures.
     Bench {
         #[command(subcommand)]
         command: BenchCommand,
+    },
+    /// Match two images with DISK + LightGlue or XFeat + LighterGlue; prints JSON.
+    Match(matching::MatchArgs),
+    /// The instance re-ID dataset and the fit of the switch thresholds.
+    Reid {
+        #[command(subcommand)]
+        command: reid::ReidCommand,
     },
 }
 
@@ -94,14 +91,98 @@ enum EpisodesCommand {
     },
 }
 
-fn parse_agent(s: &str) -> Result<ieve_sim::baselines::BaselineKind, String> {
-    match s {
-        "shortest-path" => Ok(ieve_sim::baselines::BaselineKind::ShortestPath),
-        "random" => Ok(ieve_sim::baselines::BaselineKind::Random),
-        _ => Err(format!(
-            "unknown agent {s:?} (expected shortest-path or random)"
-        )),
+/// `ieve run`'s agents.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum AgentArg {
+    ShortestPath,
+    Random,
+    Ieve,
+}
+
+#[derive(Args)]
+struct RunArgs {
+    #[arg(long, value_enum)]
+    agent: AgentArg,
+    /// A split folder or its `<split>.json.gz`.
+    #[arg(long)]
+    episodes: PathBuf,
+    /// Folder holding the scenes (default: each episode's scene_id as a path).
+    #[arg(long)]
+    scenes: Option<PathBuf>,
+    #[arg(long)]
+    limit: Option<usize>,
+    #[arg(long)]
+    out: PathBuf,
+    /// IEVE: the agent's configuration (JSON, `ieve_agent::IeveConfig`); flags below override it.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// IEVE: oracle, gt-semantic or noisy-semantic.
+    #[arg(long)]
+    perception: Option<ieve_agent::PerceptionKind>,
+    /// IEVE: eve or ee.
+    #[arg(long)]
+    switch: Option<ieve_agent::SwitchKind>,
+    /// IEVE: frontier or random.
+    #[arg(long)]
+    explore: Option<ieve_agent::ExploreKind>,
+    /// IEVE: disk-lightglue or xfeat-lighterglue (the matcher's defaults for that kind).
+    #[arg(long)]
+    matcher: Option<ieve_agent::matching::MatcherKind>,
+    /// IEVE: the switch thresholds file (`ieve reid calibrate`'s output).
+    #[arg(long)]
+    thresholds: Option<PathBuf>,
+    /// IEVE: also write a top-down map picture per episode (`<out>/viz/`).
+    #[arg(long)]
+    viz: bool,
+}
+
+/// The agent a `run` names, with its validated configuration.
+fn agent_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
+    use ieve_sim::baselines::BaselineKind;
+    let ieve_only = a.config.is_some()
+        || a.perception.is_some()
+        || a.switch.is_some()
+        || a.explore.is_some()
+        || a.matcher.is_some()
+        || a.thresholds.is_some()
+        || a.viz;
+    let baseline = match a.agent {
+        AgentArg::ShortestPath => Some(BaselineKind::ShortestPath),
+        AgentArg::Random => Some(BaselineKind::Random),
+        AgentArg::Ieve => None,
+    };
+    if let Some(kind) = baseline {
+        if ieve_only {
+            bail!(
+                "--config, --perception, --switch, --explore, --matcher, --thresholds and --viz apply to --agent ieve only"
+            );
+        }
+        return Ok(episodes::AgentChoice::Baseline(kind));
     }
+    let mut config = match &a.config {
+        Some(p) => ieve_agent::IeveConfig::read(p)?,
+        None => ieve_agent::IeveConfig::default(),
+    };
+    if let Some(p) = a.perception {
+        config.perception = p;
+    }
+    if let Some(s) = a.switch {
+        config.switch = s;
+    }
+    if let Some(e) = a.explore {
+        config.explore = e;
+    }
+    if let Some(m) = a.matcher {
+        config.matcher = ieve_agent::matching::MatcherSpec {
+            models_dir: config.matcher.models_dir.clone(),
+            ..ieve_agent::matching::MatcherSpec::for_kind(m)
+        };
+    }
+    if let Some(t) = &a.thresholds {
+        config.thresholds = ieve_agent::thresholds::SwitchThresholds::read(t)?;
+    }
+    config.validate("ieve config (after flags)")?;
+    Ok(episodes::AgentChoice::Ieve(Box::new(config)))
 }
 
 #[derive(Args)]
@@ -157,6 +238,39 @@ enum BenchCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Milliseconds per extraction and per match, both matchers, at the agent's settings.
+    Match(matching::BenchMatchArgs),
+    /// Run a suite of agent variants over the same episodes: `<out>/<variant>/episodes.jsonl`
+    /// (resumable), `<out>/report.md` with the paper's numbers beside ours.
+    Run {
+        /// smoke, table1, table2, or a suite FILE.json.
+        #[arg(long)]
+        suite: bench::suite::SuiteRef,
+        /// A split folder or its `<split>.json.gz` (default: the suite's).
+        #[arg(long)]
+        episodes: Option<PathBuf>,
+        /// Folder holding the scenes (default: each episode's scene_id as a path).
+        #[arg(long)]
+        scenes: Option<PathBuf>,
+        /// Run N episodes, evenly spaced through the (scene_id, episode_id) order.
+        #[arg(long)]
+        limit: Option<usize>,
+        /// Run shard I of N (0-based): the episodes at positions ≡ I mod N.
+        #[arg(long, default_value = "0/1")]
+        shard: bench::shard::Shard,
+        /// Worker threads (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Merge the folders of `bench run --shard I/N` (all N) into one run folder and report.
+    Merge {
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+    },
 }
 
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
@@ -191,6 +305,11 @@ fn run(cli: Cli) -> Result<()> {
             command: ScenesCommand::Generate { split, out, limit },
         } => generate(split, out, limit),
         Command::Render(args) => render(args),
+        Command::Reid { command } => reid::run(command),
+        Command::Match(args) => matching::run_match(args),
+        Command::Bench {
+            command: BenchCommand::Match(args),
+        } => matching::bench_match(args),
         Command::Episodes {
             command:
                 EpisodesCommand::Generate {
@@ -200,13 +319,16 @@ fn run(cli: Cli) -> Result<()> {
                     out,
                 },
         } => episodes::generate(split, scenes, per_scene, out),
-        Command::Run {
-            agent,
-            episodes,
-            scenes,
-            limit,
-            out,
-        } => episodes::run(agent, &episodes, scenes.as_deref(), limit, &out),
+        Command::Run(a) => {
+            let agent = agent_choice(&a)?;
+            let opts = episodes::RunOptions {
+                scenes: a.scenes.clone(),
+                limit: a.limit,
+                viz: a.viz,
+                progress: true,
+            };
+            episodes::run(&agent, &a.episodes, &a.out, &opts)
+        }
         Command::Bench {
             command:
                 BenchCommand::Render {
@@ -223,6 +345,21 @@ fn run(cli: Cli) -> Result<()> {
                     out,
                 },
         } => bench_sim(&episodes, steps, out.as_deref()),
+        Command::Bench {
+            command:
+                BenchCommand::Run {
+                    suite,
+                    episodes,
+                    scenes,
+                    limit,
+                    shard,
+                    threads,
+                    out,
+                },
+        } => bench::cli::run(&suite, episodes, scenes, limit, shard, threads, out),
+        Command::Bench {
+            command: BenchCommand::Merge { out, shards },
+        } => bench::cli::merge(out, &shards),
     }
 }
 

@@ -127,6 +127,15 @@ impl GoalDistance for DistanceField {
     }
 }
 
+/// Where an episode's simulator time went, seconds (accumulated over reset and every step).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EnvTimings {
+    /// Rendering the agent's observations and the goal image.
+    pub render_secs: f64,
+    /// Stepping the robot's physics.
+    pub physics_secs: f64,
+}
+
 /// One episode being run.
 pub struct Env<'w> {
     world: &'w World,
@@ -142,6 +151,7 @@ pub struct Env<'w> {
     stopped: bool,
     clipped_total: u32,
     started: Instant,
+    timings: std::cell::Cell<EnvTimings>,
 }
 
 impl<'w> Env<'w> {
@@ -196,9 +206,11 @@ impl<'w> Env<'w> {
             episode: episode.episode_id.clone(),
             source,
         };
+        let render_started = Instant::now();
         let goal_image = renderer
             .render(gpu, &goal_camera, goal_pose, true)
             .map_err(render_err)?;
+        let goal_render_secs = render_started.elapsed().as_secs_f64();
         let env = Env {
             world,
             gpu,
@@ -213,6 +225,10 @@ impl<'w> Env<'w> {
             stopped: false,
             clipped_total: 0,
             started,
+            timings: std::cell::Cell::new(EnvTimings {
+                render_secs: goal_render_secs,
+                physics_secs: 0.0,
+            }),
         };
         let obs = env.observe(renderer, true)?;
         Ok((env, obs, goal_image))
@@ -231,6 +247,7 @@ impl<'w> Env<'w> {
                 message: "step after the episode ended".into(),
             });
         }
+        let physics_started = Instant::now();
         let out = self
             .world
             .physics
@@ -239,6 +256,9 @@ impl<'w> Env<'w> {
                 episode: self.episode_id.clone(),
                 message: format!("step {}: {e}", self.steps + 1),
             })?;
+        let mut t = self.timings.get();
+        t.physics_secs += physics_started.elapsed().as_secs_f64();
+        self.timings.set(t);
         self.clipped_total += out.clipped;
         self.stopped |= out.stop;
         self.metrics.step(self.state.position, out.collided);
@@ -256,6 +276,7 @@ impl<'w> Env<'w> {
     fn observe(&self, renderer: &mut Renderer, want_rgb: bool) -> Result<Observations, EnvError> {
         let s = &self.state;
         let eye = s.position + Vec3::Y * self.spec.embodiment.camera_height_m;
+        let render_started = Instant::now();
         let frame = renderer
             .render(
                 self.gpu,
@@ -267,6 +288,9 @@ impl<'w> Env<'w> {
                 episode: self.episode_id.clone(),
                 source,
             })?;
+        let mut t = self.timings.get();
+        t.render_secs += render_started.elapsed().as_secs_f64();
+        self.timings.set(t);
         let rel = s.position - self.start.position;
         let fwd = self.start.forward();
         let right = Vec3::new(-fwd.z, 0.0, fwd.x);
@@ -312,6 +336,11 @@ impl<'w> Env<'w> {
 
     pub fn clipped_total(&self) -> u32 {
         self.clipped_total
+    }
+
+    /// Rendering and physics time so far (wall clock: for cost reports, never for results).
+    pub fn timings(&self) -> EnvTimings {
+        self.timings.get()
     }
 
     /// Ends the episode and scores it.

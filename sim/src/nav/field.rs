@@ -89,7 +89,7 @@ fn xz(p: Vec3) -> Vec2 {
 
 /// Heap entry: smallest distance first, ties by cell index.
 #[derive(PartialEq)]
-struct Entry(f32, u32);
+pub(super) struct Entry(pub(super) f32, pub(super) u32);
 
 impl Eq for Entry {}
 
@@ -107,14 +107,14 @@ impl PartialOrd for Entry {
 
 /// One upwind term a·(T − t)² of the discretised Eikonal equation.
 #[derive(Clone, Copy)]
-struct Term {
-    a: f64,
-    t: f64,
+pub(super) struct Term {
+    pub(super) a: f64,
+    pub(super) t: f64,
 }
 
 /// Solves Σ aₖ(T − tₖ)² = 1 with T ≥ every tₖ used, dropping the larger term when two do not
 /// admit such a solution.
-fn solve_terms(terms: &[Term]) -> f64 {
+pub(super) fn solve_terms(terms: &[Term]) -> f64 {
     match terms {
         [] => f64::INFINITY,
         [x] => x.t + 1.0 / x.a.sqrt(),

@@ -20,6 +20,9 @@
 //!   ([`DistanceField::distance`]) and where to drive next ([`DistanceField::next_waypoint`]);
 //!   [`NavGrid::geodesic_distance`] and [`NavGrid::shortest_path`] are the one-shot forms.
 //!
+//! - [`march_grid`]: the same fast-marching core over any 2-D passability mask (an agent's
+//!   occupancy map), in cell units, from sources with given start values.
+//!
 //! Data flows one way: `Scene` + `NavSpec` → `NavGrid` → `DistanceField` per goal set. All of it
 //! is deterministic (no threads, no hashing); [`SplitMix64`] is a seedable source for sampling.
 //!
@@ -29,10 +32,12 @@
 mod edt;
 mod field;
 mod grid;
+mod march;
 mod rng;
 mod spec;
 
 pub use field::{DistanceField, ShortestPath, Waypoint};
 pub use grid::{Island, MAX_CELLS, NO_ISLAND, NavGrid, UP_NORMAL_Y};
+pub use march::{GridMarch, march_grid, march_grid_within};
 pub use rng::SplitMix64;
 pub use spec::{NavError, NavSpec};

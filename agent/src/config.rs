@@ -1,0 +1,235 @@
+//! [`IeveConfig`]: every replaceable part of the agent as serde data (a JSON file for
+//! `ieve run --agent ieve --config FILE`), with the released IEVE numbers scaled to our
+//! embodiment as defaults.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::mapping::MapSpec;
+use crate::matching::{MatcherKind, MatcherSpec};
+use crate::perception::{NoiseSpec, PerceptionKind};
+use crate::planner::PlannerSpec;
+use crate::thresholds::SwitchThresholds;
+
+pub const CONFIG_FORMAT: &str = "ieve-agent-config/1";
+
+/// The switch policy f_switch (paper eq. 3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SwitchKind {
+    /// Exploration–verification–exploitation with [`SwitchThresholds`].
+    Eve,
+    /// Exploration–exploitation: exploit once ω exceeds one fixed threshold, no verification, no
+    /// rejection (the paper's baseline).
+    Ee,
+}
+
+/// How the agent explores while it has no candidate. (A learned `rl` policy belongs here as a
+/// third variant once a trained network exists.)
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExploreKind {
+    /// The FMM-nearest cell on the boundary of the (eroded) unexplored area (Mod-IIN).
+    Frontier,
+    /// A random map cell, renewed every `random_goal_every_steps` steps.
+    Random,
+}
+
+macro_rules! kebab_names {
+    ($t:ty { $($v:ident => $n:literal),+ $(,)? }) => {
+        impl $t {
+            pub fn name(self) -> &'static str {
+                match self { $(<$t>::$v => $n),+ }
+            }
+        }
+        impl std::fmt::Display for $t {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+        impl std::str::FromStr for $t {
+            type Err = String;
+            fn from_str(s: &str) -> Result<Self, String> {
+                match s {
+                    $($n => Ok(<$t>::$v),)+
+                    _ => Err(format!(
+                        "unknown {} {s:?} (expected one of: {})",
+                        stringify!($t),
+                        [$($n),+].join(", ")
+                    )),
+                }
+            }
+        }
+    };
+}
+pub(crate) use kebab_names;
+
+kebab_names!(SwitchKind { Eve => "eve", Ee => "ee" });
+kebab_names!(ExploreKind { Frontier => "frontier", Random => "random" });
+
+/// Instance classification of the goal image (the paper's second method, the release's rule).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ClassifySpec {
+    /// A segment qualifies when its box is taller or wider than this share of the image side.
+    pub min_box_fraction: f32,
+    /// ... and its box centre lies within this share of the image width of the image centre
+    /// (the release: √2 / 6).
+    pub max_centre_offset_fraction: f32,
+}
+
+impl Default for ClassifySpec {
+    fn default() -> Self {
+        ClassifySpec {
+            min_box_fraction: 1.0 / 6.0,
+            max_centre_offset_fraction: std::f32::consts::SQRT_2 / 6.0,
+        }
+    }
+}
+
+/// The whole agent.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IeveConfig {
+    pub format: String,
+    pub perception: PerceptionKind,
+    /// Error model of `noisy-semantic` (ignored by the other backends).
+    pub noise: NoiseSpec,
+    pub switch: SwitchKind,
+    /// f_switch thresholds of `eve` (the file `ieve reid calibrate` writes can be pasted here,
+    /// or given with `--thresholds`).
+    pub thresholds: SwitchThresholds,
+    /// The single threshold of `ee`: exploit when ω exceeds it, matches.
+    pub ee_threshold_matches: f32,
+    pub explore: ExploreKind,
+    /// `random` exploration picks a new goal this often, steps.
+    pub random_goal_every_steps: u32,
+    pub matcher: MatcherSpec,
+    pub classify: ClassifySpec,
+    pub map: MapSpec,
+    pub planner: PlannerSpec,
+    /// Mixed into each episode's seed (random exploration, unstuck goals, noisy perception).
+    pub seed: u64,
+}
+
+impl Default for IeveConfig {
+    fn default() -> Self {
+        IeveConfig {
+            format: CONFIG_FORMAT.into(),
+            perception: PerceptionKind::GtSemantic,
+            noise: NoiseSpec::default(),
+            switch: SwitchKind::Eve,
+            thresholds: SwitchThresholds::default(),
+            ee_threshold_matches: 60.0,
+            explore: ExploreKind::Frontier,
+            random_goal_every_steps: 10,
+            matcher: MatcherSpec::for_kind(MatcherKind::DiskLightglue),
+            classify: ClassifySpec::default(),
+            map: MapSpec::default(),
+            planner: PlannerSpec::default(),
+            seed: 0,
+        }
+    }
+}
+
+/// A configuration that cannot be used; names the source and the field.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Invalid { path: String, message: String },
+}
+
+impl IeveConfig {
+    /// Whether this configuration runs the matcher (the oracle knows the goal instance).
+    pub fn uses_matcher(&self) -> bool {
+        self.perception != PerceptionKind::Oracle
+    }
+
+    /// Checks every field; `source` names the file (or "defaults") in messages.
+    pub fn validate(&self, source: &str) -> Result<(), ConfigError> {
+        let bad = |message: String| ConfigError::Invalid {
+            path: source.into(),
+            message,
+        };
+        if self.format != CONFIG_FORMAT {
+            return Err(bad(format!(
+                "field format: {:?}, expected {CONFIG_FORMAT:?}",
+                self.format
+            )));
+        }
+        self.thresholds
+            .validate(&format!("{source}: field thresholds"))
+            .map_err(|e| bad(e.to_string()))?;
+        if !(self.ee_threshold_matches.is_finite() && self.ee_threshold_matches >= 0.0) {
+            return Err(bad(format!(
+                "field ee_threshold_matches: {} must be finite and ≥ 0",
+                self.ee_threshold_matches
+            )));
+        }
+        if self.random_goal_every_steps == 0 {
+            return Err(bad("field random_goal_every_steps: must be ≥ 1".into()));
+        }
+        self.noise
+            .validate()
+            .map_err(|m| bad(format!("field noise: {m}")))?;
+        self.map
+            .validate()
+            .map_err(|m| bad(format!("field map: {m}")))?;
+        self.planner
+            .validate()
+            .map_err(|m| bad(format!("field planner: {m}")))?;
+        Ok(())
+    }
+
+    pub fn read(path: &Path) -> Result<IeveConfig, ConfigError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: name.clone(),
+            source,
+        })?;
+        let c: IeveConfig = serde_json::from_str(&text).map_err(|e| ConfigError::Invalid {
+            path: name.clone(),
+            message: e.to_string(),
+        })?;
+        c.validate(&name)?;
+        Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_round_trip_and_bad_fields_are_named() {
+        let c = IeveConfig::default();
+        c.validate("defaults").unwrap();
+        let json = serde_json::to_string(&c).unwrap();
+        assert_eq!(serde_json::from_str::<IeveConfig>(&json).unwrap(), c);
+        let partial: IeveConfig =
+            serde_json::from_str(r#"{"perception":"oracle","explore":"random"}"#).unwrap();
+        assert_eq!(partial.perception, PerceptionKind::Oracle);
+        assert_eq!(partial.explore, ExploreKind::Random);
+        let mut bad = c.clone();
+        bad.random_goal_every_steps = 0;
+        let e = bad.validate("x.json").unwrap_err().to_string();
+        assert!(
+            e.contains("x.json") && e.contains("random_goal_every_steps"),
+            "{e}"
+        );
+        assert!(serde_json::from_str::<IeveConfig>(r#"{"perceptoin":"oracle"}"#).is_err());
+        assert_eq!("ee".parse::<SwitchKind>().unwrap(), SwitchKind::Ee);
+        assert!(
+            "rl".parse::<ExploreKind>()
+                .unwrap_err()
+                .contains("frontier")
+        );
+    }
+}

@@ -1,0 +1,36 @@
+//! The IEVE agent (Lei et al., CVPR 2024) and its local-feature matcher.
+//!
+//! - [`matching`]: DISK + LightGlue and XFeat + LighterGlue through ONNX Runtime.
+//! - [`thresholds`]: the switch policy's match-count thresholds as data.
+//! - [`config`]: [`IeveConfig`], every replaceable part of the agent as serde data.
+//! - [`perception`]: frame → instance segments with a category (`oracle`, `gt-semantic`,
+//!   `noisy-semantic`); [`classify`]: the goal image's category (most central large segment).
+//! - [`mapping`]: the online semantic map (eq. 1–2): depth → points → 5 cm cells, max-merged.
+//! - [`switch`]: f_switch (eq. 3) as a pure function over explore / verify / exploit, and `ee`.
+//! - [`planner`]: traversible map, FMM distance field, short-term goal on a ring, frontier.
+//! - [`mod_iin`]: [`mod_iin::ModIinAgent`], the Mod-IIN baseline on the same map, planner and
+//!   matcher (frontier every step, summed match confidences, keypoint goal map).
+//! - `motion`: the per-step body both agents share (collision map, stuck detection, steering,
+//!   the velocity action, the recovery goal).
+//! - [`agent`]: [`IeveAgent`], the loop per step, implementing `ieve_sim::baselines::Agent`,
+//!   with a per-step trace ([`agent::EpisodeReport`]); [`viz`]: a top-down picture of the map.
+//!
+//! Data flows observation → perception → map → (candidate, d, ω) → f_switch → goal map →
+//! planner → velocity action. Everything is deterministic given the episode seed.
+
+pub mod agent;
+pub mod classify;
+pub mod config;
+pub mod mapping;
+pub mod matching;
+pub mod mod_iin;
+mod motion;
+pub mod perception;
+pub mod planner;
+pub mod switch;
+pub mod thresholds;
+pub mod viz;
+
+pub use agent::{EpisodeReport, IeveAgent, TraceStep};
+pub use config::{ExploreKind, IeveConfig, SwitchKind};
+pub use perception::PerceptionKind;

@@ -1,0 +1,155 @@
+//! The matcher: a feature extractor (DISK or XFeat) and its LightGlue, both as ONNX models.
+
+use super::glue::Glue;
+use super::image_prep::{input_size, to_chw};
+use super::runtime::{Model, models_dir};
+use super::{Features, MatchError, MatcherKind, MatcherSpec, Matches};
+
+/// Extracts features and matches them (see the module docs). `Send + Sync`: each model runs one
+/// call at a time.
+pub struct Matcher {
+    spec: MatcherSpec,
+    extractor: Model,
+    glue: Glue,
+}
+
+impl std::fmt::Debug for Matcher {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Matcher").field("spec", &self.spec).finish()
+    }
+}
+
+struct Variant {
+    extractor: &'static str,
+    multiple: u32,
+    glue: &'static str,
+    layers: usize,
+    dim: usize,
+    heads: usize,
+    /// Most keypoints the exported extractor returns.
+    max_keypoints: u32,
+}
+
+fn variant(kind: MatcherKind) -> Variant {
+    match kind {
+        MatcherKind::DiskLightglue => Variant {
+            extractor: "disk.onnx",
+            multiple: 16,
+            glue: "lightglue",
+            layers: 9,
+            dim: 256,
+            heads: 4,
+            max_keypoints: 2048,
+        },
+        MatcherKind::XfeatLighterglue => Variant {
+            extractor: "xfeat.onnx",
+            multiple: 32,
+            glue: "lighterglue",
+            layers: 6,
+            dim: 96,
+            heads: 1,
+            max_keypoints: 4096,
+        },
+    }
+}
+
+impl Matcher {
+    /// Loads the models of `spec.kind`; fails with the setup command when they are missing.
+    pub fn new(spec: &MatcherSpec) -> Result<Matcher, MatchError> {
+        let v = variant(spec.kind);
+        if spec.max_keypoints == 0 || spec.max_keypoints > v.max_keypoints {
+            return Err(MatchError::BadInput(format!(
+                "max_keypoints {} for {}: must be in 1..={}",
+                spec.max_keypoints, spec.kind, v.max_keypoints
+            )));
+        }
+        let dir = models_dir(spec.models_dir.as_deref());
+        let extractor = Model::load(&dir, v.extractor, spec.threads)?;
+        let glue = Glue::load(&dir, v.glue, v.layers, v.dim, v.heads, spec.threads)?;
+        Ok(Matcher {
+            spec: spec.clone(),
+            extractor,
+            glue,
+        })
+    }
+
+    pub fn spec(&self) -> &MatcherSpec {
+        &self.spec
+    }
+
+    /// Keypoints and descriptors of an RGB8 image (`width`×`height`, rows top to bottom).
+    pub fn extract(&self, rgb: &[u8], width: u32, height: u32) -> Result<Features, MatchError> {
+        let v = variant(self.spec.kind);
+        let (iw, ih) = input_size(width, height, self.spec.input_scale, v.multiple)?;
+        let image = to_chw(rgb, width, height, iw, ih)?;
+        let mut out = self.extractor.run(
+            vec![("image", vec![1, 3, ih as usize, iw as usize], image)],
+            &["keypoints", "scores", "descriptors"],
+        )?;
+        let (dshape, desc) = out.pop().unwrap();
+        let (_, scores) = out.pop().unwrap();
+        let (_, kpts) = out.pop().unwrap();
+        let dim = *dshape.last().unwrap_or(&0);
+        let (sx, sy) = (iw as f32 / width as f32, ih as f32 / height as f32);
+        let mut f = Features {
+            image_size: [width, height],
+            keypoints_px: Vec::new(),
+            scores: Vec::new(),
+            descriptors: Vec::new(),
+            dim,
+        };
+        // The extractors return candidates strongest first; invalid ones score ≤ 0.
+        for (k, &s) in scores.iter().enumerate() {
+            if f.len() == self.spec.max_keypoints as usize {
+                break;
+            }
+            if s.is_nan() || s <= 0.0 {
+                continue;
+            }
+            let (x, y) = (kpts[2 * k], kpts[2 * k + 1]);
+            let p = match self.spec.kind {
+                // kornia: integer pixel centres, (p + 0.5) / scale − 0.5
+                MatcherKind::DiskLightglue => [(x + 0.5) / sx - 0.5, (y + 0.5) / sy - 0.5],
+                // XFeat: positions multiplied by the resize ratio
+                MatcherKind::XfeatLighterglue => [x / sx, y / sy],
+            };
+            f.keypoints_px.push(p);
+            f.scores.push(s);
+            f.descriptors
+                .extend_from_slice(&desc[k * dim..(k + 1) * dim]);
+        }
+        Ok(f)
+    }
+
+    /// Matches two feature sets of this matcher.
+    pub fn match_features(&self, a: &Features, b: &Features) -> Result<Matches, MatchError> {
+        let v = variant(self.spec.kind);
+        for f in [a, b] {
+            if f.dim != v.dim_in() {
+                return Err(MatchError::BadInput(format!(
+                    "features of dimension {} for {} (expected {})",
+                    f.dim,
+                    self.spec.kind,
+                    v.dim_in()
+                )));
+            }
+        }
+        let s = &self.spec;
+        self.glue.run(
+            a,
+            b,
+            s.depth_confidence,
+            s.width_confidence,
+            s.filter_threshold,
+        )
+    }
+}
+
+impl Variant {
+    fn dim_in(&self) -> usize {
+        match self.extractor {
+            "disk.onnx" => 128,
+            _ => 64,
+        }
+    }
+}

@@ -1,0 +1,366 @@
+//! What a dataset folder holds, as serde types, and the small I/O helpers every stage shares
+//! (atomic writes, PNG encoding and decoding, JSON lines).
+//!
+//! ```text
+//! <data>/spec.json                  GenerateConfig: the spec, split, houses, anchor count
+//! <data>/anchors.jsonl              one AnchorInfo per anchor, in plan order
+//! <data>/index.jsonl                one IndexRow per view, anchors in plan order
+//! <data>/summary.json               GenerateSummary: counts per level and label, shortfalls
+//! <data>/goals/<scene>.json         the goals anchors were drawn from (cached for resuming)
+//! <data>/anchors/<anchor>/anchor.png, anchor_mask.png      the goal image and its ids
+//! <data>/anchors/<anchor>/<level>_<pos|neg>_<k>.png, …_mask.png
+//! <data>/anchors/<anchor>/record.json                      AnchorRecord: written last
+//! ```
+//!
+//! Masks are 16-bit grayscale PNGs of instance ids (0 = nothing); image paths in the index are
+//! relative to the dataset folder.
+
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+
+use ieve_scenes::{Category, Split};
+use serde::{Deserialize, Serialize, de::DeserializeOwned};
+
+use crate::ReidError;
+use crate::spec::{Label, Level, NegativeKind, ReidSpec};
+
+/// Format tag of `record.json` and of the generation summary.
+pub const RECORD_FORMAT: &str = "ieve-reid-record/1";
+
+/// What `spec.json` holds: everything that fixes the dataset's content.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GenerateConfig {
+    pub split: Split,
+    /// House names in plan order, e.g. `train-000`.
+    pub houses: Vec<String>,
+    /// Anchors requested over all houses (spread round-robin).
+    pub anchors: usize,
+    /// Where the goals came from: an episode split folder, or `sampled` (the episode
+    /// generator's goal sampling with its per-house seed).
+    pub goals_source: String,
+    pub spec: ReidSpec,
+}
+
+/// One anchor: a goal image of a goal instance.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnchorInfo {
+    /// `<scene>_<object id>_<image goal index>`.
+    pub anchor: String,
+    pub scene: String,
+    pub target_id: u32,
+    pub target_name: String,
+    pub category: Category,
+    /// Other instances of the target's category in the house.
+    pub lookalike_ids: Vec<u32>,
+    /// Index of the image goal in the goal's `image_goals`.
+    pub image_goal_index: usize,
+    /// The goal camera: position (m), rotation `[x, y, z, w]`, hfov (degrees).
+    pub camera_position: [f32; 3],
+    pub camera_rotation: [f32; 4],
+    pub hfov_deg: f32,
+    /// Relative paths of the goal image and its id mask.
+    pub image: String,
+    pub mask: String,
+    /// Share of the goal image's pixels showing the target.
+    pub target_share: f32,
+}
+
+/// One view of the dataset (a line of `index.jsonl`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IndexRow {
+    pub anchor: String,
+    pub scene: String,
+    /// Relative paths of the RGB image and its id mask.
+    pub image: String,
+    pub mask: String,
+    pub label: Label,
+    pub level: Level,
+    /// The level's distance: horizontal, robot position to the judged object's box footprint
+    /// (the target for positives and random negatives, the look-alike for look-alike
+    /// negatives), m.
+    pub distance_m: f32,
+    /// The same distance to the target, m.
+    pub target_distance_m: f32,
+    pub target_id: u32,
+    /// Negatives only: how the view was drawn.
+    pub negative_kind: Option<NegativeKind>,
+    /// The object an agent would judge: the target for positives; the look-alike faced; for a
+    /// random negative the largest visible instance of the target's category, if any.
+    pub candidate_id: Option<u32>,
+    /// Share of the frame showing the candidate (0 when there is none).
+    pub candidate_share: f32,
+    /// Share of the frame showing the target (0 for negatives, checked on the full mask).
+    pub target_share: f32,
+    /// Instance ids in the view, ascending (0 excluded).
+    pub visible_ids: Vec<u32>,
+    /// Robot position (floor), m; heading and camera pitch, degrees.
+    pub position: [f32; 3],
+    pub yaw_deg: f32,
+    pub pitch_deg: f32,
+}
+
+/// Slots of one anchor that could not be filled within the tries.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Shortfall {
+    pub level: Option<Level>,
+    pub positives: usize,
+    pub negatives: usize,
+    /// Look-alike slots filled with random negatives instead.
+    pub lookalike_fallbacks: usize,
+}
+
+/// Everything generated for one anchor (`anchors/<anchor>/record.json`, written last: its
+/// presence marks the anchor complete).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnchorRecord {
+    pub format: String,
+    /// Fingerprint of the config that made it (a mismatch means regenerate).
+    pub config_hash: u64,
+    pub anchor: AnchorInfo,
+    pub rows: Vec<IndexRow>,
+    pub shortfalls: Vec<Shortfall>,
+    /// Viewpoints tried (position draws), and id renders made, for the yield figures.
+    pub tries: u64,
+    pub screen_renders: u64,
+    pub seconds: f64,
+}
+
+/// Counts of a generated dataset (`summary.json`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GenerateSummary {
+    pub format: String,
+    pub split: Option<Split>,
+    pub houses: usize,
+    pub anchors: usize,
+    pub images: usize,
+    /// `[level][label]` counts: `"easy": {"positive": 10, "negative": 10}`.
+    pub per_level: std::collections::BTreeMap<String, std::collections::BTreeMap<String, usize>>,
+    pub lookalike_negatives: usize,
+    pub random_negatives: usize,
+    pub missing_positives: usize,
+    pub missing_negatives: usize,
+    pub lookalike_fallbacks: usize,
+    /// Anchors generated by this run and anchors found complete.
+    pub generated_now: usize,
+    pub resumed: usize,
+    /// Houses skipped (no goal), with the reason.
+    pub skipped_houses: Vec<String>,
+    pub seconds: f64,
+}
+
+/// FNV-1a of a byte string: stable fingerprints and seeds (no std hasher, whose output may
+/// change between Rust releases).
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
+    })
+}
+
+pub(crate) fn io_err(path: &Path, source: std::io::Error) -> ReidError {
+    ReidError::Io {
+        path: path.to_path_buf(),
+        error: source,
+    }
+}
+
+/// Writes a file atomically (temporary file in the same folder, then rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReidError> {
+    ieve_scenes::error::write_atomic(path, bytes).map_err(|e| ReidError::Scene(Box::new(e)))
+}
+
+pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ReidError> {
+    let mut text = serde_json::to_string_pretty(value).map_err(|e| ReidError::Format {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    text.push('\n');
+    write_atomic(path, text.as_bytes())
+}
+
+pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, ReidError> {
+    let text = std::fs::read_to_string(path).map_err(|e| io_err(path, e))?;
+    serde_json::from_str(&text).map_err(|e| ReidError::Format {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
+/// Writes `rows` as JSON lines, atomically.
+pub fn write_jsonl<T: Serialize>(path: &Path, rows: &[T]) -> Result<(), ReidError> {
+    let mut out = Vec::new();
+    for r in rows {
+        serde_json::to_writer(&mut out, r).map_err(|e| ReidError::Format {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        out.push(b'\n');
+    }
+    write_atomic(path, &out)
+}
+
+/// Reads JSON lines; a bad line is an error naming the file and line.
+pub fn read_jsonl<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>, ReidError> {
+    let f = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
+    let mut out = Vec::new();
+    for (i, line) in std::io::BufReader::new(f).lines().enumerate() {
+        let line = line.map_err(|e| io_err(path, e))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        out.push(serde_json::from_str(&line).map_err(|e| ReidError::Format {
+            path: path.to_path_buf(),
+            message: format!("line {}: {e}", i + 1),
+        })?);
+    }
+    Ok(out)
+}
+
+/// Reads JSON lines an append-only log holds, skipping a torn last line (an interrupted write).
+pub fn read_jsonl_log<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>, ReidError> {
+    let Ok(f) = std::fs::File::open(path) else {
+        return Ok(Vec::new());
+    };
+    let lines: Vec<String> = std::io::BufReader::new(f)
+        .lines()
+        .collect::<Result<_, _>>()
+        .map_err(|e| io_err(path, e))?;
+    let mut out = Vec::new();
+    for (i, line) in lines.iter().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str(line) {
+            Ok(v) => out.push(v),
+            Err(_) if i + 1 == lines.len() => {}
+            Err(e) => {
+                return Err(ReidError::Format {
+                    path: path.to_path_buf(),
+                    message: format!("line {}: {e}", i + 1),
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// An append-only JSON-lines log (results land as they are computed).
+pub struct JsonlLog {
+    path: PathBuf,
+    file: std::sync::Mutex<std::fs::File>,
+}
+
+impl JsonlLog {
+    pub fn open(path: &Path) -> Result<JsonlLog, ReidError> {
+        if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+        }
+        // An interrupted write may have left a torn last line: cut it off.
+        let keep = std::fs::read(path).ok().and_then(|b| {
+            (b.last().is_some_and(|&c| c != b'\n'))
+                .then(|| b.iter().rposition(|&c| c == b'\n').map_or(0, |i| i + 1))
+        });
+        if let Some(len) = keep {
+            std::fs::OpenOptions::new()
+                .write(true)
+                .open(path)
+                .and_then(|f| f.set_len(len as u64))
+                .map_err(|e| io_err(path, e))?;
+        }
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(|e| io_err(path, e))?;
+        Ok(JsonlLog {
+            path: path.to_path_buf(),
+            file: std::sync::Mutex::new(file),
+        })
+    }
+
+    pub fn append<T: Serialize>(&self, row: &T) -> Result<(), ReidError> {
+        let mut line = serde_json::to_vec(row).map_err(|e| ReidError::Format {
+            path: self.path.clone(),
+            message: e.to_string(),
+        })?;
+        line.push(b'\n');
+        let mut f = self
+            .file
+            .lock()
+            .map_err(|_| ReidError::Other("log lock poisoned".into()))?;
+        f.write_all(&line)
+            .and_then(|_| f.flush())
+            .map_err(|e| io_err(&self.path, e))
+    }
+}
+
+/// Encodes RGB8 rows as PNG (fast compression) and writes them atomically.
+pub fn write_rgb_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<(), ReidError> {
+    use image::ImageEncoder;
+    let mut bytes = Vec::new();
+    image::codecs::png::PngEncoder::new_with_quality(
+        &mut bytes,
+        image::codecs::png::CompressionType::Fast,
+        image::codecs::png::FilterType::Adaptive,
+    )
+    .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
+    .map_err(|e| ReidError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    write_atomic(path, &bytes)
+}
+
+/// Writes instance ids as a 16-bit grayscale PNG; an id above 65535 is an error.
+pub fn write_mask_png(path: &Path, width: u32, height: u32, ids: &[u32]) -> Result<(), ReidError> {
+    let mut data = Vec::with_capacity(ids.len());
+    for &id in ids {
+        data.push(u16::try_from(id).map_err(|_| ReidError::Image {
+            path: path.to_path_buf(),
+            message: format!("instance id {id} does not fit a 16-bit mask"),
+        })?);
+    }
+    let img = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(width, height, data)
+        .ok_or_else(|| ReidError::Image {
+            path: path.to_path_buf(),
+            message: format!("{} ids for {width}×{height}", ids.len()),
+        })?;
+    let mut bytes = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| ReidError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    write_atomic(path, &bytes)
+}
+
+/// An RGB image read back: `(width, height, rgb8 rows)`.
+pub fn read_rgb_png(path: &Path) -> Result<(u32, u32, Vec<u8>), ReidError> {
+    let img = image::open(path).map_err(|e| ReidError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let rgb = img.to_rgb8();
+    Ok((rgb.width(), rgb.height(), rgb.into_raw()))
+}
+
+/// A mask read back: `(width, height, ids)`.
+pub fn read_mask_png(path: &Path) -> Result<(u32, u32, Vec<u32>), ReidError> {
+    let img = image::open(path).map_err(|e| ReidError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let m = img.to_luma16();
+    Ok((
+        m.width(),
+        m.height(),
+        m.into_raw().into_iter().map(u32::from).collect(),
+    ))
+}

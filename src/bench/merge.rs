@@ -1,0 +1,110 @@
+//! `ieve bench merge`: shard folders of one sharded run → one run folder whose `plan.json`,
+//! records and report equal those of the same run on one machine (the report's wall-clock
+//! section aside).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+
+use super::record::{self, EpisodeKey, EpisodeRecord, RunPlan};
+use super::runner::{episodes_file, variant_dir, write_summaries};
+use super::shard::Shard;
+
+/// Merges `shards` (folders written by `bench run --shard I/N`, all N of them) into `out`.
+pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<RunPlan> {
+    if shards.is_empty() {
+        bail!("bench merge: no shard folders given");
+    }
+    let plans: Vec<RunPlan> = shards
+        .iter()
+        .map(|d| RunPlan::read(&d.join("plan.json")))
+        .collect::<Result<_>>()?;
+    let first = &plans[0];
+    let count = first.shard.count;
+    for (dir, p) in shards.iter().zip(&plans) {
+        let path = dir.join("plan.json");
+        let field = if p.suite != first.suite {
+            Some("suite")
+        } else if p.episodes != first.episodes {
+            Some("episodes")
+        } else if p.scenes != first.scenes {
+            Some("scenes")
+        } else if p.limit != first.limit {
+            Some("limit")
+        } else if p.total_episodes != first.total_episodes {
+            Some("total_episodes")
+        } else if p.shard.count != count {
+            Some("shard.count")
+        } else {
+            None
+        };
+        if let Some(field) = field {
+            bail!(
+                "{}: {field} differs from {}'s: not shards of one run",
+                path.display(),
+                shards[0].join("plan.json").display()
+            );
+        }
+        if std::fs::canonicalize(dir).ok() == std::fs::canonicalize(out).ok() {
+            bail!("--out {} is one of the shard folders", out.display());
+        }
+    }
+    let indices: Vec<usize> = plans.iter().map(|p| p.shard.index).collect();
+    let unique: BTreeSet<usize> = indices.iter().copied().collect();
+    if unique.len() != indices.len() {
+        bail!("shard indices {indices:?}: a shard is given twice");
+    }
+    let missing: Vec<String> = (0..count)
+        .filter(|i| !unique.contains(i))
+        .map(|i| Shard { index: i, count }.to_string())
+        .collect();
+    if !missing.is_empty() {
+        bail!("shards {} are missing", missing.join(", "));
+    }
+    let mut keys: Vec<EpisodeKey> = plans
+        .iter()
+        .flat_map(|p| p.episode_keys.iter().cloned())
+        .collect();
+    keys.sort();
+    keys.dedup();
+    if keys.len() != first.total_episodes {
+        bail!(
+            "the shards hold {} distinct episodes, their plans say {}",
+            keys.len(),
+            first.total_episodes
+        );
+    }
+    let merged = RunPlan {
+        shard: Shard::ALL,
+        episode_keys: keys,
+        ..first.clone()
+    };
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let plan_path = out.join("plan.json");
+    if plan_path.exists() {
+        RunPlan::read(&plan_path)?.check_same(&merged, &plan_path)?;
+    }
+    crate::write_atomic(&plan_path, &serde_json::to_vec_pretty(&merged)?)?;
+    for v in &merged.suite.variants {
+        let mut all: BTreeMap<EpisodeKey, EpisodeRecord> = BTreeMap::new();
+        for (dir, p) in shards.iter().zip(&plans) {
+            let mine: BTreeSet<&EpisodeKey> = p.episode_keys.iter().collect();
+            let recs = record::read_records(&episodes_file(dir, &v.name))?;
+            all.extend(recs.into_iter().filter(|(k, _)| mine.contains(k)));
+        }
+        std::fs::create_dir_all(variant_dir(out, &v.name))
+            .with_context(|| format!("creating {}", variant_dir(out, &v.name).display()))?;
+        record::write_records(&episodes_file(out, &v.name), &all)?;
+    }
+    let mut sessions_bytes = Vec::new();
+    for dir in shards {
+        for s in record::read_sessions(&dir.join("sessions.jsonl"))? {
+            serde_json::to_writer(&mut sessions_bytes, &s)?;
+            sessions_bytes.push(b'\n');
+        }
+    }
+    crate::write_atomic(&out.join("sessions.jsonl"), &sessions_bytes)?;
+    write_summaries(out, &merged)?;
+    Ok(merged)
+}

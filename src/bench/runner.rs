@@ -1,0 +1,452 @@
+//! `ieve bench run`: every variant of a suite over the same episodes, in parallel (rayon over
+//! (variant, episode) pairs, one house at a time, one renderer per worker thread), resumable
+//! (each variant appends to its `episodes.jsonl`; episodes already there are skipped), with
+//! failed episodes recorded as errored and the batch going on.
+//!
+//! Results do not depend on the thread count or the order episodes finish in: each episode's
+//! agent is seeded from its (scene_id, episode_id) and reports sort by that key.
+
+use std::cell::RefCell;
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use ieve_sim::baselines::{episode_seed, run_episode};
+use ieve_sim::env::{EnvSpec, World};
+use ieve_sim::episode::{Checks, Episode, EpisodeDataset, Goal};
+use ieve_sim::metrics::{EpisodeResult, Summary};
+use ieve_sim::render::{GpuScene, Renderer, RendererOptions};
+use rayon::prelude::*;
+
+use super::agents::{Prepared, Recorder};
+use super::record::{
+    self, EpisodeFacts, EpisodeKey, EpisodeRecord, PLAN_FORMAT, RunPlan, Session, TRAJECTORY_POINTS,
+};
+use super::shard::Shard;
+use super::suite::{Suite, Variant};
+
+/// What `bench run` was asked to do.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub suite: Suite,
+    /// Episodes file or split folder (the suite's default when `None`).
+    pub episodes: Option<PathBuf>,
+    pub scenes: Option<PathBuf>,
+    pub limit: Option<usize>,
+    pub shard: Shard,
+    /// Worker threads (default: one per core).
+    pub threads: Option<usize>,
+    pub out: PathBuf,
+}
+
+/// Progress of a run, for the caller's progress bar.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    /// Episodes (variant × episode) finished this invocation, and to do.
+    pub done: usize,
+    pub total: usize,
+    pub successes: usize,
+    pub errors: usize,
+    pub elapsed_secs: f64,
+}
+
+/// What a run did.
+#[derive(Clone, Debug)]
+pub struct RunOutcome {
+    pub plan: RunPlan,
+    /// Episodes (variant × episode) run now, and found already done.
+    pub ran: usize,
+    pub resumed: usize,
+    pub errors: usize,
+    pub wall_secs: f64,
+    pub threads: usize,
+}
+
+/// Resolves a `scene_id`: as a path, or `<scenes>/<basename>.glb` when a scenes folder is given.
+pub fn scene_path(scene_id: &str, scenes: Option<&Path>) -> PathBuf {
+    match scenes {
+        Some(dir) => dir.join(format!(
+            "{}.glb",
+            ieve_sim::episode::scene_basename(scene_id)
+        )),
+        None => PathBuf::from(scene_id),
+    }
+}
+
+/// The episodes of a dataset in run order: sorted by (scene_id, episode_id), then `limit` of
+/// them evenly spaced through that order (so a small subset still spans the houses).
+pub fn select_episodes(dataset: &EpisodeDataset, limit: Option<usize>) -> Vec<Episode> {
+    let mut all = dataset.episodes.clone();
+    all.sort_by(|a, b| (&a.scene_id, &a.episode_id).cmp(&(&b.scene_id, &b.episode_id)));
+    match limit {
+        Some(n) if n < all.len() => {
+            let total = all.len();
+            (0..n).map(|i| all[i * total / n].clone()).collect()
+        }
+        _ => all,
+    }
+}
+
+/// Reads the plan's dataset.
+pub fn read_dataset(episodes: &Path, scenes: Option<&Path>) -> Result<EpisodeDataset> {
+    let checks = Checks::new().with_scene_resolver(|id: &str| scene_path(id, scenes).exists());
+    EpisodeDataset::read_with(episodes, &checks)
+        .with_context(|| format!("reading episodes {}", episodes.display()))
+}
+
+/// The directory of a variant's outputs.
+pub fn variant_dir(out: &Path, variant: &str) -> PathBuf {
+    out.join(variant)
+}
+
+pub fn episodes_file(out: &Path, variant: &str) -> PathBuf {
+    variant_dir(out, variant).join("episodes.jsonl")
+}
+
+/// Runs a suite (see the module docs); the report is written separately
+/// ([`super::report::write_report`]).
+pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<RunOutcome> {
+    let started = Instant::now();
+    let started_unix_secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let episodes_path = opts
+        .episodes
+        .clone()
+        .unwrap_or_else(|| opts.suite.default_episodes.clone());
+    if !episodes_path.exists() {
+        bail!(
+            "{}: no such episodes file or split folder (generate it with `ieve scenes generate` \
+             and `ieve episodes generate`, or pass --episodes)",
+            episodes_path.display()
+        );
+    }
+    let dataset = read_dataset(&episodes_path, opts.scenes.as_deref())?;
+    let selected = select_episodes(&dataset, opts.limit);
+    let mine = opts.shard.select(&selected);
+    let plan = RunPlan {
+        format: PLAN_FORMAT.into(),
+        suite: opts.suite.clone(),
+        episodes: episodes_path.clone(),
+        scenes: opts.scenes.clone(),
+        limit: opts.limit,
+        total_episodes: selected.len(),
+        shard: opts.shard,
+        episode_keys: mine
+            .iter()
+            .map(|e| (e.scene_id.clone(), e.episode_id.clone()))
+            .collect(),
+    };
+    std::fs::create_dir_all(&opts.out)
+        .with_context(|| format!("creating {}", opts.out.display()))?;
+    let plan_path = opts.out.join("plan.json");
+    if plan_path.exists() {
+        RunPlan::read(&plan_path)?.check_same(&plan, &plan_path)?;
+    } else {
+        crate::write_atomic(&plan_path, &serde_json::to_vec_pretty(&plan)?)?;
+    }
+
+    // What is left to do, per variant.
+    let mut logs = Vec::new();
+    let mut resumed = 0;
+    let mut todo: BTreeMap<PathBuf, Vec<(usize, &Episode)>> = BTreeMap::new();
+    for (vi, v) in plan.suite.variants.iter().enumerate() {
+        let dir = variant_dir(&opts.out, &v.name);
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let path = episodes_file(&opts.out, &v.name);
+        let done = record::read_records(&path)?;
+        for e in &mine {
+            if done.contains_key(&(e.scene_id.clone(), e.episode_id.clone())) {
+                resumed += 1;
+            } else {
+                todo.entry(scene_path(&e.scene_id, opts.scenes.as_deref()))
+                    .or_default()
+                    .push((vi, e));
+            }
+        }
+        logs.push(Mutex::new(record::open_append(&path)?));
+    }
+    let total: usize = todo.values().map(Vec::len).sum();
+    let threads = opts
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if threads == 0 {
+        bail!("--threads 0: need at least one worker thread");
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("starting the worker threads")?;
+    let counters = [
+        AtomicUsize::new(0),
+        AtomicUsize::new(0),
+        AtomicUsize::new(0),
+    ];
+    let write_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let env_spec = &plan.suite.env;
+    // Shared per variant (the matcher), loaded only for variants with work left.
+    let needed: BTreeSet<usize> = todo.values().flatten().map(|(vi, _)| *vi).collect();
+    let prepared: Vec<Result<Prepared, String>> = plan
+        .suite
+        .variants
+        .iter()
+        .enumerate()
+        .map(|(vi, v)| {
+            if needed.contains(&vi) {
+                v.agent.prepare()
+            } else {
+                Ok(Prepared::default())
+            }
+        })
+        .collect();
+    pool.install(|| {
+        for (path, units) in &todo {
+            let world = load_world(path, env_spec);
+            units.par_iter().for_each(|&(vi, e)| {
+                let variant = &plan.suite.variants[vi];
+                let rec = run_one(&world, env_spec, &dataset, e, variant, &prepared[vi]);
+                let line = serde_json::to_string(&rec);
+                let written = match (line, logs[vi].lock()) {
+                    (Ok(line), Ok(mut f)) => writeln!(f, "{line}")
+                        .and_then(|_| f.flush())
+                        .map_err(anyhow::Error::from),
+                    (Err(e), _) => Err(e.into()),
+                    (_, Err(_)) => Err(anyhow::anyhow!("log lock poisoned")),
+                };
+                if let Err(err) = written
+                    && let Ok(mut slot) = write_error.lock()
+                {
+                    slot.get_or_insert(err.context(format!(
+                        "writing {}",
+                        episodes_file(&opts.out, &variant.name).display()
+                    )));
+                }
+                let done = counters[0].fetch_add(1, Ordering::SeqCst) + 1;
+                let successes = counters[1]
+                    .fetch_add((rec.result.success_1m > 0.0) as usize, Ordering::SeqCst)
+                    + (rec.result.success_1m > 0.0) as usize;
+                let errors = counters[2]
+                    .fetch_add(rec.result.error.is_some() as usize, Ordering::SeqCst)
+                    + rec.result.error.is_some() as usize;
+                progress(&Progress {
+                    done,
+                    total,
+                    successes,
+                    errors,
+                    elapsed_secs: started.elapsed().as_secs_f64(),
+                });
+            });
+        }
+    });
+    if let Some(err) = write_error.into_inner().ok().flatten() {
+        return Err(err);
+    }
+    let wall_secs = started.elapsed().as_secs_f64();
+    if total > 0 {
+        record::append_session(
+            &opts.out.join("sessions.jsonl"),
+            &Session {
+                shard: opts.shard,
+                threads,
+                episodes_run: total,
+                wall_secs,
+                started_unix_secs,
+            },
+        )?;
+    }
+    write_summaries(&opts.out, &plan)?;
+    Ok(RunOutcome {
+        ran: total,
+        resumed,
+        errors: counters[2].load(Ordering::SeqCst),
+        wall_secs,
+        threads,
+        plan,
+    })
+}
+
+/// Per variant `summary.json` (habitat-style means over the plan's episodes).
+pub fn write_summaries(out: &Path, plan: &RunPlan) -> Result<()> {
+    for v in &plan.suite.variants {
+        let records = record::read_records(&episodes_file(out, &v.name))?;
+        let results: Vec<EpisodeResult> = plan
+            .episode_keys
+            .iter()
+            .filter_map(|k| records.get(k).map(|r| r.result.clone()))
+            .collect();
+        let summary = Summary::from_results(&results);
+        crate::write_atomic(
+            &variant_dir(out, &v.name).join("summary.json"),
+            &serde_json::to_vec_pretty(&summary)?,
+        )?;
+    }
+    Ok(())
+}
+
+/// A scene's world and the look-alike counts of its instances, or why it failed to load.
+struct LoadedWorld {
+    world: Result<World, String>,
+}
+
+fn load_world(path: &Path, spec: &EnvSpec) -> LoadedWorld {
+    let world = ieve_scenes::load_scene(path)
+        .map_err(anyhow::Error::from)
+        .and_then(|s| World::new(s, spec).map_err(anyhow::Error::from))
+        .map_err(|e| format!("{}: {e:#}", path.display()));
+    LoadedWorld { world }
+}
+
+/// Other instances of the goal's category in the house.
+fn look_alikes(world: &World, goal: &Goal) -> Option<u32> {
+    let a = &world.scene.annotation;
+    let category = a.instance(goal.object_id)?.category?;
+    Some(
+        a.instances
+            .iter()
+            .filter(|i| i.id != goal.object_id && i.category == Some(category))
+            .count() as u32,
+    )
+}
+
+/// Runs one (variant, episode); every failure, panics included, becomes an errored record.
+fn run_one(
+    loaded: &LoadedWorld,
+    spec: &EnvSpec,
+    dataset: &EpisodeDataset,
+    e: &Episode,
+    variant: &Variant,
+    prepared: &Result<Prepared, String>,
+) -> EpisodeRecord {
+    let started = Instant::now();
+    let goal = dataset.goal(e);
+    let facts = EpisodeFacts {
+        category: e.object_category.clone(),
+        start_geodesic_m: e.info.geodesic_distance,
+        look_alikes: match (&loaded.world, goal) {
+            (Ok(w), Some(g)) => look_alikes(w, g),
+            _ => None,
+        },
+    };
+    let errored = |msg: String| EpisodeRecord {
+        variant: variant.name.clone(),
+        result: EpisodeResult::errored(&e.episode_id, &e.scene_id, msg),
+        facts: facts.clone(),
+        mode_steps: None,
+        cost: Default::default(),
+        trajectory_xz_m: Vec::new(),
+    };
+    let (world, goal) = match (&loaded.world, goal) {
+        (Err(msg), _) => return errored(msg.clone()),
+        (_, None) => return errored(format!("goal {} missing from the dataset", e.goal_key())),
+        (Ok(w), Some(g)) => (w, g),
+    };
+    let prepared = match prepared {
+        Ok(p) => p,
+        Err(msg) => return errored(msg.clone()),
+    };
+    let attempt = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let mut agent = match variant
+            .agent
+            .build(prepared, episode_seed(&e.scene_id, &e.episode_id))
+        {
+            Ok(a) => a,
+            Err(err) => return Err(format!("building agent {}: {err}", variant.name)),
+        };
+        let mut recorder = Recorder::new(agent.as_mut());
+        let result = with_renderer(|t| {
+            let gpu = t.scene(world)?;
+            Ok(run_episode(
+                world,
+                &gpu,
+                spec,
+                &mut t.renderer,
+                e,
+                goal,
+                &mut recorder,
+            ))
+        })
+        .map_err(|err| format!("{err:#}"))?;
+        let cost = recorder.cost(started.elapsed().as_secs_f64());
+        Ok(EpisodeRecord {
+            variant: variant.name.clone(),
+            facts: facts.clone(),
+            mode_steps: recorder.saw_mode.then_some(recorder.modes),
+            cost,
+            trajectory_xz_m: record::thin_trajectory(&recorder.trajectory_xz_m, TRAJECTORY_POINTS),
+            result,
+        })
+    }));
+    match attempt {
+        Ok(Ok(r)) => r,
+        Ok(Err(msg)) => errored(msg),
+        Err(panic) => {
+            // The renderer may be mid-frame: start this thread on a fresh one.
+            RENDERER.with(|c| c.replace(None));
+            let msg = panic
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown panic".into());
+            errored(format!("panicked: {msg}"))
+        }
+    }
+}
+
+/// A worker thread's renderer and the scene last uploaded to it.
+struct ThreadRenderer {
+    renderer: Renderer,
+    scene: Option<(String, Arc<GpuScene>)>,
+}
+
+thread_local! {
+    static RENDERER: RefCell<Option<ThreadRenderer>> = const { RefCell::new(None) };
+}
+
+impl ThreadRenderer {
+    fn scene(&mut self, world: &World) -> Result<Arc<GpuScene>> {
+        if let Some((name, gpu)) = &self.scene
+            && *name == world.scene.name
+        {
+            return Ok(Arc::clone(gpu));
+        }
+        self.scene = None;
+        let gpu = Arc::new(self.renderer.upload(&world.scene)?);
+        self.scene = Some((world.scene.name.clone(), Arc::clone(&gpu)));
+        Ok(gpu)
+    }
+}
+
+fn with_renderer<T>(f: impl FnOnce(&mut ThreadRenderer) -> Result<T>) -> Result<T> {
+    RENDERER.with(|cell| {
+        let mut slot = cell.borrow_mut();
+        if slot.is_none() {
+            *slot = Some(ThreadRenderer {
+                renderer: Renderer::new(&RendererOptions::default())?,
+                scene: None,
+            });
+        }
+        f(slot.as_mut().context("renderer slot")?)
+    })
+}
+
+/// Every record of a run folder for its plan's episodes, per variant (in suite order), keyed
+/// and sorted by episode; episodes not yet run are missing.
+pub fn collect(
+    out: &Path,
+    plan: &RunPlan,
+) -> Result<Vec<(String, BTreeMap<EpisodeKey, EpisodeRecord>)>> {
+    let keys: BTreeSet<&EpisodeKey> = plan.episode_keys.iter().collect();
+    plan.suite
+        .variants
+        .iter()
+        .map(|v| {
+            let mut recs = record::read_records(&episodes_file(out, &v.name))?;
+            recs.retain(|k, _| keys.contains(k));
+            Ok((v.name.clone(), recs))
+        })
+        .collect()
+}

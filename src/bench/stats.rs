@@ -1,0 +1,297 @@
+//! 95% confidence intervals from per-episode results, closed-form (no resampling, so a report
+//! is a pure function of its results):
+//!
+//! - proportions (Success, Success@1m): the Wilson score interval;
+//! - means (SPL, SoftSPL, steps) and paired differences between two variants over the same
+//!   episodes: Student's t interval, mean ± t(0.975, n − 1) · s / √n, with s the sample
+//!   standard deviation (n − 1 in the denominator).
+//!
+//! The t quantile is found by bisection on the t distribution's CDF, written with the
+//! regularised incomplete beta function (Lentz's continued fraction).
+
+use serde::{Deserialize, Serialize};
+
+/// The standard normal quantile at 0.975.
+pub const Z_975: f64 = 1.959_963_984_540_054;
+
+/// A point estimate with its 95% interval.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    pub value: f64,
+    /// Lower and upper bound; `None` when there are too few samples for an interval.
+    pub ci95: Option<[f64; 2]>,
+    /// Samples it was computed from.
+    pub n: usize,
+}
+
+impl Estimate {
+    /// `0.500 [0.237, 0.763]`, or `—` without samples.
+    pub fn fmt(&self, decimals: usize) -> String {
+        if self.n == 0 {
+            return "—".into();
+        }
+        match self.ci95 {
+            Some([lo, hi]) => format!("{:.d$} [{:.d$}, {:.d$}]", self.value, lo, hi, d = decimals),
+            None => format!("{:.d$}", self.value, d = decimals),
+        }
+    }
+}
+
+/// Wilson score interval of `successes` out of `n` at 95%; the value is successes / n.
+pub fn wilson(successes: usize, n: usize) -> Estimate {
+    if n == 0 {
+        return Estimate {
+            value: 0.0,
+            ci95: None,
+            n,
+        };
+    }
+    let (k, nf, z) = (successes as f64, n as f64, Z_975);
+    let p = k / nf;
+    let z2 = z * z;
+    let centre = (p + z2 / (2.0 * nf)) / (1.0 + z2 / nf);
+    let half = z / (1.0 + z2 / nf) * (p * (1.0 - p) / nf + z2 / (4.0 * nf * nf)).sqrt();
+    Estimate {
+        value: p,
+        ci95: Some([(centre - half).max(0.0), (centre + half).min(1.0)]),
+        n,
+    }
+}
+
+/// Mean with Student's t interval at 95% (no interval for fewer than 2 samples).
+pub fn mean_t(samples: &[f64]) -> Estimate {
+    let n = samples.len();
+    if n == 0 {
+        return Estimate {
+            value: 0.0,
+            ci95: None,
+            n,
+        };
+    }
+    let mean = samples.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return Estimate {
+            value: mean,
+            ci95: None,
+            n,
+        };
+    }
+    let var = samples.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    let half = t_quantile_975(n - 1) * (var / n as f64).sqrt();
+    Estimate {
+        value: mean,
+        ci95: Some([mean - half, mean + half]),
+        n,
+    }
+}
+
+/// The 0.975 quantile of Student's t with `df` degrees of freedom (df ≥ 1).
+pub fn t_quantile_975(df: usize) -> f64 {
+    t_quantile(0.975, df as f64)
+}
+
+/// The `p` quantile (0.5 < p < 1) of Student's t with `df` > 0 degrees of freedom.
+pub fn t_quantile(p: f64, df: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    while t_cdf(hi, df) < p {
+        hi *= 2.0;
+        if hi > 1e12 {
+            return f64::INFINITY;
+        }
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if t_cdf(mid, df) < p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi - lo < 1e-13 * hi.max(1.0) {
+            break;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// CDF of Student's t with `df` degrees of freedom at `t`.
+pub fn t_cdf(t: f64, df: f64) -> f64 {
+    let x = df / (df + t * t);
+    let tail = 0.5 * incomplete_beta(0.5 * df, 0.5, x);
+    if t >= 0.0 { 1.0 - tail } else { tail }
+}
+
+/// Regularised incomplete beta I_x(a, b).
+pub fn incomplete_beta(a: f64, b: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if x >= 1.0 {
+        return 1.0;
+    }
+    let ln_front = ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln();
+    let front = ln_front.exp();
+    if x < (a + 1.0) / (a + b + 2.0) {
+        front * beta_cf(a, b, x) / a
+    } else {
+        1.0 - front * beta_cf(b, a, 1.0 - x) / b
+    }
+}
+
+/// Continued fraction of the incomplete beta (modified Lentz).
+fn beta_cf(a: f64, b: f64, x: f64) -> f64 {
+    const TINY: f64 = 1e-300;
+    let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
+    let mut c = 1.0;
+    let mut d = 1.0 - qab * x / qap;
+    if d.abs() < TINY {
+        d = TINY;
+    }
+    d = 1.0 / d;
+    let mut h = d;
+    for m in 1..500 {
+        let m = m as f64;
+        let m2 = 2.0 * m;
+        let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
+        d = 1.0 + aa * d;
+        if d.abs() < TINY {
+            d = TINY;
+        }
+        c = 1.0 + aa / c;
+        if c.abs() < TINY {
+            c = TINY;
+        }
+        d = 1.0 / d;
+        h *= d * c;
+        let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
+        d = 1.0 + aa * d;
+        if d.abs() < TINY {
+            d = TINY;
+        }
+        c = 1.0 + aa / c;
+        if c.abs() < TINY {
+            c = TINY;
+        }
+        d = 1.0 / d;
+        let del = d * c;
+        h *= del;
+        if (del - 1.0).abs() < 1e-15 {
+            break;
+        }
+    }
+    h
+}
+
+/// ln Γ(x) for x > 0 (Lanczos, g = 7, n = 9).
+pub fn ln_gamma(x: f64) -> f64 {
+    const G: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        // Reflection.
+        let pi = std::f64::consts::PI;
+        return (pi / (pi * x).sin()).ln() - ln_gamma(1.0 - x);
+    }
+    let x = x - 1.0;
+    let mut a = G[0];
+    let t = x + 7.5;
+    for (i, g) in G.iter().enumerate().skip(1) {
+        a += g / (x + i as f64);
+    }
+    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f64, b: f64, tol: f64) -> bool {
+        (a - b).abs() <= tol
+    }
+
+    #[test]
+    fn t_quantiles_match_the_printed_tables() {
+        // Two-sided 95% critical values of Student's t.
+        for (df, want) in [
+            (1, 12.706_204_736),
+            (2, 4.302_652_730),
+            (5, 2.570_581_836),
+            (10, 2.228_138_852),
+            (30, 2.042_272_456),
+            (100, 1.983_971_519),
+            (1000, 1.962_339_081),
+        ] {
+            let got = t_quantile_975(df);
+            assert!(close(got, want, 1e-6), "df {df}: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn t_cdf_is_symmetric_and_half_at_zero() {
+        assert!(close(t_cdf(0.0, 7.0), 0.5, 1e-12));
+        assert!(close(t_cdf(1.3, 7.0) + t_cdf(-1.3, 7.0), 1.0, 1e-12));
+        // df = 1 is the Cauchy distribution: CDF(1) = 3/4.
+        assert!(close(t_cdf(1.0, 1.0), 0.75, 1e-10));
+    }
+
+    #[test]
+    fn ln_gamma_matches_factorials() {
+        assert!(close(ln_gamma(1.0), 0.0, 1e-12));
+        assert!(close(ln_gamma(5.0), 24f64.ln(), 1e-12));
+        assert!(close(
+            ln_gamma(0.5),
+            std::f64::consts::PI.sqrt().ln(),
+            1e-12
+        ));
+    }
+
+    #[test]
+    fn wilson_matches_known_intervals() {
+        // 5 of 10: [0.2366, 0.7634]; 0 of 10: [0, 0.2775]; 10 of 10: [0.7225, 1].
+        let e = wilson(5, 10);
+        let [lo, hi] = e.ci95.unwrap();
+        assert!(close(e.value, 0.5, 1e-12));
+        assert!(
+            close(lo, 0.236_593, 1e-5) && close(hi, 0.763_407, 1e-5),
+            "{lo} {hi}"
+        );
+        let [lo, hi] = wilson(0, 10).ci95.unwrap();
+        assert!(close(lo, 0.0, 1e-12) && close(hi, 0.277_535, 1e-5), "{hi}");
+        let [lo, hi] = wilson(10, 10).ci95.unwrap();
+        assert!(close(lo, 0.722_465, 1e-5) && close(hi, 1.0, 1e-12), "{lo}");
+        // 81 of 263 (Wilson's own worked example style): about [0.2553, 0.3662].
+        let [lo, hi] = wilson(81, 263).ci95.unwrap();
+        assert!(
+            close(lo, 0.255_3, 1e-3) && close(hi, 0.366_2, 1e-3),
+            "{lo} {hi}"
+        );
+        assert_eq!(wilson(0, 0).ci95, None);
+    }
+
+    #[test]
+    fn t_interval_matches_a_hand_computation() {
+        // 1..=5: mean 3, s = sqrt(2.5), half = 2.776445 * sqrt(2.5 / 5) = 1.963243.
+        let e = mean_t(&[1.0, 2.0, 3.0, 4.0, 5.0]);
+        let [lo, hi] = e.ci95.unwrap();
+        assert!(close(e.value, 3.0, 1e-12));
+        assert!(close(hi - 3.0, 1.963_243, 1e-5) && close(3.0 - lo, 1.963_243, 1e-5));
+        assert_eq!(mean_t(&[2.0]).ci95, None);
+        assert_eq!(mean_t(&[]).n, 0);
+        // Constant samples: a zero-width interval (up to rounding of the mean).
+        let [lo, hi] = mean_t(&[0.4; 6]).ci95.unwrap();
+        assert!(close(lo, 0.4, 1e-12) && close(hi, 0.4, 1e-12), "{lo} {hi}");
+    }
+
+    #[test]
+    fn estimates_format_with_their_interval() {
+        assert_eq!(wilson(5, 10).fmt(2), "0.50 [0.24, 0.76]");
+        assert_eq!(mean_t(&[]).fmt(2), "—");
+    }
+}

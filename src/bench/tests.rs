@@ -1,0 +1,285 @@
+//! End-to-end tests of the benchmark on the committed smoke episodes: the smoke suite runs and
+//! its report has every section; two shards merged equal the unsharded run; a run interrupted
+//! (records cut, a torn last line) and resumed equals one that was not. The shard and resume
+//! checks use the smoke suite's variants without a matcher on 4 episodes of at most 150 steps,
+//! to stay fast.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use super::record::{self, EpisodeKey, EpisodeRecord};
+use super::report::{COST_HEADING, without_cost, write_report};
+use super::runner::{self, RunOptions, episodes_file};
+use super::shard::Shard;
+use super::suite::{BuiltinSuite, Suite};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ieve-bench-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn options(
+    suite: Suite,
+    limit: Option<usize>,
+    shard: Shard,
+    threads: usize,
+    out: &Path,
+) -> RunOptions {
+    RunOptions {
+        suite,
+        episodes: None,
+        scenes: None,
+        limit,
+        shard,
+        threads: Some(threads),
+        out: out.to_path_buf(),
+    }
+}
+
+fn run_and_report(opts: &RunOptions) -> String {
+    runner::run(opts, &|_| {}).unwrap_or_else(|e| panic!("bench run: {e:#}"));
+    write_report(&opts.out).unwrap_or_else(|e| panic!("report: {e:#}"))
+}
+
+/// The small plan of the shard and resume tests: the smoke suite's variants that need no
+/// matcher (the references and IEVE with oracle perception), 4 episodes of at most 150 steps.
+fn quick_suite() -> Suite {
+    let mut s = BuiltinSuite::Smoke.suite().unwrap();
+    s.env.max_steps = 150;
+    s.variants
+        .retain(|v| matches!(v.name.as_str(), "shortest-path" | "random" | "ieve-oracle"));
+    s.orderings.retain(|o| {
+        s.variants.iter().any(|v| v.name == o.better)
+            && s.variants.iter().any(|v| v.name == o.worse)
+    });
+    s
+}
+const QUICK_LIMIT: Option<usize> = Some(4);
+
+/// The quick plan run once, unsharded, on 2 threads (shared by the tests that compare to it).
+fn quick_reference() -> &'static (PathBuf, String) {
+    static RUN: OnceLock<(PathBuf, String)> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let out = scratch("quick-reference");
+        let md = run_and_report(&options(quick_suite(), QUICK_LIMIT, Shard::ALL, 2, &out));
+        (out, md)
+    })
+}
+
+fn records(out: &Path, suite: &Suite) -> BTreeMap<String, BTreeMap<EpisodeKey, EpisodeRecord>> {
+    suite
+        .variants
+        .iter()
+        .map(|v| {
+            let recs = record::read_records(&episodes_file(out, &v.name))
+                .unwrap()
+                .into_iter()
+                .map(|(k, r)| (k, r.without_wall_clock()))
+                .collect();
+            (v.name.clone(), recs)
+        })
+        .collect()
+}
+
+fn assert_same_run(a: &Path, a_md: &str, b: &Path, b_md: &str, suite: &Suite) {
+    assert_eq!(without_cost(a_md), without_cost(b_md), "reports differ");
+    assert_eq!(records(a, suite), records(b, suite), "records differ");
+    for f in ["plan.json", "results.json"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
+    for f in std::fs::read_dir(a.join("plots")).unwrap() {
+        let name = f.unwrap().file_name();
+        if name == "cost.svg" || name == "mode_secs.svg" {
+            continue;
+        }
+        assert_eq!(
+            std::fs::read(a.join("plots").join(&name)).unwrap(),
+            std::fs::read(b.join("plots").join(&name)).unwrap(),
+            "plots/{name:?} differs"
+        );
+    }
+}
+
+#[test]
+fn smoke_suite_runs_end_to_end_and_its_report_has_every_section() {
+    let out = scratch("smoke");
+    let suite = BuiltinSuite::Smoke.suite().unwrap();
+    let md = run_and_report(&options(suite.clone(), None, Shard::ALL, 2, &out));
+    for section in [
+        "## Results",
+        "## The paper's orderings in our world",
+        "## Breakdowns",
+        "### Success@1m by start geodesic distance",
+        "### Success@1m by goal category",
+        "### Success@1m by same-category look-alikes in the house",
+        "## Time per mode",
+        "## Gallery",
+        "## Errors",
+        COST_HEADING,
+    ] {
+        assert!(md.contains(section), "report lacks {section:?}:\n{md}");
+    }
+    // Every variant ran every episode, and has a row.
+    let plan = record::RunPlan::read(&out.join("plan.json")).unwrap();
+    assert_eq!(plan.episode_keys.len(), 12);
+    for (name, recs) in records(&out, &suite) {
+        assert_eq!(recs.len(), 12, "{name}");
+        let label = &suite.variant(&name).unwrap().label;
+        assert!(md.contains(&format!("| {label}")), "no row for {name}");
+    }
+    // The privileged follower succeeds everywhere; the random agent almost never.
+    let recs = records(&out, &suite);
+    let sp = &recs["shortest-path"];
+    assert!(
+        sp.values()
+            .all(|r| r.result.success_1m == 1.0 && r.result.error.is_none())
+    );
+    assert!(sp.values().all(|r| r.trajectory_xz_m.len() > 1));
+    assert!(sp.values().all(|r| r.facts.look_alikes.is_some()));
+    for f in [
+        "plots/success_by_distance.svg",
+        "plots/success_by_category.svg",
+        "plots/success_by_look_alikes.svg",
+        "plots/cost.svg",
+        "results.json",
+        "cost.json",
+        "shortest-path/summary.json",
+    ] {
+        let bytes = std::fs::read(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(!bytes.is_empty(), "{f} is empty");
+    }
+    // Images the report links exist.
+    for link in md.split("](").skip(1) {
+        let target = &link[..link.find(')').unwrap()];
+        assert!(out.join(target).exists(), "report links missing {target}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn two_shards_merged_equal_the_unsharded_run() {
+    let (reference, reference_md) = quick_reference();
+    let shards: Vec<PathBuf> = (0..2)
+        .map(|i| {
+            let out = scratch(&format!("shard-{i}"));
+            // One thread per shard: the thread count must not matter either.
+            runner::run(
+                &options(
+                    quick_suite(),
+                    QUICK_LIMIT,
+                    Shard { index: i, count: 2 },
+                    1,
+                    &out,
+                ),
+                &|_| {},
+            )
+            .unwrap();
+            out
+        })
+        .collect();
+    let merged = scratch("merged");
+    super::merge::merge(&merged, &shards).unwrap();
+    let md = write_report(&merged).unwrap();
+    assert_same_run(reference, reference_md, &merged, &md, &quick_suite());
+    // A missing shard is refused, naming it.
+    let e = format!(
+        "{:#}",
+        super::merge::merge(&scratch("half"), &shards[..1]).unwrap_err()
+    );
+    assert!(e.contains("1/2"), "{e}");
+    for d in shards.iter().chain([&merged]) {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn interrupted_and_resumed_run_equals_an_uninterrupted_one() {
+    let (reference, reference_md) = quick_reference();
+    let suite = quick_suite();
+    let out = scratch("resumed");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::copy(reference.join("plan.json"), out.join("plan.json")).unwrap();
+    // The "interruption": each variant kept its first half of lines (in finishing order) and
+    // a torn half-written line.
+    for v in &suite.variants {
+        let text = std::fs::read_to_string(episodes_file(reference, &v.name)).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let keep = lines.len() / 2;
+        let mut cut: String = lines[..keep].iter().map(|l| format!("{l}\n")).collect();
+        let torn: String = lines[keep]
+            .chars()
+            .take(lines[keep].chars().count() / 2)
+            .collect();
+        cut.push_str(&torn);
+        std::fs::create_dir_all(out.join(&v.name)).unwrap();
+        std::fs::write(episodes_file(&out, &v.name), cut).unwrap();
+    }
+    let opts = options(suite.clone(), QUICK_LIMIT, Shard::ALL, 2, &out);
+    let outcome = runner::run(&opts, &|_| {}).unwrap();
+    let per_variant = reference_lines(reference, &suite);
+    assert_eq!(
+        outcome.resumed,
+        per_variant.iter().map(|n| n / 2).sum::<usize>(),
+        "kept records were not reused"
+    );
+    let md = write_report(&out).unwrap();
+    assert_same_run(reference, reference_md, &out, &md, &suite);
+    // Another plan in the same folder is refused, naming the field.
+    let other = options(suite, Some(3), Shard::ALL, 2, &out);
+    let e = format!("{:#}", runner::run(&other, &|_| {}).unwrap_err());
+    assert!(e.contains("limit differs"), "{e}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+fn reference_lines(dir: &Path, suite: &Suite) -> Vec<usize> {
+    suite
+        .variants
+        .iter()
+        .map(|v| {
+            std::fs::read_to_string(episodes_file(dir, &v.name))
+                .unwrap()
+                .lines()
+                .count()
+        })
+        .collect()
+}
+
+#[test]
+fn a_house_that_fails_to_load_is_recorded_and_the_batch_goes_on() {
+    // The smoke houses, one of them corrupt: its episodes are recorded as errored, naming the
+    // file; the other houses' episodes run.
+    let dir = scratch("broken-house");
+    let scenes = dir.join("scenes");
+    std::fs::create_dir_all(&scenes).unwrap();
+    for entry in std::fs::read_dir("scenes/smoke").unwrap() {
+        let p = entry.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, scenes.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    std::fs::write(scenes.join("smoke-001.glb"), b"not a glb").unwrap();
+    let mut suite = BuiltinSuite::Smoke.suite().unwrap();
+    suite.variants.retain(|v| v.name == "shortest-path");
+    let out = dir.join("run");
+    let mut opts = options(suite, None, Shard::ALL, 2, &out);
+    opts.scenes = Some(scenes);
+    let outcome = runner::run(&opts, &|_| {}).unwrap();
+    assert_eq!(outcome.ran, 12);
+    assert_eq!(outcome.errors, 4, "the 4 episodes of smoke-001");
+    let md = write_report(&out).unwrap();
+    assert!(md.contains("4 episodes failed to run"), "{md}");
+    assert!(md.contains("smoke-001.glb"), "{md}");
+    let recs = record::read_records(&episodes_file(&out, "shortest-path")).unwrap();
+    assert_eq!(
+        recs.values().filter(|r| r.result.success_1m == 1.0).count(),
+        8,
+        "the other houses ran"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

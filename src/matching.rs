@@ -1,0 +1,243 @@
+//! `ieve match` (two images → matches JSON + a side-by-side picture) and `ieve bench match`
+//! (per-call milliseconds of extraction and matching, and the agent's decision cost).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use ieve_agent::matching::{Features, Matcher, MatcherKind, MatcherSpec, Matches};
+use image::{Rgb, RgbImage};
+
+#[derive(Args)]
+pub struct MatchArgs {
+    /// First image (e.g. the goal image).
+    pub a: PathBuf,
+    /// Second image (e.g. the agent's view).
+    pub b: PathBuf,
+    #[arg(long, default_value = "disk-lightglue")]
+    pub matcher: MatcherKind,
+    /// Most keypoints per image (default: the matcher's).
+    #[arg(long)]
+    pub max_keypoints: Option<u32>,
+    /// Resize factor of the images before extraction.
+    #[arg(long, default_value_t = 1.0)]
+    pub input_scale: f32,
+    /// Draw the matches side by side into this PNG.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct BenchMatchArgs {
+    /// Repetitions whose median is reported.
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+    /// Only this matcher (default: both).
+    #[arg(long)]
+    pub matcher: Option<MatcherKind>,
+    /// Also write the figures as JSON to this file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+fn spec_for(kind: MatcherKind, max_keypoints: Option<u32>, input_scale: f32) -> MatcherSpec {
+    let mut spec = MatcherSpec::for_kind(kind);
+    if let Some(k) = max_keypoints {
+        spec.max_keypoints = k;
+    }
+    spec.input_scale = input_scale;
+    spec
+}
+
+fn load_rgb(path: &Path) -> Result<RgbImage> {
+    Ok(image::open(path)
+        .with_context(|| format!("reading image {}", path.display()))?
+        .to_rgb8())
+}
+
+fn ms(t: Instant) -> f64 {
+    (t.elapsed().as_secs_f64() * 1e4).round() / 10.0
+}
+
+pub fn run_match(args: MatchArgs) -> Result<()> {
+    let spec = spec_for(args.matcher, args.max_keypoints, args.input_scale);
+    let t = Instant::now();
+    let matcher = Matcher::new(&spec)?;
+    let load_ms = ms(t);
+    let (a, b) = (load_rgb(&args.a)?, load_rgb(&args.b)?);
+    let t = Instant::now();
+    let fa = matcher.extract(a.as_raw(), a.width(), a.height())?;
+    let extract_a = ms(t);
+    let t = Instant::now();
+    let fb = matcher.extract(b.as_raw(), b.width(), b.height())?;
+    let extract_b = ms(t);
+    let t = Instant::now();
+    let m = matcher.match_features(&fa, &fb)?;
+    let match_ms = ms(t);
+    if let Some(out) = &args.out {
+        draw(&a, &b, &fa, &fb, &m)
+            .save(out)
+            .with_context(|| format!("writing {}", out.display()))?;
+    }
+    let json = serde_json::json!({
+        "matcher": spec.kind.name(),
+        "matches": m.len(),
+        "keypoints": [fa.len(), fb.len()],
+        "layers": m.layers,
+        "mean_score": if m.is_empty() { 0.0 } else { m.scores.iter().sum::<f32>() / m.len() as f32 },
+        "ms": {"load_models": load_ms, "extract_a": extract_a, "extract_b": extract_b, "match": match_ms},
+    });
+    println!("{}", serde_json::to_string_pretty(&json)?);
+    Ok(())
+}
+
+/// The two images side by side, each match a line coloured by its score (red low, green high).
+fn draw(a: &RgbImage, b: &RgbImage, fa: &Features, fb: &Features, m: &Matches) -> RgbImage {
+    let (w, h) = (a.width() + b.width(), a.height().max(b.height()));
+    let mut img = RgbImage::new(w, h);
+    image::imageops::overlay(&mut img, a, 0, 0);
+    image::imageops::overlay(&mut img, b, a.width() as i64, 0);
+    for (k, &[i, j]) in m.pairs.iter().enumerate() {
+        let p = fa.keypoints_px[i as usize];
+        let q = fb.keypoints_px[j as usize];
+        let s = m.scores[k].clamp(0.0, 1.0);
+        let colour = Rgb([(255.0 * (1.0 - s)) as u8, (255.0 * s) as u8, 40]);
+        let (x0, y0, x1, y1) = (p[0], p[1], q[0] + a.width() as f32, q[1]);
+        let steps = ((x1 - x0).abs().max((y1 - y0).abs()) as usize).max(1);
+        for t in 0..=steps {
+            let f = t as f32 / steps as f32;
+            let (x, y) = (x0 + f * (x1 - x0), y0 + f * (y1 - y0));
+            if x >= 0.0 && y >= 0.0 && (x as u32) < w && (y as u32) < h {
+                img.put_pixel(x as u32, y as u32, colour);
+            }
+        }
+    }
+    img
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let r = v[v.len() / 2];
+    (r * 10.0).round() / 10.0
+}
+
+/// The settings measured per matcher: the default first (the one the agent uses), then lighter
+/// ones (max keypoints, input scale).
+fn settings(kind: MatcherKind) -> Vec<(u32, f32)> {
+    match kind {
+        MatcherKind::DiskLightglue => vec![(2048, 1.0), (1024, 1.0), (1024, 0.75), (512, 0.5)],
+        MatcherKind::XfeatLighterglue => vec![(1024, 1.0), (512, 1.0), (256, 1.0), (256, 0.5)],
+    }
+}
+
+/// Share of matches within 3 px of the homography `h` (a → b).
+fn within_3px(h: &[[f64; 3]; 3], fa: &Features, fb: &Features, m: &Matches) -> f64 {
+    if m.is_empty() {
+        return 0.0;
+    }
+    let ok = m
+        .pairs
+        .iter()
+        .filter(|&&[i, j]| {
+            let [x, y] = fa.keypoints_px[i as usize].map(f64::from);
+            let z = h[2][0] * x + h[2][1] * y + h[2][2];
+            let px = (h[0][0] * x + h[0][1] * y + h[0][2]) / z;
+            let py = (h[1][0] * x + h[1][1] * y + h[1][2]) / z;
+            let [qx, qy] = fb.keypoints_px[j as usize].map(f64::from);
+            (px - qx).hypot(py - qy) < 3.0
+        })
+        .count();
+    ok as f64 / m.len() as f64
+}
+
+/// Per-call milliseconds on the committed fixtures (agent/tests/fixtures/matching/): `a.png` is
+/// the goal (features computed once, as in an episode), `b.png` a view of it under a known
+/// homography (a positive: LightGlue runs its most layers), `c.png` another view of the same
+/// house without it (a negative: the common case while exploring). A decision = extracting the
+/// view + matching it against the goal's cached features; the positive's is reported.
+pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("agent/tests/fixtures/matching");
+    let goal = load_rgb(&fixtures.join("a.png"))?;
+    let pos = load_rgb(&fixtures.join("b.png"))?;
+    let neg = load_rgb(&fixtures.join("c.png"))?;
+    let reference: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(fixtures.join("reference.json"))
+            .context("reading reference.json")?,
+    )?;
+    let h: [[f64; 3]; 3] = serde_json::from_value(reference["homography_a_to_b"].clone())?;
+    let kinds: Vec<MatcherKind> = match args.matcher {
+        Some(k) => vec![k],
+        None => MatcherKind::ALL.to_vec(),
+    };
+    let repeats = args.repeats.max(1);
+    let mut rows = Vec::new();
+    let mut lines = Vec::new();
+    println!(
+        "matcher            keypoints scale  extract   match+   match-  decision  matches+/-  within 3px  layers+/-"
+    );
+    for kind in kinds {
+        for (i, (kp, scale)) in settings(kind).into_iter().enumerate() {
+            let spec = MatcherSpec {
+                max_keypoints: kp,
+                input_scale: scale,
+                ..MatcherSpec::for_kind(kind)
+            };
+            let matcher = Matcher::new(&spec)?;
+            let goal_f = matcher.extract(goal.as_raw(), goal.width(), goal.height())?;
+            let time = |img: &RgbImage| -> Result<(f64, f64, Features, Matches)> {
+                let t = Instant::now();
+                let f = matcher.extract(img.as_raw(), img.width(), img.height())?;
+                let e = ms(t);
+                let t = Instant::now();
+                let m = matcher.match_features(&goal_f, &f)?;
+                Ok((e, ms(t), f, m))
+            };
+            time(&pos)?; // warm-up
+            let (mut ext, mut mp, mut mn, mut dec) = (vec![], vec![], vec![], vec![]);
+            let mut last = None;
+            for _ in 0..repeats {
+                let (e, m1, fp, p) = time(&pos)?;
+                let (e2, m2, _, n) = time(&neg)?;
+                ext.push(e.min(e2));
+                mp.push(m1);
+                mn.push(m2);
+                dec.push(e + m1);
+                last = Some((fp, p, n));
+            }
+            let (fp, p, n) = last.unwrap();
+            let within = within_3px(&h, &goal_f, &fp, &p);
+            let (e, m1, m2, d) = (median(ext), median(mp), median(mn), median(dec));
+            println!(
+                "{:<18} {kp:>9} {scale:>5.2} {e:>8.1} {m1:>8.1} {m2:>8.1} {d:>9.1} {:>6}/{:<5} {:>9.1}% {:>5}/{}",
+                kind.name(),
+                p.len(),
+                n.len(),
+                within * 100.0,
+                p.layers,
+                n.layers
+            );
+            if i == 0 {
+                lines.push(format!("{kind} decision: {d:.1} ms"));
+            }
+            rows.push(serde_json::json!({
+                "matcher": kind.name(), "max_keypoints": kp, "input_scale": scale,
+                "agent_default": i == 0, "extract_ms": e, "match_positive_ms": m1,
+                "match_negative_ms": m2, "decision_ms": d, "matches_positive": p.len(),
+                "matches_negative": n.len(), "within_3px": within,
+                "layers_positive": p.layers, "layers_negative": n.layers,
+                "goal_keypoints": goal_f.len(), "repeats": repeats, "threads": spec.threads,
+            }));
+        }
+    }
+    for l in &lines {
+        println!("{l}");
+    }
+    if let Some(out) = args.out {
+        let text = serde_json::to_string_pretty(&serde_json::json!({ "matchers": rows }))?;
+        let tmp = out.with_extension("json.tmp");
+        std::fs::write(&tmp, text + "\n").with_context(|| format!("writing {}", tmp.display()))?;
+        std::fs::rename(&tmp, &out).with_context(|| format!("writing {}", out.display()))?;
+    }
+    Ok(())
+}

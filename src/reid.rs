@@ -1,0 +1,242 @@
+//! `ieve reid generate | evaluate | calibrate`: the instance re-ID dataset and the fit of
+//! f_switch's thresholds (the work is in the `ieve-reid` crate; this turns flags into requests).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Subcommand;
+use ieve_agent::matching::{Matcher, MatcherKind, MatcherSpec};
+use ieve_reid::calibrate::{CalibrateOptions, Omega};
+use ieve_reid::{EvaluateOptions, GenerateEvent, GenerateRequest, ReidSpec};
+use ieve_scenes::Split;
+
+#[derive(Subcommand)]
+pub enum ReidCommand {
+    /// Generate anchors (goal images) with positive and negative agent views per level.
+    Generate {
+        /// train, val (or smoke).
+        #[arg(long)]
+        split: Split,
+        /// Anchors over all houses, spread round-robin (default: 4 per house).
+        #[arg(long)]
+        anchors: Option<usize>,
+        /// Use the first N houses of the split (default: 12 train, 6 val, 3 smoke).
+        #[arg(long)]
+        houses: Option<u32>,
+        /// Folder of the split's houses (default: scenes/<split>).
+        #[arg(long)]
+        scenes: Option<PathBuf>,
+        /// An episode split folder to take goals from (default: <scenes>/episodes/<split> when
+        /// it exists, else goals are sampled like `ieve episodes generate` does).
+        #[arg(long)]
+        episodes: Option<PathBuf>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// A spec JSON (ReidSpec) replacing the defaults; --seed still applies.
+        #[arg(long)]
+        spec: Option<PathBuf>,
+        /// Positives and negatives per level (default: the spec's, 10 each).
+        #[arg(long)]
+        per_level: Option<usize>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Match every anchor/view pair: ω per pair into <out>/pairs.jsonl (resumable).
+    Evaluate {
+        #[arg(long)]
+        data: PathBuf,
+        #[arg(long)]
+        matcher: MatcherKind,
+        /// Also match with the view's keypoints restricted to the candidate's box.
+        #[arg(long)]
+        mask: bool,
+        /// Output folder (default: <data>/eval-<matcher>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Only the first N anchors.
+        #[arg(long)]
+        limit_anchors: Option<usize>,
+        /// ONNX Runtime threads per call.
+        #[arg(long, default_value_t = 1)]
+        matcher_threads: usize,
+    },
+    /// Fit the switch thresholds on train, score val; writes thresholds.json and report.md.
+    Calibrate {
+        /// Evaluation folder of the train dataset.
+        #[arg(long)]
+        train: PathBuf,
+        /// Evaluation folder of the val dataset.
+        #[arg(long)]
+        val: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// The ω to fit on: whole (the release), in-mask, box.
+        #[arg(long, default_value = "whole")]
+        omega: Omega,
+        #[arg(long, default_value_t = 0.05)]
+        fp_target: f32,
+        #[arg(long, default_value_t = 0.05)]
+        fn_target: f32,
+        #[arg(long, default_value_t = 1.0)]
+        reject_distance_m: f32,
+    },
+}
+
+fn default_houses(split: Split) -> u32 {
+    match split {
+        Split::Smoke => 3,
+        Split::Train => 12,
+        Split::Val | Split::Test => 6,
+    }
+}
+
+pub fn run(command: ReidCommand) -> Result<()> {
+    match command {
+        ReidCommand::Generate {
+            split,
+            anchors,
+            houses,
+            scenes,
+            episodes,
+            seed,
+            spec,
+            per_level,
+            out,
+        } => {
+            let scenes_dir = scenes.unwrap_or_else(|| PathBuf::from("scenes").join(split.name()));
+            let n_houses = houses
+                .unwrap_or_else(|| default_houses(split))
+                .min(split.house_count());
+            let episodes = episodes.or_else(|| {
+                let d = scenes_dir.join("episodes").join(split.name());
+                d.join(format!("{}.json.gz", split.name()))
+                    .exists()
+                    .then_some(d)
+            });
+            let mut spec = match spec {
+                Some(p) => serde_json::from_str::<ReidSpec>(
+                    &std::fs::read_to_string(&p)
+                        .with_context(|| format!("reading {}", p.display()))?,
+                )
+                .with_context(|| format!("{}: not a ReidSpec", p.display()))?,
+                None => ReidSpec::default(),
+            };
+            spec.seed = seed;
+            if let Some(n) = per_level {
+                spec.positives_per_level = n;
+                spec.negatives_per_level = n;
+            }
+            let req = GenerateRequest {
+                split,
+                scenes_dir,
+                houses: ieve_reid::generate::split_houses(split, n_houses),
+                anchors: anchors.unwrap_or(4 * n_houses as usize),
+                episodes,
+                spec,
+                out: out.clone(),
+            };
+            let summary = ieve_reid::generate(&req, &|e| match e {
+                GenerateEvent::HouseReady {
+                    house,
+                    goals,
+                    anchors,
+                } => eprintln!("{house}: {goals} goals, {anchors} anchors"),
+                GenerateEvent::AnchorDone {
+                    anchor,
+                    images,
+                    resumed,
+                } => eprintln!(
+                    "  {anchor}: {images} views{}",
+                    if resumed { " (already done)" } else { "" }
+                ),
+                GenerateEvent::HouseSkipped { house, reason } => {
+                    eprintln!("{house}: skipped: {reason}")
+                }
+            })?;
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+            println!("-> {}", out.display());
+            Ok(())
+        }
+        ReidCommand::Evaluate {
+            data,
+            matcher,
+            mask,
+            out,
+            limit_anchors,
+            matcher_threads,
+        } => {
+            let out = out.unwrap_or_else(|| data.join(format!("eval-{}", matcher.name())));
+            let spec = MatcherSpec {
+                threads: matcher_threads.max(1),
+                ..MatcherSpec::for_kind(matcher)
+            };
+            let m = Matcher::new(&spec).with_context(|| format!("loading matcher {matcher}"))?;
+            let options = EvaluateOptions {
+                restrict_to_box: mask,
+                limit_anchors,
+                ..EvaluateOptions::default()
+            };
+            let info = ieve_reid::evaluate(&data, &out, &m, &options, &|p| {
+                if p.done % 20 == 0 || p.done == p.total {
+                    eprint!("\r{}/{} pairs ", p.done, p.total);
+                }
+            })?;
+            eprintln!();
+            println!(
+                "{} pairs of {} anchors ({:.1} s, {:.0} ms per pair this run) -> {}",
+                info.pairs,
+                info.anchors,
+                info.seconds,
+                info.ms_per_pair,
+                out.display()
+            );
+            Ok(())
+        }
+        ReidCommand::Calibrate {
+            train,
+            val,
+            out,
+            omega,
+            fp_target,
+            fn_target,
+            reject_distance_m,
+        } => {
+            for (name, v) in [("--fp-target", fp_target), ("--fn-target", fn_target)] {
+                if !(0.0..=1.0).contains(&v) {
+                    bail!("{name} {v} must lie in [0, 1]");
+                }
+            }
+            let options = CalibrateOptions {
+                omega,
+                fp_target,
+                fn_target,
+                reject_distance_m,
+                ..CalibrateOptions::default()
+            };
+            let done = ieve_reid::calibrate(&train, &val, &out, &options)?;
+            print_summary(&done.report, &out);
+            Ok(())
+        }
+    }
+}
+
+fn print_summary(r: &ieve_reid::CalibrationReport, out: &Path) {
+    for (level, t) in &r.upper_per_level {
+        println!("upper threshold {level}: {t}");
+    }
+    println!("lower threshold: {}", r.lower_matches);
+    for row in r.rates.iter().filter(|x| x.split == "val") {
+        println!(
+            "val {:>6} {:<16} TP {:.3} TN {:.3} FN {:.3} FP {:.3} ({} pos, {} neg)",
+            row.level.map_or("all", |l| l.name()),
+            row.rule,
+            row.rates.tp,
+            row.rates.tn,
+            row.rates.fn_,
+            row.rates.fp,
+            row.rates.positives,
+            row.rates.negatives
+        );
+    }
+    println!("-> {}", out.display());
+}
