@@ -36,6 +36,9 @@ pub struct BenchMatchArgs {
     /// Only this matcher (default: both).
     #[arg(long)]
     pub matcher: Option<MatcherKind>,
+    /// ONNX Runtime intra-op threads (default: the matcher's, 2).
+    #[arg(long)]
+    pub threads: Option<usize>,
     /// Also write the figures as JSON to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -178,10 +181,12 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
     );
     for kind in kinds {
         for (i, (kp, scale)) in settings(kind).into_iter().enumerate() {
+            let default = MatcherSpec::for_kind(kind);
             let spec = MatcherSpec {
                 max_keypoints: kp,
                 input_scale: scale,
-                ..MatcherSpec::for_kind(kind)
+                threads: args.threads.unwrap_or(default.threads),
+                ..default
             };
             let matcher = Matcher::new(&spec)?;
             let goal_f = matcher.extract(goal.as_raw(), goal.width(), goal.height())?;
