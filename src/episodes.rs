@@ -30,9 +30,10 @@ fn default_total(split: Split) -> usize {
     }
 }
 
-/// A worker thread's renderer and the scene last uploaded to it.
-struct ThreadRenderer {
-    renderer: Renderer,
+/// A worker thread's renderer and the scene last uploaded to it (shared by `ieve run`,
+/// `ieve episodes generate` and `ieve bench run`).
+pub(crate) struct ThreadRenderer {
+    pub(crate) renderer: Renderer,
     scene: Option<(String, Arc<GpuScene>)>,
 }
 
@@ -41,21 +42,29 @@ thread_local! {
 }
 
 impl ThreadRenderer {
-    /// `world`'s scene on this renderer, uploaded on first use.
-    fn scene(&mut self, world: &World) -> Result<Arc<GpuScene>> {
+    /// `world`'s scene on this renderer, uploaded on first use (the previous scene is freed
+    /// first).
+    pub(crate) fn scene(&mut self, world: &World) -> Result<Arc<GpuScene>> {
         if let Some((name, gpu)) = &self.scene
             && *name == world.scene.name
         {
             return Ok(Arc::clone(gpu));
         }
+        self.scene = None;
         let gpu = Arc::new(self.renderer.upload(&world.scene)?);
         self.scene = Some((world.scene.name.clone(), Arc::clone(&gpu)));
         Ok(gpu)
     }
 }
 
+/// Drops this thread's renderer (after a panic it may be mid-frame); the next use makes a
+/// fresh one.
+pub(crate) fn reset_renderer() {
+    RENDERER.with(|c| c.replace(None));
+}
+
 /// Runs `f` with this thread's renderer, created on first use.
-fn with_renderer<T>(f: impl FnOnce(&mut ThreadRenderer) -> Result<T>) -> Result<T> {
+pub(crate) fn with_renderer<T>(f: impl FnOnce(&mut ThreadRenderer) -> Result<T>) -> Result<T> {
     RENDERER.with(|cell| {
         let mut slot = cell.borrow_mut();
         if slot.is_none() {

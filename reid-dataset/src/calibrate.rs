@@ -280,6 +280,34 @@ pub struct CalibrationReport {
     pub auc: Vec<(String, Omega, Option<Level>, f32, f32)>,
 }
 
+/// Over the pairs that have an ω: (positives, negatives, positives with `hit`, negatives with
+/// `hit`).
+fn count_by_label<'a>(
+    pairs: impl Iterator<Item = &'a PairScore>,
+    omega: Omega,
+    hit: impl Fn(&PairScore, u32) -> bool,
+) -> (usize, usize, usize, usize) {
+    let (mut pos, mut neg, mut pos_hit, mut neg_hit) = (0, 0, 0, 0);
+    for p in pairs {
+        let Some(w) = omega.of(p) else { continue };
+        let h = hit(p, w) as usize;
+        match p.label {
+            Label::Positive => (pos, pos_hit) = (pos + 1, pos_hit + h),
+            Label::Negative => (neg, neg_hit) = (neg + 1, neg_hit + h),
+        }
+    }
+    (pos, neg, pos_hit, neg_hit)
+}
+
+/// `a / n`, NaN when there is nothing to divide.
+fn share(a: usize, n: usize) -> f32 {
+    if n == 0 {
+        f32::NAN
+    } else {
+        a as f32 / n as f32
+    }
+}
+
 /// Rates of `pairs` when each pair is judged against `threshold_of(pair)`.
 fn rates_by_rule(
     pairs: &[PairScore],
@@ -287,28 +315,8 @@ fn rates_by_rule(
     level: Option<Level>,
     threshold_of: &dyn Fn(&PairScore) -> f32,
 ) -> Rates {
-    let (mut pos, mut neg, mut tp, mut fp) = (0usize, 0usize, 0usize, 0usize);
-    for p in pairs.iter().filter(|p| level.is_none_or(|l| l == p.level)) {
-        let Some(w) = omega.of(p) else { continue };
-        let above = w as f32 > threshold_of(p);
-        match p.label {
-            Label::Positive => {
-                pos += 1;
-                tp += above as usize;
-            }
-            Label::Negative => {
-                neg += 1;
-                fp += above as usize;
-            }
-        }
-    }
-    let share = |a: usize, n: usize| {
-        if n == 0 {
-            f32::NAN
-        } else {
-            a as f32 / n as f32
-        }
-    };
+    let selected = pairs.iter().filter(|p| level.is_none_or(|l| l == p.level));
+    let (pos, neg, tp, fp) = count_by_label(selected, omega, |p, w| w as f32 > threshold_of(p));
     let (tp, fp) = (share(tp, pos), share(fp, neg));
     Rates {
         tp,
@@ -477,28 +485,9 @@ pub fn fit(
             .iter()
             .filter(|p| p.distance_m < t.reject_distance_m)
             .collect();
-        let (mut pos, mut neg, mut pr, mut nr) = (0, 0, 0, 0);
-        for p in close {
-            let Some(w) = omega.of(p) else { continue };
-            let rejected = (w as f32) < t.lower_matches;
-            match p.label {
-                Label::Positive => {
-                    pos += 1;
-                    pr += rejected as usize;
-                }
-                Label::Negative => {
-                    neg += 1;
-                    nr += rejected as usize;
-                }
-            }
-        }
-        let share = |a: usize, n: usize| {
-            if n == 0 {
-                f32::NAN
-            } else {
-                a as f32 / n as f32
-            }
-        };
+        let (pos, neg, pr, nr) = count_by_label(close.into_iter(), omega, |_, w| {
+            (w as f32) < t.lower_matches
+        });
         lower_rule.push((rule.to_string(), share(pr, pos), share(nr, neg), pos, neg));
     }
     let mut auc = Vec::new();

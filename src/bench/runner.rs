@@ -6,12 +6,11 @@
 //! Results do not depend on the thread count or the order episodes finish in: each episode's
 //! agent is seeded from its (scene_id, episode_id) and reports sort by that key.
 
-use std::cell::RefCell;
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
@@ -19,7 +18,6 @@ use ieve_sim::baselines::{episode_seed, run_episode};
 use ieve_sim::env::{EnvSpec, World};
 use ieve_sim::episode::{Checks, Episode, EpisodeDataset, Goal};
 use ieve_sim::metrics::{EpisodeResult, Summary};
-use ieve_sim::render::{GpuScene, Renderer, RendererOptions};
 use rayon::prelude::*;
 
 use super::agents::{Prepared, Recorder};
@@ -28,6 +26,7 @@ use super::record::{
 };
 use super::shard::Shard;
 use super::suite::{Suite, Variant};
+use crate::episodes::with_renderer;
 
 /// What `bench run` was asked to do.
 #[derive(Clone, Debug)]
@@ -385,7 +384,7 @@ fn run_one(
         Ok(Err(msg)) => errored(msg),
         Err(panic) => {
             // The renderer may be mid-frame: start this thread on a fresh one.
-            RENDERER.with(|c| c.replace(None));
+            crate::episodes::reset_renderer();
             let msg = panic
                 .downcast_ref::<String>()
                 .cloned()
@@ -394,43 +393,6 @@ fn run_one(
             errored(format!("panicked: {msg}"))
         }
     }
-}
-
-/// A worker thread's renderer and the scene last uploaded to it.
-struct ThreadRenderer {
-    renderer: Renderer,
-    scene: Option<(String, Arc<GpuScene>)>,
-}
-
-thread_local! {
-    static RENDERER: RefCell<Option<ThreadRenderer>> = const { RefCell::new(None) };
-}
-
-impl ThreadRenderer {
-    fn scene(&mut self, world: &World) -> Result<Arc<GpuScene>> {
-        if let Some((name, gpu)) = &self.scene
-            && *name == world.scene.name
-        {
-            return Ok(Arc::clone(gpu));
-        }
-        self.scene = None;
-        let gpu = Arc::new(self.renderer.upload(&world.scene)?);
-        self.scene = Some((world.scene.name.clone(), Arc::clone(&gpu)));
-        Ok(gpu)
-    }
-}
-
-fn with_renderer<T>(f: impl FnOnce(&mut ThreadRenderer) -> Result<T>) -> Result<T> {
-    RENDERER.with(|cell| {
-        let mut slot = cell.borrow_mut();
-        if slot.is_none() {
-            *slot = Some(ThreadRenderer {
-                renderer: Renderer::new(&RendererOptions::default())?,
-                scene: None,
-            });
-        }
-        f(slot.as_mut().context("renderer slot")?)
-    })
 }
 
 /// Every record of a run folder for its plan's episodes, per variant (in suite order), keyed
