@@ -10,12 +10,17 @@ use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, Result, bail};
 use ieve_agent::matching::Matcher;
+use ieve_agent::segmenter::Segmenter;
 use ieve_agent::{EpisodeReport, IeveAgent, IeveConfig};
 use ieve_scenes::Split;
-use ieve_sim::baselines::{Agent, BaselineKind, RandomAgent, ShortestPathFollower, run_episode};
-use ieve_sim::env::{EnvSpec, World};
+use ieve_sim::baselines::{
+    Agent, AgentError, BaselineKind, EpisodeStart, Privileges, RandomAgent, ShortestPathFollower,
+    run_episode,
+};
+use ieve_sim::env::{Env, EnvSpec, Observations, World};
 use ieve_sim::episode::{Checks, Episode, EpisodeDataset};
 use ieve_sim::metrics::{EpisodeResult, Summary};
+use ieve_sim::physics::VelocityAction;
 use ieve_sim::render::{GpuScene, Renderer, RendererOptions};
 use ieve_sim::sampling::{SamplingSpec, SceneRequest, sample_scene};
 use rayon::prelude::*;
@@ -197,6 +202,9 @@ pub struct RunOptions {
     pub limit: Option<usize>,
     /// IEVE: also write `<out>/viz/<scene>__<episode>.png`, the top-down map.
     pub viz: bool,
+    /// Also write every step's colour frame, `<out>/frames/<scene>__<episode>/<step>.png`
+    /// (an image sequence; the agent still sees colour only when it asks for it).
+    pub frames: bool,
     /// Progress bar on stderr.
     pub progress: bool,
 }
@@ -304,19 +312,22 @@ pub fn run_batch(
     if let Some(n) = opts.limit {
         episodes.truncate(n);
     }
-    // The IEVE agent's matcher is loaded once and shared by every thread.
-    let matcher = match agent {
+    // The IEVE agent's matcher and segmenter are loaded once and shared by every thread.
+    let (matcher, segmenter) = match agent {
         AgentChoice::Ieve(config) => {
             config.validate("ieve config")?;
-            if config.uses_matcher() {
+            let matcher = if config.uses_matcher() {
                 Some(Arc::new(Matcher::new(&config.matcher).with_context(
                     || format!("loading the {} matcher", config.matcher.kind),
                 )?))
             } else {
                 None
-            }
+            };
+            let segmenter = Segmenter::for_config(config)
+                .context("loading the onnx perception's segmentation model")?;
+            (matcher, segmenter)
         }
-        AgentChoice::Baseline(_) => None,
+        AgentChoice::Baseline(_) => (None, None),
     };
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let traces_dir = out.join("traces");
@@ -375,6 +386,14 @@ pub fn run_batch(
                 (Ok(world), Some(goal)) => {
                     let seed = seed_of(e);
                     let run = |agent: &mut dyn Agent| {
+                        let mut recorder;
+                        let agent: &mut dyn Agent = if opts.frames {
+                            let dir = out.join("frames").join(trace_name(e));
+                            recorder = FrameRecorder::new(agent, dir);
+                            &mut recorder
+                        } else {
+                            agent
+                        };
                         with_renderer(|t| {
                             let gpu = t.scene(world)?;
                             Ok(run_episode(
@@ -397,7 +416,11 @@ pub fn run_batch(
                             run(&mut RandomAgent::new(seed))
                         }
                         AgentChoice::Ieve(config) => {
-                            match IeveAgent::new((**config).clone(), matcher.clone()) {
+                            match IeveAgent::new(
+                                (**config).clone(),
+                                matcher.clone(),
+                                segmenter.clone(),
+                            ) {
                                 Err(err) => errored(err.to_string()),
                                 Ok(mut ieve) => {
                                     let r = run(&mut ieve);
@@ -460,6 +483,79 @@ pub fn run_batch(
         results,
         agent_summary,
     })
+}
+
+/// Writes each step's colour frame as `<dir>/<step:04>.png` (colour is rendered every step)
+/// while handing the wrapped agent exactly the observations it would get unrecorded: colour
+/// only on the steps it asked for it (the first observation always has it).
+struct FrameRecorder<'a> {
+    inner: &'a mut dyn Agent,
+    dir: PathBuf,
+    step: u32,
+    inner_wants_rgb: bool,
+}
+
+impl<'a> FrameRecorder<'a> {
+    fn new(inner: &'a mut dyn Agent, dir: PathBuf) -> Self {
+        FrameRecorder {
+            inner,
+            dir,
+            step: 0,
+            inner_wants_rgb: true,
+        }
+    }
+
+    /// Writes this step's frame; returns the observations the wrapped agent gets.
+    fn record(&mut self, obs: &Observations) -> Result<Option<Observations>, AgentError> {
+        let failed = |e: &dyn std::fmt::Display| AgentError(format!("writing frames: {e}"));
+        if self.step == 0 {
+            std::fs::create_dir_all(&self.dir)
+                .map_err(|e| failed(&format!("{}: {e}", self.dir.display())))?;
+        }
+        let path = self.dir.join(format!("{:04}.png", self.step));
+        self.step += 1;
+        if let Some(rgb) = &obs.rgb {
+            let img = image::RgbImage::from_raw(obs.width, obs.height, rgb.clone())
+                .ok_or_else(|| failed(&"colour frame of the wrong size"))?;
+            let mut bytes = Vec::new();
+            img.write_to(
+                &mut std::io::Cursor::new(&mut bytes),
+                image::ImageFormat::Png,
+            )
+            .map_err(|e| failed(&e))?;
+            write_atomic(&path, &bytes).map_err(|e| failed(&format!("{e:#}")))?;
+        }
+        Ok(
+            (!self.inner_wants_rgb && obs.rgb.is_some()).then(|| Observations {
+                rgb: None,
+                ..obs.clone()
+            }),
+        )
+    }
+}
+
+impl Agent for FrameRecorder<'_> {
+    fn privileges(&self) -> Privileges {
+        self.inner.privileges()
+    }
+    fn reset(&mut self, start: &EpisodeStart) -> Result<(), AgentError> {
+        self.inner.reset(start)
+    }
+    fn wants_rgb(&self) -> bool {
+        true
+    }
+    fn act(&mut self, env: &Env, obs: &Observations) -> VelocityAction {
+        let stripped = self.record(obs).ok().flatten();
+        let a = self.inner.act(env, stripped.as_ref().unwrap_or(obs));
+        self.inner_wants_rgb = self.inner.wants_rgb();
+        a
+    }
+    fn try_act(&mut self, env: &Env, obs: &Observations) -> Result<VelocityAction, AgentError> {
+        let stripped = self.record(obs)?;
+        let a = self.inner.try_act(env, stripped.as_ref().unwrap_or(obs));
+        self.inner_wants_rgb = self.inner.wants_rgb();
+        a
+    }
 }
 
 fn write_ieve_outputs(

@@ -116,9 +116,16 @@ struct RunArgs {
     /// IEVE: the agent's configuration (JSON, `ieve_agent::IeveConfig`); flags below override it.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// IEVE: oracle, gt-semantic or noisy-semantic.
+    /// IEVE: oracle, gt-semantic, noisy-semantic or onnx (with --seg-model and --class-map).
     #[arg(long)]
     perception: Option<ieve_agent::PerceptionKind>,
+    /// IEVE, perception onnx: the instance-segmentation model (ONNX; see
+    /// `ieve_agent::segmenter` for its inputs and outputs).
+    #[arg(long)]
+    seg_model: Option<PathBuf>,
+    /// IEVE, perception onnx: the model's labels → goal categories (`ieve-class-map/1` JSON).
+    #[arg(long)]
+    class_map: Option<PathBuf>,
     /// IEVE: eve or ee.
     #[arg(long)]
     switch: Option<ieve_agent::SwitchKind>,
@@ -134,6 +141,9 @@ struct RunArgs {
     /// IEVE: also write a top-down map picture per episode (`<out>/viz/`).
     #[arg(long)]
     viz: bool,
+    /// Also write every step's colour frame, `<out>/frames/<scene>__<episode>/<step>.png`.
+    #[arg(long)]
+    frames: bool,
 }
 
 /// The agent a `run` names, with its validated configuration.
@@ -141,6 +151,8 @@ fn agent_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
     use ieve_sim::baselines::BaselineKind;
     let ieve_only = a.config.is_some()
         || a.perception.is_some()
+        || a.seg_model.is_some()
+        || a.class_map.is_some()
         || a.switch.is_some()
         || a.explore.is_some()
         || a.matcher.is_some()
@@ -154,7 +166,7 @@ fn agent_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
     if let Some(kind) = baseline {
         if ieve_only {
             bail!(
-                "--config, --perception, --switch, --explore, --matcher, --thresholds and --viz apply to --agent ieve only"
+                "--config, --perception, --seg-model, --class-map, --switch, --explore, --matcher, --thresholds and --viz apply to --agent ieve only"
             );
         }
         return Ok(episodes::AgentChoice::Baseline(kind));
@@ -165,6 +177,22 @@ fn agent_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
     };
     if let Some(p) = a.perception {
         config.perception = p;
+    }
+    if a.seg_model.is_some() || a.class_map.is_some() {
+        let spec = match (config.onnx.take(), &a.seg_model, &a.class_map) {
+            (Some(o), m, c) => ieve_agent::segmenter::OnnxSegSpec {
+                model: m.clone().unwrap_or(o.model),
+                class_map: c.clone().unwrap_or(o.class_map),
+                ..*o
+            },
+            (None, Some(m), Some(c)) => {
+                ieve_agent::segmenter::OnnxSegSpec::new(m.clone(), c.clone())
+            }
+            (None, _, _) => bail!(
+                "--seg-model and --class-map go together (unless --config's onnx section gives the other)"
+            ),
+        };
+        config.onnx = Some(Box::new(spec));
     }
     if let Some(s) = a.switch {
         config.switch = s;
@@ -325,6 +353,7 @@ fn run(cli: Cli) -> Result<()> {
                 scenes: a.scenes.clone(),
                 limit: a.limit,
                 viz: a.viz,
+                frames: a.frames,
                 progress: true,
             };
             episodes::run(&agent, &a.episodes, &a.out, &opts)

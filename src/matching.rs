@@ -125,13 +125,18 @@ fn median(mut v: Vec<f64>) -> f64 {
     (r * 10.0).round() / 10.0
 }
 
-/// The settings measured per matcher: the default first (the one the agent uses), then lighter
-/// ones (max keypoints, input scale).
+/// The settings measured per matcher: the default first (the one the agent uses), then the
+/// others of the list (max keypoints, input scale).
 fn settings(kind: MatcherKind) -> Vec<(u32, f32)> {
-    match kind {
-        MatcherKind::DiskLightglue => vec![(2048, 1.0), (1024, 1.0), (1024, 0.75), (512, 0.5)],
-        MatcherKind::XfeatLighterglue => vec![(1024, 1.0), (512, 1.0), (256, 1.0), (256, 0.5)],
-    }
+    let d = MatcherSpec::for_kind(kind);
+    let others: &[(u32, f32)] = match kind {
+        MatcherKind::DiskLightglue => &[(2048, 1.0), (1024, 1.0), (1024, 0.75), (512, 0.5)],
+        MatcherKind::XfeatLighterglue => &[(1024, 1.0), (512, 1.0), (256, 1.0), (256, 0.5)],
+    };
+    let default = (d.max_keypoints, d.input_scale);
+    std::iter::once(default)
+        .chain(others.iter().copied().filter(|&s| s != default))
+        .collect()
 }
 
 /// Share of matches within 3 px of the homography `h` (a → b).

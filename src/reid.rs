@@ -59,6 +59,12 @@ pub enum ReidCommand {
         /// ONNX Runtime threads per call.
         #[arg(long, default_value_t = 1)]
         matcher_threads: usize,
+        /// Most keypoints per image (default: the matcher's).
+        #[arg(long)]
+        max_keypoints: Option<u32>,
+        /// Resize factor of the images before extraction (default: the matcher's).
+        #[arg(long)]
+        input_scale: Option<f32>,
     },
     /// Fit the switch thresholds on train, score val; writes thresholds.json and report.md.
     Calibrate {
@@ -79,6 +85,22 @@ pub enum ReidCommand {
         fn_target: f32,
         #[arg(long, default_value_t = 1.0)]
         reject_distance_m: f32,
+    },
+    /// Compare matcher settings on the same pairs: AUC of ω per level, and each setting's
+    /// difference from the first with a paired bootstrap interval over anchors.
+    Compare {
+        /// Evaluation folders (`ieve reid evaluate --out`), the reference first.
+        #[arg(long = "eval", required = true, num_args = 1..)]
+        evals: Vec<PathBuf>,
+        #[arg(long, default_value = "whole")]
+        omega: Omega,
+        #[arg(long, default_value_t = 2000)]
+        resamples: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Also write the table (markdown) and the figures (JSON beside it) here.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -164,11 +186,16 @@ pub fn run(command: ReidCommand) -> Result<()> {
             out,
             limit_anchors,
             matcher_threads,
+            max_keypoints,
+            input_scale,
         } => {
             let out = out.unwrap_or_else(|| data.join(format!("eval-{}", matcher.name())));
+            let defaults = MatcherSpec::for_kind(matcher);
             let spec = MatcherSpec {
                 threads: matcher_threads.max(1),
-                ..MatcherSpec::for_kind(matcher)
+                max_keypoints: max_keypoints.unwrap_or(defaults.max_keypoints),
+                input_scale: input_scale.unwrap_or(defaults.input_scale),
+                ..defaults
             };
             let m = Matcher::new(&spec).with_context(|| format!("loading matcher {matcher}"))?;
             let options = EvaluateOptions {
@@ -215,6 +242,27 @@ pub fn run(command: ReidCommand) -> Result<()> {
             };
             let done = ieve_reid::calibrate(&train, &val, &out, &options)?;
             print_summary(&done.report, &out);
+            Ok(())
+        }
+        ReidCommand::Compare {
+            evals,
+            omega,
+            resamples,
+            seed,
+            out,
+        } => {
+            let sets = evals
+                .iter()
+                .map(|d| ieve_reid::calibrate::PairSet::read(d))
+                .collect::<Result<Vec<_>, _>>()?;
+            let c = ieve_reid::compare(&sets, omega, resamples, seed)?;
+            let md = ieve_reid::comparison_markdown(&c);
+            print!("{md}");
+            if let Some(out) = out {
+                ieve_reid::record::write_atomic(&out, md.as_bytes())?;
+                ieve_reid::record::write_json(&out.with_extension("json"), &c)?;
+                println!("-> {}", out.display());
+            }
             Ok(())
         }
     }

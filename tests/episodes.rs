@@ -203,3 +203,76 @@ fn run_rejects_episodes_whose_goal_object_is_not_in_the_scene() {
         "{err}"
     );
 }
+
+#[test]
+fn frames_record_every_step_without_changing_the_run() {
+    // gt-semantic + XFeat: the agent asks for colour only on some steps, so recording (which
+    // renders colour every step) must hand it the same observations as an unrecorded run.
+    let run = |name: &str, frames: bool| {
+        let out = tmp_dir(name);
+        let mut args = vec![
+            "run",
+            "--agent",
+            "ieve",
+            "--perception",
+            "gt-semantic",
+            "--matcher",
+            "xfeat-lighterglue",
+            "--episodes",
+            SMOKE,
+            "--limit",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        if frames {
+            args.push("--frames");
+        }
+        ieve(&args);
+        out
+    };
+    let plain = run("plain", false);
+    let recorded = run("recorded", true);
+    let trace_file = |dir: &Path| {
+        let traces: Vec<_> = std::fs::read_dir(dir.join("traces"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        assert_eq!(traces.len(), 1);
+        traces[0].clone()
+    };
+    let steps = |dir: &Path| -> Vec<serde_json::Value> {
+        let v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(trace_file(dir)).unwrap()).unwrap();
+        v["trace"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| {
+                let mut s = s.clone();
+                let o = s.as_object_mut().unwrap();
+                o.remove("map_plan_ms");
+                o.remove("matching_ms");
+                s
+            })
+            .collect()
+    };
+    let (a, b) = (steps(&plain), steps(&recorded));
+    assert!(!a.is_empty());
+    assert_eq!(a, b, "recording frames changed the agent's run");
+    assert!(
+        a.iter().any(|s| s["matcher_ran"] == true),
+        "the matcher never ran"
+    );
+    let name = trace_file(&recorded)
+        .file_stem()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned();
+    let frames = recorded.join("frames").join(name);
+    let n = std::fs::read_dir(&frames).unwrap().count();
+    assert_eq!(n, a.len(), "one frame per step in {}", frames.display());
+    let first = image::open(frames.join("0000.png")).unwrap();
+    assert_eq!((first.width(), first.height()), (480, 640));
+    assert!(!plain.join("frames").exists());
+}

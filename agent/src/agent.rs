@@ -17,6 +17,7 @@ use crate::matching::{Features, Matcher};
 use crate::motion::{self, Motion};
 use crate::perception::{Perception, PerceptionKind};
 use crate::planner::{self, Plan, Window};
+use crate::segmenter::Segmenter;
 use crate::switch::{
     CandidateEvidence, Decision, Mode, SwitchInput, SwitchPolicy, TempGoalEvidence, f_switch,
 };
@@ -96,17 +97,23 @@ pub struct AgentCost {
     pub matching_secs: f64,
 }
 
-/// The IEVE agent. Build once per episode batch (the matcher is shared); `reset` starts an
-/// episode.
+/// The IEVE agent. Build once per episode batch (the matcher and the segmenter are loaded once
+/// and shared); `reset` starts an episode.
 pub struct IeveAgent {
     config: IeveConfig,
     matcher: Option<Arc<Matcher>>,
+    segmenter: Option<Arc<Segmenter>>,
     ep: Option<Box<Episode>>,
 }
 
 impl IeveAgent {
-    /// `matcher` is required unless the perception is `oracle`.
-    pub fn new(config: IeveConfig, matcher: Option<Arc<Matcher>>) -> Result<IeveAgent, AgentError> {
+    /// `matcher` is required unless the perception is `oracle`; `segmenter`
+    /// ([`Segmenter::for_config`]) with perception `onnx`.
+    pub fn new(
+        config: IeveConfig,
+        matcher: Option<Arc<Matcher>>,
+        segmenter: Option<Arc<Segmenter>>,
+    ) -> Result<IeveAgent, AgentError> {
         config
             .validate("ieve config")
             .map_err(|e| AgentError(e.to_string()))?;
@@ -116,9 +123,15 @@ impl IeveAgent {
                 config.perception, config.matcher.kind
             )));
         }
+        if config.perception == PerceptionKind::Onnx && segmenter.is_none() {
+            return Err(AgentError(
+                "perception onnx needs the segmentation model, which is not loaded".into(),
+            ));
+        }
         Ok(IeveAgent {
             config,
             matcher,
+            segmenter,
             ep: None,
         })
     }
@@ -179,6 +192,7 @@ impl IeveAgent {
             .segment(
                 obs.width,
                 obs.height,
+                obs.rgb.as_deref(),
                 obs.instance.as_deref(),
                 &obs.depth_m,
                 ep.step as u64,
@@ -489,8 +503,11 @@ impl IeveAgent {
         let action = ep
             .motion
             .act(pose, forward_m, turn_rad, stop, obs.camera_pitch_rad, spec);
-        ep.want_rgb =
-            !oracle && ep.confirmed.is_none() && (candidate.is_some() || ep.temp_goal.is_some());
+        // The ground-truth backends want colour only for the matcher; `onnx` segments it.
+        ep.want_rgb = !cfg.perception.reads_ground_truth()
+            || (!oracle
+                && ep.confirmed.is_none()
+                && (candidate.is_some() || ep.temp_goal.is_some()));
         let total_s = started.elapsed().as_secs_f64();
         let map_plan_ms = ((total_s - perception_s - matching_s) * 1e3) as f32;
         ep.map_plan_total_ms += map_plan_ms as f64;
@@ -591,10 +608,10 @@ fn reachable_cell(
 
 impl Agent for IeveAgent {
     fn privileges(&self) -> Privileges {
-        // Every backend built so far reads the simulator's instance image.
+        let truth = self.config.perception.reads_ground_truth();
         Privileges {
-            ground_truth_instances: true,
-            category_table: true,
+            ground_truth_instances: truth,
+            category_table: truth,
             goal_object_id: self.config.perception == PerceptionKind::Oracle,
         }
     }
@@ -607,6 +624,7 @@ impl Agent for IeveAgent {
             cfg.noise.clone(),
             start.category_table,
             start.goal_object_id,
+            self.segmenter.clone(),
             seed,
         )
         .map_err(|e| AgentError(e.to_string()))?;
@@ -621,6 +639,7 @@ impl Agent for IeveAgent {
                 .segment(
                     g.width,
                     g.height,
+                    g.rgb.as_deref(),
                     (!g.instance.is_empty()).then_some(g.instance.as_slice()),
                     &g.depth_m,
                     u64::MAX,

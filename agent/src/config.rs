@@ -10,6 +10,7 @@ use crate::mapping::MapSpec;
 use crate::matching::{MatcherKind, MatcherSpec};
 use crate::perception::{NoiseSpec, PerceptionKind};
 use crate::planner::PlannerSpec;
+use crate::segmenter::OnnxSegSpec;
 use crate::thresholds::SwitchThresholds;
 
 pub const CONFIG_FORMAT: &str = "ieve-agent-config/1";
@@ -96,6 +97,9 @@ pub struct IeveConfig {
     pub perception: PerceptionKind,
     /// Error model of `noisy-semantic` (ignored by the other backends).
     pub noise: NoiseSpec,
+    /// The model of `onnx`, required with it (ignored by the other backends; boxed: it is large
+    /// and usually absent).
+    pub onnx: Option<Box<OnnxSegSpec>>,
     pub switch: SwitchKind,
     /// f_switch thresholds of `eve` (the file `ieve reid calibrate` writes can be pasted here,
     /// or given with `--thresholds`).
@@ -119,6 +123,7 @@ impl Default for IeveConfig {
             format: CONFIG_FORMAT.into(),
             perception: PerceptionKind::GtSemantic,
             noise: NoiseSpec::default(),
+            onnx: None,
             switch: SwitchKind::Eve,
             thresholds: SwitchThresholds::default(),
             ee_threshold_matches: 60.0,
@@ -179,6 +184,17 @@ impl IeveConfig {
         self.noise
             .validate()
             .map_err(|m| bad(format!("field noise: {m}")))?;
+        match &self.onnx {
+            Some(o) => o.validate().map_err(|m| bad(format!("field onnx.{m}")))?,
+            None if self.perception == PerceptionKind::Onnx => {
+                return Err(bad(
+                    "field onnx: missing, perception onnx needs it (its model and class_map; \
+                     on the command line --seg-model and --class-map)"
+                        .into(),
+                ));
+            }
+            None => {}
+        }
         self.map
             .validate()
             .map_err(|m| bad(format!("field map: {m}")))?;

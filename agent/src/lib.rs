@@ -1,10 +1,13 @@
 //! The IEVE agent (Lei et al., CVPR 2024) and its local-feature matcher.
 //!
+//! - [`onnx`]: the one entry point to ONNX Runtime (library, models, errors), for the matcher
+//!   and the `onnx` perception backend.
 //! - [`matching`]: DISK + LightGlue and XFeat + LighterGlue through ONNX Runtime.
 //! - [`thresholds`]: the switch policy's match-count thresholds as data.
 //! - [`config`]: [`IeveConfig`], every replaceable part of the agent as serde data.
 //! - [`perception`]: frame → instance segments with a category (`oracle`, `gt-semantic`,
-//!   `noisy-semantic`); [`classify`]: the goal image's category (most central large segment).
+//!   `noisy-semantic`, `onnx`); [`segmenter`]: the `onnx` backend's model and class map;
+//!   [`classify`]: the goal image's category (most central large segment).
 //! - [`mapping`]: the online semantic map (eq. 1–2): depth → points → 5 cm cells, max-merged.
 //! - [`switch`]: f_switch (eq. 3) as a pure function over explore / verify / exploit, and `ee`.
 //! - [`planner`]: traversible map, FMM distance field, short-term goal on a ring, frontier.
@@ -25,8 +28,10 @@ pub mod mapping;
 pub mod matching;
 pub mod mod_iin;
 mod motion;
+pub mod onnx;
 pub mod perception;
 pub mod planner;
+pub mod segmenter;
 pub mod switch;
 pub mod thresholds;
 pub mod viz;

@@ -1,7 +1,7 @@
 //! Perception: one frame → instance segments with a goal category each.
 //!
-//! Backends ([`PerceptionKind`]), all from the simulator's instance image (so they need the
-//! ground-truth-instances privilege):
+//! Backends ([`PerceptionKind`]); all but `onnx` read the simulator's instance image and category
+//! table (the ground-truth privileges):
 //! - `oracle`: ground-truth instance masks, and the goal instance is known (the paper's
 //!   "oracle segmentation" upper bound).
 //! - `gt-semantic`: perfect instance masks with their category, but no identity: the agent must
@@ -9,15 +9,17 @@
 //! - `noisy-semantic`: the same masks through a calibrated error model ([`NoiseSpec`]): misses
 //!   whose rate grows with distance and shrinks with pixel area, false positives on uncategorised
 //!   objects, chair ↔ couch confusion; deterministic from (seed, step, instance).
-//!
-//! A learned segmenter (an ONNX instance-segmentation model with a class map) is a fourth
-//! backend to add here; it is not built yet.
+//! - `onnx`: a user's instance-segmentation model on the RGB frame, its labels mapped to goal
+//!   categories by a class map ([`crate::segmenter`]); no ground truth, colour every step.
+
+use std::sync::Arc;
 
 use ieve_scenes::Category;
 use ieve_sim::nav::SplitMix64;
 use serde::{Deserialize, Serialize};
 
 use crate::config::kebab_names;
+use crate::segmenter::Segmenter;
 
 /// Closed set of perception backends.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -26,13 +28,23 @@ pub enum PerceptionKind {
     Oracle,
     GtSemantic,
     NoisySemantic,
+    Onnx,
 }
 
 kebab_names!(PerceptionKind {
     Oracle => "oracle",
     GtSemantic => "gt-semantic",
     NoisySemantic => "noisy-semantic",
+    Onnx => "onnx",
 });
+
+impl PerceptionKind {
+    /// Whether the backend reads the simulator's instance image and category table (all but
+    /// `onnx`, which segments colour instead).
+    pub fn reads_ground_truth(self) -> bool {
+        self != PerceptionKind::Onnx
+    }
+}
 
 /// The error model of `noisy-semantic`. Per frame and instance:
 /// p_miss = clamp((miss_base + miss_per_m · depth_m) · (miss_ref_area_px / area_px)^miss_area_exponent, 0, 1);
@@ -142,7 +154,7 @@ impl Segmentation {
     }
 }
 
-/// A perception error (missing input).
+/// A perception error (missing input, or the model failed).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PerceptionError {
     #[error(
@@ -151,6 +163,12 @@ pub enum PerceptionError {
     NoInstances { backend: &'static str },
     #[error("perception {backend}: no category table was given at reset")]
     NoCategoryTable { backend: &'static str },
+    #[error("perception onnx: the segmentation model is not loaded")]
+    NoModel,
+    #[error("perception onnx: the frame has no colour (the agent must ask for RGB every step)")]
+    NoRgb,
+    #[error("perception onnx: {0}")]
+    Model(String),
     #[error("perception: instance image has {got} pixels, expected {want}")]
     BadSize { got: usize, want: usize },
 }
@@ -160,8 +178,11 @@ pub enum PerceptionError {
 pub struct Perception {
     pub kind: PerceptionKind,
     pub noise: NoiseSpec,
+    /// Instance id → category (the ground-truth backends).
     table: Vec<Option<Category>>,
     goal_id: Option<u32>,
+    /// The `onnx` backend's model.
+    segmenter: Option<Arc<Segmenter>>,
     seed: u64,
 }
 
@@ -171,18 +192,23 @@ fn mix(a: u64, b: u64) -> u64 {
 }
 
 impl Perception {
-    /// `table`: instance id → category; `goal_id`: the goal instance (oracle only).
+    /// `table`: instance id → category (the ground-truth backends); `goal_id`: the goal
+    /// instance (oracle only); `segmenter`: the model (`onnx` only).
     pub fn new(
         kind: PerceptionKind,
         noise: NoiseSpec,
         table: Option<&[Option<Category>]>,
         goal_id: Option<u32>,
+        segmenter: Option<Arc<Segmenter>>,
         seed: u64,
     ) -> Result<Perception, PerceptionError> {
         let backend = kind.name();
-        let table = table
-            .ok_or(PerceptionError::NoCategoryTable { backend })?
-            .to_vec();
+        let (table, segmenter) = if kind.reads_ground_truth() {
+            let table = table.ok_or(PerceptionError::NoCategoryTable { backend })?;
+            (table.to_vec(), None)
+        } else {
+            (Vec::new(), Some(segmenter.ok_or(PerceptionError::NoModel)?))
+        };
         Ok(Perception {
             kind,
             noise,
@@ -192,22 +218,38 @@ impl Perception {
             } else {
                 None
             },
+            segmenter,
             seed,
         })
     }
 
-    /// Segments one frame; `key` makes the noise of distinct frames independent (the step
-    /// number, or `u64::MAX` for the goal image).
+    /// Segments one frame: from `instance` (the ground-truth backends) or `rgb` (`onnx`);
+    /// `key` makes the noise of distinct frames independent (the step number, or `u64::MAX`
+    /// for the goal image).
     pub fn segment(
         &self,
         width: u32,
         height: u32,
+        rgb: Option<&[u8]>,
         instance: Option<&[u32]>,
         depth_m: &[f32],
         key: u64,
     ) -> Result<Segmentation, PerceptionError> {
         let backend = self.kind.name();
-        let ids = instance.ok_or(PerceptionError::NoInstances { backend })?;
+        let detected;
+        let (ids, table) = match &self.segmenter {
+            Some(model) => {
+                let rgb = rgb.ok_or(PerceptionError::NoRgb)?;
+                detected = model
+                    .instances(width, height, rgb)
+                    .map_err(|e| PerceptionError::Model(e.to_string()))?;
+                (detected.0.as_slice(), detected.1.as_slice())
+            }
+            None => (
+                instance.ok_or(PerceptionError::NoInstances { backend })?,
+                self.table.as_slice(),
+            ),
+        };
         let n = (width * height) as usize;
         if ids.len() != n {
             return Err(PerceptionError::BadSize {
@@ -257,7 +299,7 @@ impl Perception {
                 continue;
             }
             let mean_depth_m = (a.depth / a.area as f64) as f32;
-            let category = self.table.get(id).copied().flatten();
+            let category = table.get(id).copied().flatten();
             let mut rng = SplitMix64::new(mix(mix(self.seed, key), id as u64));
             let category = match (self.kind, category) {
                 (_, None) => {
@@ -342,10 +384,11 @@ mod tests {
             NoiseSpec::default(),
             Some(&table),
             Some(1),
+            None,
             0,
         )
         .unwrap();
-        let s = p.segment(20, 10, Some(&ids), &depth, 0).unwrap();
+        let s = p.segment(20, 10, None, Some(&ids), &depth, 0).unwrap();
         assert_eq!(s.segments.len(), 1);
         assert_eq!(s.segments[0].bbox_px, [1, 2, 5, 7]);
         assert_eq!(s.segments[0].area_px, 30);
@@ -356,11 +399,17 @@ mod tests {
             NoiseSpec::default(),
             Some(&table),
             Some(1),
+            None,
             0,
         )
         .unwrap();
-        assert!(o.segment(20, 10, Some(&ids), &depth, 0).unwrap().segments[0].is_goal);
-        assert!(p.segment(20, 10, None, &depth, 0).is_err());
+        assert!(
+            o.segment(20, 10, None, Some(&ids), &depth, 0)
+                .unwrap()
+                .segments[0]
+                .is_goal
+        );
+        assert!(p.segment(20, 10, None, None, &depth, 0).is_err());
     }
 
     #[test]
@@ -378,25 +427,39 @@ mod tests {
             false_positive_min_area_px: 10,
             ..n
         };
-        let p =
-            Perception::new(PerceptionKind::NoisySemantic, always, Some(&table), None, 7).unwrap();
-        let s = p.segment(20, 10, Some(&ids), &depth, 3).unwrap();
+        let p = Perception::new(
+            PerceptionKind::NoisySemantic,
+            always,
+            Some(&table),
+            None,
+            None,
+            7,
+        )
+        .unwrap();
+        let s = p.segment(20, 10, None, Some(&ids), &depth, 3).unwrap();
         assert_eq!(s.segments[0].category, Category::Couch);
         assert_eq!(
             s.segments.len(),
             2,
             "the uncategorised object becomes a false positive"
         );
-        assert_eq!(s, p.segment(20, 10, Some(&ids), &depth, 3).unwrap());
+        assert_eq!(s, p.segment(20, 10, None, Some(&ids), &depth, 3).unwrap());
         let misses = NoiseSpec {
             miss_base: 1.0,
             false_positive_rate: 0.0,
             ..NoiseSpec::default()
         };
-        let p =
-            Perception::new(PerceptionKind::NoisySemantic, misses, Some(&table), None, 7).unwrap();
+        let p = Perception::new(
+            PerceptionKind::NoisySemantic,
+            misses,
+            Some(&table),
+            None,
+            None,
+            7,
+        )
+        .unwrap();
         assert!(
-            p.segment(20, 10, Some(&ids), &depth, 3)
+            p.segment(20, 10, None, Some(&ids), &depth, 3)
                 .unwrap()
                 .segments
                 .is_empty()

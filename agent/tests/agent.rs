@@ -472,7 +472,7 @@ fn run_smoke(
                 let goal = s.dataset.goal(e).unwrap();
                 let mut r = renderer();
                 let gpu = r.upload(&world.scene).unwrap();
-                let mut agent = IeveAgent::new(config.clone(), matcher.clone()).unwrap();
+                let mut agent = IeveAgent::new(config.clone(), matcher.clone(), None).unwrap();
                 let result = run_episode(world, &gpu, &s.spec, &mut r, e, goal, &mut agent);
                 let mut trace = agent.report().map(|r| r.trace.clone()).unwrap_or_default();
                 for t in &mut trace {
@@ -537,7 +537,7 @@ fn gt_semantic_runs_every_smoke_episode_to_the_end() {
         panic!(
             "the gt-semantic end-to-end test needs the XFeat + LighterGlue models: {e} \
              (run {})",
-            ieve_agent::matching::SETUP_COMMAND
+            ieve_agent::onnx::SETUP_COMMAND
         )
     });
     let config = IeveConfig {

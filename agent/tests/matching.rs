@@ -4,7 +4,8 @@
 use std::collections::HashSet;
 use std::path::Path;
 
-use ieve_agent::matching::{Features, MatchError, Matcher, MatcherKind, MatcherSpec};
+use ieve_agent::matching::{Features, Matcher, MatcherKind, MatcherSpec};
+use ieve_agent::onnx::OnnxError;
 
 fn fixtures() -> &'static Path {
     Path::new(concat!(
@@ -156,7 +157,7 @@ fn missing_models_name_the_setup_command() {
     assert!(
         matches!(
             e,
-            MatchError::MissingRuntime { .. } | MatchError::MissingModel { .. }
+            OnnxError::MissingRuntime { .. } | OnnxError::MissingModel { .. }
         ),
         "{text}"
     );

@@ -34,6 +34,11 @@ pub const EVAL_FORMAT: &str = "ieve-reid-eval/1";
 pub trait PairMatcher: Sync {
     /// A name for the outputs, e.g. `disk-lightglue`.
     fn name(&self) -> String;
+    /// The settings that change ω (recorded in `eval.json`; a rerun with other settings is
+    /// refused), e.g. `2048 keypoints, input scale 1`.
+    fn settings(&self) -> String {
+        String::new()
+    }
     fn extract(&self, rgb: &[u8], width: u32, height: u32) -> Result<Features, ReidError>;
     fn match_features(&self, a: &Features, b: &Features) -> Result<Matches, ReidError>;
 }
@@ -41,6 +46,17 @@ pub trait PairMatcher: Sync {
 impl PairMatcher for ieve_agent::matching::Matcher {
     fn name(&self) -> String {
         self.spec().kind.name().into()
+    }
+    fn settings(&self) -> String {
+        let s = self.spec();
+        format!(
+            "{} keypoints, input scale {}, filter {}, depth {}, width {}",
+            s.max_keypoints,
+            s.input_scale,
+            s.filter_threshold,
+            s.depth_confidence,
+            s.width_confidence
+        )
     }
     fn extract(&self, rgb: &[u8], width: u32, height: u32) -> Result<Features, ReidError> {
         ieve_agent::matching::Matcher::extract(self, rgb, width, height)
@@ -81,6 +97,9 @@ pub struct EvalInfo {
     pub format: String,
     pub data: PathBuf,
     pub matcher: String,
+    /// [`PairMatcher::settings`] (absent in folders written before it was recorded).
+    #[serde(default)]
+    pub matcher_settings: Option<String>,
     pub options: EvaluateOptions,
     pub levels: Vec<LevelBand>,
     pub pairs: usize,
@@ -203,6 +222,25 @@ pub fn evaluate(
     let rows: Vec<IndexRow> = read_jsonl(&data.join("index.jsonl"))?;
     let keep: BTreeSet<&str> = anchors.iter().map(|a| a.anchor.as_str()).collect();
     let log_path = out.join("pairs.jsonl");
+    let info_path = out.join("eval.json");
+    if info_path.is_file() {
+        let before: EvalInfo = read_json(&info_path)?;
+        let now = Some(matcher.settings());
+        if before.matcher != matcher.name()
+            || (before.matcher_settings.is_some() && before.matcher_settings != now)
+        {
+            return Err(ReidError::Format {
+                path: info_path.clone(),
+                message: format!(
+                    "written by {} ({}), not {} ({}): use another output folder",
+                    before.matcher,
+                    before.matcher_settings.unwrap_or_default(),
+                    matcher.name(),
+                    matcher.settings()
+                ),
+            });
+        }
+    }
     let done: BTreeSet<String> = read_jsonl_log::<PairScore>(&log_path)?
         .into_iter()
         .filter(|p| options.restrict_to_box <= p.omega_box.is_some())
@@ -248,6 +286,7 @@ pub fn evaluate(
         format: EVAL_FORMAT.into(),
         data: data.to_path_buf(),
         matcher: matcher.name(),
+        matcher_settings: Some(matcher.settings()),
         options: options.clone(),
         levels: config.spec.levels.clone(),
         pairs: total_pairs,
@@ -259,7 +298,7 @@ pub fn evaluate(
             0.0
         },
     };
-    write_json(&out.join("eval.json"), &info)?;
+    write_json(&info_path, &info)?;
     Ok(info)
 }
 

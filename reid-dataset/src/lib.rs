@@ -22,6 +22,7 @@
 //! never print (progress goes through callbacks).
 
 pub mod calibrate;
+pub mod compare;
 pub mod evaluate;
 pub mod generate;
 pub mod plot;
@@ -31,6 +32,7 @@ pub mod spec;
 use std::path::PathBuf;
 
 pub use calibrate::{CalibrateOptions, CalibrationReport, Omega, RateRow, calibrate};
+pub use compare::{Comparison, compare, comparison_markdown};
 pub use evaluate::{EvaluateOptions, PairMatcher, PairScore, evaluate};
 pub use generate::{GenerateEvent, GenerateRequest, generate};
 pub use record::{AnchorInfo, GenerateConfig, GenerateSummary, IndexRow};

@@ -356,6 +356,7 @@ fn pair_set(pairs: Vec<PairScore>, name: &str) -> PairSet {
             format: EVAL_FORMAT.into(),
             data: PathBuf::from(name),
             matcher: "synthetic".into(),
+            matcher_settings: None,
             options: EvaluateOptions::default(),
             levels: ReidSpec::default().levels,
             pairs: pairs.len(),
@@ -518,4 +519,43 @@ fn agent_matcher_matches_an_image_with_itself() {
     assert!(same > 100 && none < 10, "self {same}, grey {none}");
     assert_eq!(PairMatcher::name(&m), "xfeat-lighterglue");
     let _ = std::fs::remove_dir_all(&data);
+}
+
+#[test]
+fn compare_pairs_settings_on_common_pairs() {
+    let table = [(Level::Easy, 80, 40), (Level::Hard, 80, 60)];
+    let a = pair_set(synthetic(&table, "val-000"), "a");
+    // The same pairs with the positives shifted above every negative: perfect separation.
+    let mut b_pairs = synthetic(&table, "val-000");
+    for p in b_pairs.iter_mut().filter(|p| p.label == Label::Positive) {
+        p.omega_whole += 100;
+    }
+    b_pairs.pop(); // a pair only `a` has is left out of the comparison
+    let b = pair_set(b_pairs, "b");
+    let same = ieve_reid::compare(&[a.clone(), a.clone()], Omega::Whole, 50, 1).unwrap();
+    assert_eq!(same.common_pairs, a.pairs.len());
+    for r in same.rows.iter().filter(|r| r.diff.is_some()) {
+        assert_eq!(r.diff, Some(0.0));
+        assert_eq!(r.diff_ci95, Some([0.0, 0.0]), "{r:?}");
+    }
+    let c = ieve_reid::compare(&[a.clone(), b], Omega::Whole, 50, 1).unwrap();
+    assert_eq!(c.common_pairs, a.pairs.len() - 1);
+    let row = |setting: usize, level: Option<Level>| {
+        c.rows
+            .iter()
+            .filter(|r| r.level == level)
+            .nth(setting)
+            .unwrap()
+    };
+    // Easy: positives 40..140 against negatives 0..=80.
+    let easy_a = row(0, Some(Level::Easy)).auc;
+    assert!(easy_a > 0.5 && easy_a < 1.0, "{easy_a}");
+    assert_eq!(row(1, Some(Level::Easy)).auc, 1.0);
+    let d = row(1, None).diff.unwrap();
+    assert!(d > 0.0 && (row(1, None).auc - row(0, None).auc - d).abs() < 1e-6);
+    let md = ieve_reid::comparison_markdown(&c);
+    assert!(md.contains("| synthetic (b) | easy |"), "{md}");
+    let other = pair_set(synthetic(&table, "val-001"), "other");
+    let err = ieve_reid::compare(&[a, other], Omega::Whole, 10, 1).unwrap_err();
+    assert!(err.to_string().contains("shares no pair"), "{err}");
 }

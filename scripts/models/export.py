@@ -130,6 +130,45 @@ def normgrid(pos, h, w):
     return 2.0 * (pos / scale) - 1.0
 
 
+def grid_coords(n, n_f, n_in_f):
+    """grid_sample's source coordinate (align_corners=False) along one axis for XFeat's grid
+    2 i / (n - 1) - 1, i = 0..n-1 (normgrid), over an input of n_in samples; float32 as ATen.
+    `n` is the (traced) length, `n_f` and `n_in_f` the sizes as float tensors."""
+    i = torch.arange(n).to(torch.float32)
+    g = 2.0 * (i / (n_f - 1)) - 1.0
+    return ((g + 1.0) * n_in_f - 1.0) / 2.0
+
+
+def sample_nearest(x, hf, wf):
+    """grid_sample(x, XFeat's grid at x's own size, "nearest", zero padding): a gather of rows
+    and columns (round half to even, as grid_sample)."""
+    xp = F.pad(x, (0, 1, 0, 1))  # index h (w) reads the zero padding
+
+    def index(n, nf):
+        r = torch.round(grid_coords(n, nf, nf))
+        return torch.where((r >= 0) & (r <= nf - 1), r, nf.expand_as(r)).to(torch.int64)
+
+    return xp.index_select(2, index(x.shape[2], hf)).index_select(3, index(x.shape[3], wf))
+
+
+def bilinear_weights(n, n_f, n_in, n_in_f):
+    """[n, n_in] bilinear weights of grid_sample (zero padding) along one axis."""
+    c = grid_coords(n, n_f, n_in_f)
+    c0 = torch.floor(c)[:, None]
+    t = c[:, None] - c0
+    j = torch.arange(n_in).to(torch.float32)[None, :]
+    return (j == c0).to(torch.float32) * (1.0 - t) + (j == c0 + 1.0).to(torch.float32) * t
+
+
+def sample_bilinear(x, h, w, hf, wf):
+    """grid_sample(x, XFeat's grid at h × w, "bilinear", zero padding) of a small map x, in
+    the separable form Wy · x · Wxᵀ."""
+    size = torch._shape_as_tensor(x)[2:].to(torch.float32)
+    wy = bilinear_weights(h, hf, x.shape[2], size[0])
+    wx = bilinear_weights(w, wf, x.shape[3], size[1])
+    return torch.matmul(torch.matmul(wy, x), wx.t())
+
+
 class XFeatExport(nn.Module):
     """XFeat.detectAndCompute for one image, top-k fixed, in graph form."""
 
@@ -155,9 +194,13 @@ class XFeatExport(nn.Module):
         grid_xy = torch.stack([xs, ys], -1).reshape(1, -1, 2).to(torch.float32)
         size = torch._shape_as_tensor(heat)[2:].to(torch.float32)  # traced, not a constant
         hf, wf = size[0], size[1]
-        g = normgrid(grid_xy, hf, wf).unsqueeze(-2)  # [1, HW, 1, 2]
-        near = F.grid_sample(heat, g, mode="nearest", align_corners=False)
-        rel = F.grid_sample(h1, g, mode="bilinear", align_corners=False)
+        # XFeat samples the heatmap (nearest) and the 1/8-size reliability map (bilinear) at
+        # every pixel with grid_sample (normgrid's (W - 1) scaling, align_corners=False). On a
+        # regular grid both are separable: exact gathers for `nearest` and two small matrices
+        # of bilinear weights for the reliability, instead of 2 x H x W grid_sample taps (half
+        # of XFeat's CPU time in ONNX Runtime).
+        near = sample_nearest(heat, hf, wf)
+        rel = sample_bilinear(h1, h, w, hf, wf)
         score = (near * rel).reshape(-1)
         score = torch.where(pos.reshape(-1), score, torch.full_like(score, -1.0))
         scores, idx = torch.topk(score, XFEAT_K)

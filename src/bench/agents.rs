@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use ieve_agent::matching::{Matcher, MatcherSpec};
 use ieve_agent::mod_iin::{ModIinAgent, ModIinConfig};
+use ieve_agent::segmenter::Segmenter;
 use ieve_agent::{IeveAgent, IeveConfig};
 
 use ieve_sim::baselines::{
@@ -39,10 +40,12 @@ pub enum AgentSpec {
     },
 }
 
-/// What the agents of one variant share over a run (loaded once: the matcher's models).
+/// What the agents of one variant share over a run (loaded once: the matcher's models, the
+/// `onnx` perception's segmenter).
 #[derive(Clone, Debug, Default)]
 pub struct Prepared {
     pub matcher: Option<Arc<Matcher>>,
+    pub segmenter: Option<Arc<Segmenter>>,
 }
 
 impl AgentSpec {
@@ -77,7 +80,12 @@ impl AgentSpec {
             }
             None => None,
         };
-        Ok(Prepared { matcher })
+        let segmenter = match self {
+            AgentSpec::Ieve { config } => Segmenter::for_config(config)
+                .map_err(|e| format!("loading the onnx perception's segmentation model: {e}"))?,
+            _ => None,
+        };
+        Ok(Prepared { matcher, segmenter })
     }
 
     /// A fresh agent for one episode (`seed`: the episode's, from
@@ -86,9 +94,11 @@ impl AgentSpec {
         Ok(match self {
             AgentSpec::ShortestPath => Box::new(ShortestPathFollower::default()),
             AgentSpec::Random => Box::new(RandomAgent::new(seed)),
-            AgentSpec::Ieve { config } => {
-                Box::new(IeveAgent::new(config.clone(), prepared.matcher.clone())?)
-            }
+            AgentSpec::Ieve { config } => Box::new(IeveAgent::new(
+                config.clone(),
+                prepared.matcher.clone(),
+                prepared.segmenter.clone(),
+            )?),
             AgentSpec::ModIin { config } => {
                 let matcher = prepared
                     .matcher

@@ -6,8 +6,8 @@
 
 use std::path::Path;
 
-use super::runtime::Model;
-use super::{Features, MatchError, Matches};
+use super::{Features, Matches};
+use crate::onnx::{Model, OnnxError};
 
 pub(crate) struct Glue {
     encode: Model,
@@ -65,19 +65,23 @@ impl Glue {
         dim: usize,
         heads: usize,
         threads: usize,
-    ) -> Result<Glue, MatchError> {
-        let encode = Model::load(models, &format!("{prefix}_encode.onnx"), threads)?;
+    ) -> Result<Glue, OnnxError> {
+        let encode = Model::load(
+            models,
+            &models.join(format!("{prefix}_encode.onnx")),
+            threads,
+        )?;
         let mut l = Vec::new();
         let mut a = Vec::new();
         for i in 0..layers {
             l.push(Model::load(
                 models,
-                &format!("{prefix}_layer{i}.onnx"),
+                &models.join(format!("{prefix}_layer{i}.onnx")),
                 threads,
             )?);
             a.push(Model::load(
                 models,
-                &format!("{prefix}_assign{i}.onnx"),
+                &models.join(format!("{prefix}_assign{i}.onnx")),
                 threads,
             )?);
         }
@@ -90,7 +94,7 @@ impl Glue {
         })
     }
 
-    fn encode(&self, f: &Features) -> Result<Side, MatchError> {
+    fn encode(&self, f: &Features) -> Result<Side, OnnxError> {
         let n = f.len();
         let [w, h] = f.image_size;
         let (sx, sy) = (w as f32 / 2.0, h as f32 / 2.0);
@@ -125,7 +129,7 @@ impl Glue {
         depth_confidence: f32,
         width_confidence: f32,
         filter_threshold: f32,
-    ) -> Result<Matches, MatchError> {
+    ) -> Result<Matches, OnnxError> {
         let (m, n) = (f0.len(), f1.len());
         let layers = self.layers.len();
         if m == 0 || n == 0 {

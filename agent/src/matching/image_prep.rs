@@ -1,12 +1,12 @@
 //! RGB8 images to the networks' float input: resize (bilinear, half-pixel centres, as
 //! `F.interpolate(align_corners=False)`) to a size multiple, scale to [0, 1], planar CHW.
 
-use super::MatchError;
+use crate::onnx::OnnxError;
 
 /// The network input size for an image of `w`×`h` scaled by `scale`, rounded to `multiple`.
-pub fn input_size(w: u32, h: u32, scale: f32, multiple: u32) -> Result<(u32, u32), MatchError> {
+pub fn input_size(w: u32, h: u32, scale: f32, multiple: u32) -> Result<(u32, u32), OnnxError> {
     if !(scale.is_finite() && scale > 0.0) {
-        return Err(MatchError::BadInput(format!(
+        return Err(OnnxError::BadInput(format!(
             "input_scale {scale} must be > 0"
         )));
     }
@@ -18,10 +18,10 @@ pub fn input_size(w: u32, h: u32, scale: f32, multiple: u32) -> Result<(u32, u32
 }
 
 /// Planar CHW floats in [0, 1] of `rgb` (`w`×`h`, RGB8 rows) resampled to `ow`×`oh`.
-pub fn to_chw(rgb: &[u8], w: u32, h: u32, ow: u32, oh: u32) -> Result<Vec<f32>, MatchError> {
+pub fn to_chw(rgb: &[u8], w: u32, h: u32, ow: u32, oh: u32) -> Result<Vec<f32>, OnnxError> {
     let (w, h, ow, oh) = (w as usize, h as usize, ow as usize, oh as usize);
     if rgb.len() != w * h * 3 {
-        return Err(MatchError::BadInput(format!(
+        return Err(OnnxError::BadInput(format!(
             "RGB buffer of {} bytes for a {w}x{h} image (expected {})",
             rgb.len(),
             w * h * 3

@@ -2,8 +2,8 @@
 
 use super::glue::Glue;
 use super::image_prep::{input_size, to_chw};
-use super::runtime::{Model, models_dir};
-use super::{Features, MatchError, MatcherKind, MatcherSpec, Matches};
+use super::{Features, MatcherKind, MatcherSpec, Matches};
+use crate::onnx::{Model, OnnxError, models_dir};
 
 /// Extracts features and matches them (see the module docs). `Send + Sync`: each model runs one
 /// call at a time.
@@ -55,16 +55,16 @@ fn variant(kind: MatcherKind) -> Variant {
 
 impl Matcher {
     /// Loads the models of `spec.kind`; fails with the setup command when they are missing.
-    pub fn new(spec: &MatcherSpec) -> Result<Matcher, MatchError> {
+    pub fn new(spec: &MatcherSpec) -> Result<Matcher, OnnxError> {
         let v = variant(spec.kind);
         if spec.max_keypoints == 0 || spec.max_keypoints > v.max_keypoints {
-            return Err(MatchError::BadInput(format!(
+            return Err(OnnxError::BadInput(format!(
                 "max_keypoints {} for {}: must be in 1..={}",
                 spec.max_keypoints, spec.kind, v.max_keypoints
             )));
         }
         let dir = models_dir(spec.models_dir.as_deref());
-        let extractor = Model::load(&dir, v.extractor, spec.threads)?;
+        let extractor = Model::load(&dir, &dir.join(v.extractor), spec.threads)?;
         let glue = Glue::load(&dir, v.glue, v.layers, v.dim, v.heads, spec.threads)?;
         Ok(Matcher {
             spec: spec.clone(),
@@ -78,7 +78,7 @@ impl Matcher {
     }
 
     /// Keypoints and descriptors of an RGB8 image (`width`×`height`, rows top to bottom).
-    pub fn extract(&self, rgb: &[u8], width: u32, height: u32) -> Result<Features, MatchError> {
+    pub fn extract(&self, rgb: &[u8], width: u32, height: u32) -> Result<Features, OnnxError> {
         let v = variant(self.spec.kind);
         let (iw, ih) = input_size(width, height, self.spec.input_scale, v.multiple)?;
         let image = to_chw(rgb, width, height, iw, ih)?;
@@ -122,11 +122,11 @@ impl Matcher {
     }
 
     /// Matches two feature sets of this matcher.
-    pub fn match_features(&self, a: &Features, b: &Features) -> Result<Matches, MatchError> {
+    pub fn match_features(&self, a: &Features, b: &Features) -> Result<Matches, OnnxError> {
         let v = variant(self.spec.kind);
         for f in [a, b] {
             if f.dim != v.dim_in() {
-                return Err(MatchError::BadInput(format!(
+                return Err(OnnxError::BadInput(format!(
                     "features of dimension {} for {} (expected {})",
                     f.dim,
                     self.spec.kind,

@@ -10,10 +10,8 @@ use std::path::PathBuf;
 mod glue;
 mod image_prep;
 mod matcher;
-mod runtime;
 
 pub use matcher::Matcher;
-pub use runtime::{MatchError, SETUP_COMMAND, models_dir};
 
 use serde::{Deserialize, Serialize};
 

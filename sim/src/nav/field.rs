@@ -1,7 +1,7 @@
 //! [`DistanceField`]: the geodesic distance to a set of goals over the navigable cells, by the
 //! fast marching method, and the queries a shortest-path follower needs.
 
-use std::cmp::Ordering;
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 use std::sync::Arc;
 
@@ -87,22 +87,19 @@ fn xz(p: Vec3) -> Vec2 {
     Vec2::new(p.x, p.z)
 }
 
-/// Heap entry: smallest distance first, ties by cell index.
-#[derive(PartialEq)]
-pub(super) struct Entry(pub(super) f32, pub(super) u32);
-
-impl Eq for Entry {}
-
-impl Ord for Entry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
-    }
+/// Heap key of a cell: the bits of its (non-negative) distance above its index, so that the
+/// integer order is smallest distance first, ties by cell index, at the cost of one compare.
+pub(super) fn heap_key(d: f32, k: usize) -> Reverse<u64> {
+    // + 0.0 turns −0 into +0, whose bits sort first.
+    Reverse((((d + 0.0).to_bits() as u64) << 32) | k as u64)
 }
 
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
+/// The distance and cell of a [`heap_key`].
+pub(super) fn from_heap_key(Reverse(e): Reverse<u64>) -> (f32, usize) {
+    (
+        f32::from_bits((e >> 32) as u32),
+        (e & u64::from(u32::MAX)) as usize,
+    )
 }
 
 /// One upwind term a·(T − t)² of the discretised Eikonal equation.
@@ -290,8 +287,7 @@ impl DistanceField {
         if stop_at.is_some() && waiting == 0 {
             heap.clear();
         }
-        while let Some(Entry(d, k)) = heap.pop() {
-            let k = k as usize;
+        while let Some((d, k)) = heap.pop().map(from_heap_key) {
             if s.known[k] || d > s.dist[k] {
                 continue;
             }
@@ -515,7 +511,7 @@ impl DistanceField {
 
 impl Solver<'_> {
     /// Recomputes the unsettled navigable axis neighbours of the just-settled cell `k`.
-    fn relax_neighbours(&mut self, k: usize, heap: &mut BinaryHeap<Entry>) {
+    fn relax_neighbours(&mut self, k: usize, heap: &mut BinaryHeap<Reverse<u64>>) {
         let (i, j) = self.f.coords(k);
         for (di, dj) in NEIGHBOURS_4 {
             let Some(n) = self.f.offset(i, j, di, dj) else {
@@ -528,7 +524,7 @@ impl Solver<'_> {
             if t < self.dist[n] {
                 self.dist[n] = t;
                 self.goal_of[n] = self.goal_of[k];
-                heap.push(Entry(t, n as u32));
+                heap.push(heap_key(t, n));
             }
         }
     }

@@ -10,7 +10,7 @@
 
 use std::collections::BinaryHeap;
 
-use super::field::{Entry, Term, solve_terms};
+use super::field::{Term, from_heap_key, heap_key, solve_terms};
 
 /// A distance field in cells over a `width × height` grid, row-major (`index = y * width + x`).
 #[derive(Clone, Debug, PartialEq)]
@@ -71,68 +71,71 @@ fn march(
         n,
         "passable mask must have width × height cells"
     );
-    let mut dist = vec![f32::INFINITY; n];
-    let mut known = vec![false; n];
+    // The march runs on a copy padded by 2 impassable cells per side, so the stencil needs no
+    // bounds checks; `settled` holds a cell's distance once it is settled, infinity before.
+    const PAD: usize = 2;
+    let pw = width + 2 * PAD;
+    let ph = height + 2 * PAD;
+    let at = |k: usize| (k / width + PAD) * pw + k % width + PAD;
+    let mut open = vec![false; pw * ph];
+    for y in 0..height {
+        let row = (y + PAD) * pw + PAD;
+        open[row..row + width].copy_from_slice(&passable[y * width..(y + 1) * width]);
+    }
+    let mut dist = vec![f32::INFINITY; pw * ph];
+    let mut settled = vec![f32::INFINITY; pw * ph];
     let mut heap = BinaryHeap::new();
     for &(k, v) in sources {
-        if k < n && passable[k] && v.is_finite() && v < dist[k] {
-            dist[k] = v.max(0.0);
-            heap.push(Entry(dist[k], k as u32));
-        }
-    }
-    let settled = |known: &[bool], dist: &[f32], x: isize, y: isize| -> Option<f64> {
-        if x < 0 || y < 0 || x as usize >= width || y as usize >= height {
-            return None;
-        }
-        let k = y as usize * width + x as usize;
-        known[k].then(|| dist[k] as f64)
-    };
-    let term = |known: &[bool], dist: &[f32], x: isize, y: isize, dx: isize, dy: isize| {
-        let mut best: Option<(f64, isize)> = None;
-        for s in [1isize, -1] {
-            if let Some(t1) = settled(known, dist, x + s * dx, y + s * dy)
-                && best.is_none_or(|(b, _)| t1 < b)
-            {
-                best = Some((t1, s));
+        if k < n && passable[k] && v.is_finite() {
+            let p = at(k);
+            if v < dist[p] {
+                dist[p] = v.max(0.0);
+                heap.push(heap_key(dist[p], p));
             }
         }
-        let (t1, s) = best?;
-        if let Some(t2) = settled(known, dist, x + 2 * s * dx, y + 2 * s * dy)
-            && t2 <= t1
-        {
+    }
+    let stop_at = stop_at.filter(|&k| k < n).map(at);
+    // The upwind term along one axis (`step` = 1 or the padded width): the smaller settled
+    // neighbour (the + side on ties), second order where the next cell beyond is settled and
+    // no larger.
+    let term = |settled: &[f32], m: usize, step: usize| -> Option<Term> {
+        let (plus, minus) = (settled[m + step], settled[m - step]);
+        let (t1, far) = if minus < plus {
+            (minus, settled[m - 2 * step])
+        } else {
+            (plus, settled[m + 2 * step])
+        };
+        if !t1.is_finite() {
+            return None;
+        }
+        let t1 = t1 as f64;
+        if far.is_finite() && far as f64 <= t1 {
             return Some(Term {
                 a: 9.0 / 4.0,
-                t: (4.0 * t1 - t2) / 3.0,
+                t: (4.0 * t1 - far as f64) / 3.0,
             });
         }
         Some(Term { a: 1.0, t: t1 })
     };
-    while let Some(Entry(d, k)) = heap.pop() {
-        let k = k as usize;
-        if known[k] || d > dist[k] {
+    while let Some((d, k)) = heap.pop().map(from_heap_key) {
+        if settled[k].is_finite() || d > dist[k] {
             continue;
         }
         if d > max_cells {
             break;
         }
-        known[k] = true;
+        settled[k] = d;
         if stop_at == Some(k) {
             break;
         }
-        let (x, y) = ((k % width) as isize, (k / width) as isize);
-        for (dx, dy) in [(1isize, 0isize), (-1, 0), (0, 1), (0, -1)] {
-            let (nx, ny) = (x + dx, y + dy);
-            if nx < 0 || ny < 0 || nx as usize >= width || ny as usize >= height {
-                continue;
-            }
-            let m = ny as usize * width + nx as usize;
-            if known[m] || !passable[m] {
+        for m in [k + 1, k - 1, k + pw, k - pw] {
+            if settled[m].is_finite() || !open[m] {
                 continue;
             }
             let mut terms = [Term { a: 0.0, t: 0.0 }; 2];
             let mut count = 0;
-            for (ax, ay) in [(1, 0), (0, 1)] {
-                if let Some(t) = term(&known, &dist, nx, ny, ax, ay) {
+            for step in [1, pw] {
+                if let Some(t) = term(&settled, m, step) {
                     terms[count] = t;
                     count += 1;
                 }
@@ -140,17 +143,22 @@ fn march(
             let t = solve_terms(&terms[..count]) as f32;
             if t < dist[m] {
                 dist[m] = t;
-                heap.push(Entry(t, m as u32));
+                heap.push(heap_key(t, m));
             }
         }
     }
-    if stop_at.is_some() || max_cells.is_finite() {
-        for (d, k) in dist.iter_mut().zip(&known) {
-            if !k {
-                *d = f32::INFINITY;
-            }
-        }
+    let early = stop_at.is_some() || max_cells.is_finite();
+    let mut out = vec![f32::INFINITY; n];
+    for (y, row) in out.chunks_exact_mut(width).enumerate() {
+        let p = (y + PAD) * pw + PAD;
+        let src = if early {
+            &settled[p..p + width]
+        } else {
+            &dist[p..p + width]
+        };
+        row.copy_from_slice(src);
     }
+    let dist = out;
     GridMarch {
         width,
         height,

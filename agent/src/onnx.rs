@@ -1,0 +1,242 @@
+//! The one entry point to ONNX Runtime, for the matcher and the `onnx` perception backend:
+//! finding and loading the runtime library (`ort` with `load-dynamic`, from `ORT_DYLIB_PATH` or
+//! the models folder) and the model files, with errors that name the file and the setup step.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, OnceLock};
+
+use ort::session::Session;
+use ort::session::builder::GraphOptimizationLevel;
+use ort::value::TensorElementType;
+
+/// The command that exports the models and installs the runtime library.
+pub const SETUP_COMMAND: &str = "./scripts/setup-models.sh";
+
+/// Name of the runtime library that the setup step copies beside the models.
+const LIBRARY: &str = "libonnxruntime.so";
+
+#[derive(Debug, thiserror::Error)]
+pub enum OnnxError {
+    #[error(
+        "ONNX Runtime library not found at {path} (set ORT_DYLIB_PATH, or run {SETUP_COMMAND})"
+    )]
+    MissingRuntime { path: String },
+    #[error("ONNX Runtime library {path} could not be loaded: {message}")]
+    Runtime { path: String, message: String },
+    #[error("model file {path} not found (run {SETUP_COMMAND})")]
+    MissingModel { path: String },
+    #[error("model {model}: {message}")]
+    Ort { model: String, message: String },
+    #[error("model {model}, output {output}: {message}")]
+    BadOutput {
+        model: String,
+        output: String,
+        message: String,
+    },
+    /// A user's file (a segmentation model, a class map) that is missing or malformed.
+    #[error("{path}: {message}")]
+    File { path: String, message: String },
+    #[error("bad input: {0}")]
+    BadInput(String),
+}
+
+/// Where the ONNX files are: `explicit`, else `IEVE_MODELS_DIR`, else the repository's
+/// `assets/models/`.
+pub fn models_dir(explicit: Option<&Path>) -> PathBuf {
+    if let Some(p) = explicit {
+        return p.to_path_buf();
+    }
+    if let Some(p) = std::env::var_os("IEVE_MODELS_DIR") {
+        return PathBuf::from(p);
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models")
+}
+
+/// The loaded runtime. A library that is missing is not remembered (a later call with the
+/// right folder still works); one that fails to load is, since the process cannot retry it.
+static RUNTIME: OnceLock<Result<ort::environment::Environment, String>> = OnceLock::new();
+static LOADING: Mutex<()> = Mutex::new(());
+
+/// Loads ONNX Runtime once per process (ORT_DYLIB_PATH, else the copy in `models`), before any
+/// ort call, so that a missing library is an error and not a panic inside ort.
+fn ensure_runtime(models: &Path) -> Result<&'static ort::environment::Environment, OnnxError> {
+    let _guard = LOADING.lock().unwrap_or_else(|p| p.into_inner());
+    if RUNTIME.get().is_none() {
+        let path = match std::env::var_os("ORT_DYLIB_PATH") {
+            Some(p) => PathBuf::from(p),
+            None => models.join(LIBRARY),
+        };
+        if !path.is_file() {
+            return Err(OnnxError::MissingRuntime {
+                path: path.display().to_string(),
+            });
+        }
+        let shown = path.display().to_string();
+        let loaded = ort::init_from(&path)
+            .map_err(|e| format!("{shown}: {e}"))
+            .and_then(|b| {
+                b.with_name("ieve")
+                    .build()
+                    .map_err(|e| format!("{shown}: {e}"))
+            });
+        let _ = RUNTIME.set(loaded);
+    }
+    match RUNTIME.get().expect("set above") {
+        Ok(env) => Ok(env),
+        Err(message) => Err(OnnxError::Runtime {
+            path: message.split(": ").next().unwrap_or_default().to_string(),
+            message: message.clone(),
+        }),
+    }
+}
+
+/// A named f32 input: name, shape, data.
+pub(crate) type Input<'a> = (&'a str, Vec<usize>, Vec<f32>);
+/// An output as f32: shape, data.
+pub(crate) type Output = (Vec<usize>, Vec<f32>);
+
+/// One ONNX model, run by one caller at a time.
+pub(crate) struct Model {
+    pub name: String,
+    session: Mutex<Session>,
+}
+
+impl Model {
+    /// Loads the model at `path`, the runtime library from `runtime_dir` (unless
+    /// `ORT_DYLIB_PATH` names it). Load errors name the path, later ones the file name.
+    pub fn load(runtime_dir: &Path, path: &Path, threads: usize) -> Result<Model, OnnxError> {
+        let env = ensure_runtime(runtime_dir)?;
+        if !path.is_file() {
+            return Err(OnnxError::MissingModel {
+                path: path.display().to_string(),
+            });
+        }
+        let name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |f| f.to_string_lossy().into_owned(),
+        );
+        let err = |e: &dyn std::fmt::Display| OnnxError::Ort {
+            model: path.display().to_string(),
+            message: e.to_string(),
+        };
+        let session = Session::builder(env)
+            .map_err(|e| err(&e))?
+            .with_optimization_level(GraphOptimizationLevel::Level3)
+            .map_err(|e| err(&e))?
+            .with_intra_threads(threads.max(1))
+            .map_err(|e| err(&e))?
+            .with_inter_threads(1)
+            .map_err(|e| err(&e))?
+            // Threads that spin between calls starve the renderer and the other episodes'
+            // threads on a small CPU.
+            .with_intra_op_spinning(false)
+            .map_err(|e| err(&e))?
+            // Attention probabilities underflow into subnormals, which cost x86 cores ~100
+            // cycles per operation: flushing them to zero makes LightGlue's layers ~3× faster
+            // (denormals are below 1.2e-38; matches are unchanged, see the reference tests).
+            .with_flush_to_zero()
+            .map_err(|e| err(&e))?
+            .commit_from_file(path)
+            .map_err(|e| err(&e))?;
+        Ok(Model {
+            name,
+            session: Mutex::new(session),
+        })
+    }
+
+    /// Checks that the model declares these inputs and outputs; the error lists the ones it has.
+    pub fn check_names(&self, inputs: &[&str], outputs: &[&str]) -> Result<(), OnnxError> {
+        let session = self.session.lock().unwrap_or_else(|p| p.into_inner());
+        for (kind, want, have) in [
+            ("input", inputs, session.inputs()),
+            ("output", outputs, session.outputs()),
+        ] {
+            let names: Vec<&str> = have.iter().map(|o| o.name()).collect();
+            if let Some(missing) = want.iter().find(|w| !names.contains(w)) {
+                return Err(OnnxError::Ort {
+                    model: self.name.clone(),
+                    message: format!("no {kind} {missing:?} (it has {names:?})"),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs the model on f32 inputs `(name, shape, data)`; returns the outputs in order, each
+    /// with its shape, as f32 (int64 outputs, such as class labels, are converted: exact below
+    /// 2^24).
+    pub fn run(&self, inputs: Vec<Input<'_>>, outputs: &[&str]) -> Result<Vec<Output>, OnnxError> {
+        let err = |e: &dyn std::fmt::Display| OnnxError::Ort {
+            model: self.name.clone(),
+            message: e.to_string(),
+        };
+        let mut values = Vec::with_capacity(inputs.len());
+        for (name, shape, data) in inputs {
+            let t = ort::value::Tensor::from_array((shape, data)).map_err(|e| err(&e))?;
+            values.push((name.to_string(), ort::value::DynValue::from(t)));
+        }
+        let mut session = self.session.lock().unwrap_or_else(|p| p.into_inner());
+        // ORT flushes subnormals on its pool threads; the calling thread does its share of the
+        // work too, so it gets the same flags for the call.
+        let out = {
+            let _ftz = FlushToZero::set();
+            session.run(values).map_err(|e| err(&e))?
+        };
+        outputs
+            .iter()
+            .map(|name| {
+                let v = out
+                    .get(*name)
+                    .ok_or_else(|| err(&format!("no output {name}")))?;
+                let (shape, data) = match v.dtype().tensor_type() {
+                    Some(TensorElementType::Int64) => {
+                        let (shape, data) = v.try_extract_tensor::<i64>().map_err(|e| err(&e))?;
+                        (shape, data.iter().map(|&l| l as f32).collect())
+                    }
+                    _ => {
+                        let (shape, data) = v.try_extract_tensor::<f32>().map_err(|e| err(&e))?;
+                        (shape, data.to_vec())
+                    }
+                };
+                let shape = shape.iter().map(|&d| d as usize).collect();
+                Ok((shape, data))
+            })
+            .collect()
+    }
+}
+
+/// Sets the flush-to-zero and denormals-are-zero flags of the current thread while alive and
+/// restores the previous flags on drop (x86-64; elsewhere a no-op).
+struct FlushToZero {
+    #[cfg(target_arch = "x86_64")]
+    saved: u32,
+}
+
+impl FlushToZero {
+    #[allow(deprecated)] // _mm_getcsr/_mm_setcsr: the documented way to reach MXCSR
+    fn set() -> FlushToZero {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_getcsr, _mm_setcsr};
+            const FTZ: u32 = 1 << 15;
+            const DAZ: u32 = 1 << 6;
+            // SAFETY: SSE is part of x86-64; only the denormal flags change.
+            let saved = unsafe { _mm_getcsr() };
+            unsafe { _mm_setcsr(saved | FTZ | DAZ) };
+            FlushToZero { saved }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        FlushToZero {}
+    }
+}
+
+impl Drop for FlushToZero {
+    #[allow(deprecated)]
+    fn drop(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: restores the flags read in `set`.
+        unsafe {
+            std::arch::x86_64::_mm_setcsr(self.saved)
+        };
+    }
+}
