@@ -244,7 +244,8 @@ impl IeveAgent {
             extra.push(k);
         }
         let win = Window::around(&ep.map, &extra, spec.plan_margin_cells);
-        let passable = planner::traversible(&ep.map, &win, agent_cell, spec);
+        let obstacles = planner::obstacles(&ep.map, &win);
+        let passable = planner::traversible(&ep.map, &win, &obstacles, agent_cell, spec);
         let agent_l = win.local(size, agent_cell).unwrap_or(0);
         // A candidate often stands on or behind furniture: read the field up to the exploit
         // goal's dilation away from its cells.
@@ -395,9 +396,6 @@ impl IeveAgent {
         let mut mode = decision.mode();
 
         // Goal map of the mode, then the plan.
-        let blockers: Vec<bool> = (0..win.len())
-            .map(|l| ep.map.obstacle[win.global(size, l)] > 0.0)
-            .collect();
         let plan_to = |goal: &[usize], dilation: usize| -> Plan {
             planner::plan(
                 &win, size, &passable, agent_cell, goal, dilation, None, spec,
@@ -412,7 +410,7 @@ impl IeveAgent {
                 agent_cell,
                 goal,
                 d,
-                Some(&blockers),
+                Some(&obstacles),
                 spec,
             )
         };

@@ -254,7 +254,8 @@ impl ModIinAgent {
             extra.push(k);
         }
         let win = Window::around(&ep.map, &extra, spec.plan_margin_cells);
-        let passable = planner::traversible(&ep.map, &win, agent_cell, spec);
+        let obstacles = planner::obstacles(&ep.map, &win);
+        let passable = planner::traversible(&ep.map, &win, &obstacles, agent_cell, spec);
         let plan_to = |goal: &[usize], dilation: usize| -> Plan {
             planner::plan(
                 &win, size, &passable, agent_cell, goal, dilation, None, spec,

@@ -251,18 +251,22 @@ pub fn chamfer_distance(seed: &[bool], w: usize, h: usize) -> Vec<f32> {
     d
 }
 
-/// The traversible mask of a window: see the module docs.
+/// The window's obstacle cells (undilated).
+pub fn obstacles(map: &SemanticMap, win: &Window) -> Vec<bool> {
+    (0..win.len())
+        .map(|l| map.obstacle[win.global(map.size, l)] > 0.0)
+        .collect()
+}
+
+/// The traversible mask of a window from its [`obstacles`]: see the module docs.
 pub fn traversible(
     map: &SemanticMap,
     win: &Window,
+    obstacles: &[bool],
     agent_cell: usize,
     spec: &PlannerSpec,
 ) -> Vec<bool> {
-    let mut obst = vec![false; win.len()];
-    for (l, o) in obst.iter_mut().enumerate() {
-        *o = map.obstacle[win.global(map.size, l)] > 0.0;
-    }
-    let blocked = dilate(&obst, win.w, win.h, spec.obstacle_dilation_cells);
+    let blocked = dilate(obstacles, win.w, win.h, spec.obstacle_dilation_cells);
     let mut t: Vec<bool> = (0..win.len())
         .map(|l| {
             let k = win.global(map.size, l);
