@@ -87,7 +87,8 @@ pub fn run_match(args: MatchArgs) -> Result<()> {
         "matcher": spec.kind.name(),
         "matches": m.len(),
         "keypoints": [fa.len(), fb.len()],
-        "layers": m.layers,
+        "layers": m.layers(),
+        "points_per_layer": m.points_per_layer,
         "mean_score": if m.is_empty() { 0.0 } else { m.scores.iter().sum::<f32>() / m.len() as f32 },
         "ms": {"load_models": load_ms, "extract_a": extract_a, "extract_b": extract_b, "match": match_ms},
     });
@@ -182,7 +183,7 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
     let mut rows = Vec::new();
     let mut lines = Vec::new();
     println!(
-        "matcher            keypoints scale  extract   match+   match-  decision  matches+/-  within 3px  layers+/-"
+        "matcher            keypoints scale  extract   match+   match-  decision  matches+/-  within 3px  layers+/-  GFLOP+  GFLOP/s+"
     );
     for kind in kinds {
         for (i, (kp, scale)) in settings(kind).into_iter().enumerate() {
@@ -218,14 +219,16 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
             let (fp, p, n) = last.unwrap();
             let within = within_3px(&h, &goal_f, &fp, &p);
             let (e, m1, m2, d) = (median(ext), median(mp), median(mn), median(dec));
+            let gflop = matcher.matmul_gflop(&p);
             println!(
-                "{:<18} {kp:>9} {scale:>5.2} {e:>8.1} {m1:>8.1} {m2:>8.1} {d:>9.1} {:>6}/{:<5} {:>9.1}% {:>5}/{}",
+                "{:<18} {kp:>9} {scale:>5.2} {e:>8.1} {m1:>8.1} {m2:>8.1} {d:>9.1} {:>6}/{:<5} {:>9.1}% {:>5}/{:<3} {gflop:>7.1} {:>9.0}",
                 kind.name(),
                 p.len(),
                 n.len(),
                 within * 100.0,
-                p.layers,
-                n.layers
+                p.layers(),
+                n.layers(),
+                gflop / (m1 / 1e3),
             );
             if i == 0 {
                 lines.push(format!("{kind} decision: {d:.1} ms"));
@@ -235,7 +238,10 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
                 "agent_default": i == 0, "extract_ms": e, "match_positive_ms": m1,
                 "match_negative_ms": m2, "decision_ms": d, "matches_positive": p.len(),
                 "matches_negative": n.len(), "within_3px": within,
-                "layers_positive": p.layers, "layers_negative": n.layers,
+                "layers_positive": p.layers(), "layers_negative": n.layers(),
+                "points_per_layer_positive": p.points_per_layer,
+                "points_per_layer_negative": n.points_per_layer,
+                "matmul_gflop_positive": gflop, "matmul_gflop_negative": matcher.matmul_gflop(&n),
                 "goal_keypoints": goal_f.len(), "repeats": repeats, "threads": spec.threads,
             }));
         }

@@ -119,7 +119,7 @@ fn check_against_reference(kind: MatcherKind, min_within_3px: f64) {
         theirs.len(),
         reproduced * 100.0,
         within * 100.0,
-        got.layers
+        got.layers()
     );
     assert!(
         reproduced >= 0.98,

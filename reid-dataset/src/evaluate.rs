@@ -404,7 +404,7 @@ mod tests {
         let m = Matches {
             pairs: vec![[0, 0], [1, 1], [2, 2], [3, 3]],
             scores: vec![1.0; 4],
-            layers: 1,
+            points_per_layer: vec![[4, 4]],
         };
         assert_eq!(matches_in_mask(&m, &f, &ids, 4, 5), 2);
         assert_eq!(matches_in_mask(&m, &f, &ids, 4, 0), 2);

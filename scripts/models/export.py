@@ -7,19 +7,23 @@ ONNX files the Rust matcher runs (agent/src/matching/):
   disk.onnx            image [1,3,H,W] in [0,1] (H, W multiples of 16) ->
                        keypoints [K,2] (x, y pixels), scores [K], descriptors [K,128]
                        K = 2048 strongest 5x5-NMS maxima (score -inf where fewer); the last
-                       full-resolution conv is evaluated densely only for the heatmap channel and
-                       at the K keypoints for the 128 descriptor channels (same arithmetic).
+                       full-resolution conv is evaluated densely only for the heatmap channel
+                       (one GEMM over the 25 taps, then a shifted sum) and at the K keypoints
+                       for the 128 descriptor channels (same arithmetic).
   xfeat.onnx           image [1,3,H,W] in [0,1] (H, W multiples of 32) ->
                        keypoints [K,2], scores [K] (-1 where fewer), descriptors [K,64], K = 4096
   {lg}_encode.onnx     keypoints normalised [1,N,2], descriptors [1,N,Din] -> desc [1,N,D],
                        encoding [2,1,1,N,hd]
   {lg}_layer{i}.onnx   desc0, desc1, enc0, enc1 -> desc0, desc1, token0, token1, match0, match1
-                       (token confidence and matchability of layer i, for adaptive depth/width)
-  {lg}_assign{i}.onnx  desc0, desc1 -> log assignment [1,M+1,N+1]
+                       (token confidence and matchability of layer i, for adaptive depth/width;
+                       the attentions are ONNX Runtime's fused MultiHeadAttention)
+  {lg}_assign{i}.onnx  desc0, desc1 -> max0, arg0 [1,M], arg1 [1,N]: each row's best log
+                       assignment score and index, each column's best index (as floats)
 with {lg} = lightglue (DISK, 9 layers) and lighterglue (XFeat, 6 layers). The adaptive loop (early
 stop, pruning) and the match filter run in Rust, as in LightGlue's forward().
 
-Usage: python export.py OUT_DIR
+Usage: python export.py OUT_DIR [--update-manifest]
+(the shapes written must equal the manifest's; --update-manifest rewrites its onnx section)
 """
 
 import hashlib
@@ -27,6 +31,7 @@ import json
 import sys
 from pathlib import Path
 
+import onnx
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -81,8 +86,16 @@ class DiskExport(nn.Module):
         norm, nonl, _dropout, conv = last.conv
         x = nonl(norm(x))
         d = self.desc_dim
-        heat = F.conv2d(x, conv.weight[d:], conv.bias[d:], padding=2)[0, 0]  # [H, W]
-        h, w = heat.shape[-2], heat.shape[-1]
+        c, h, w = x.shape[1], x.shape[2], x.shape[3]
+        # the heatmap channel of the 5x5 conv as one GEMM over the 25 taps and a shifted sum
+        # (a 1-channel Conv runs padded to 16 output channels in ORT's blocked layout)
+        xf = x.reshape(c, h * w)
+        wh = conv.weight[d:].reshape(c, 25).t()  # [25 taps (dy, dx), C]
+        taps = F.pad((wh @ xf).reshape(25, h, w), (2, 2, 2, 2))
+        heat = conv.bias[d]
+        for t in range(25):
+            dy, dx = divmod(t, 5)
+            heat = heat + taps[t, dy:dy + h, dx:dx + w]
         # 5x5 NMS; windows that run off the image are never keypoints (kornia's nms2d)
         pooled = F.max_pool2d(heat[None, None], 5, stride=1, padding=2)[0, 0]
         ys = torch.arange(h, device=heat.device)[:, None]
@@ -93,14 +106,13 @@ class DiskExport(nn.Module):
         scores, idx = torch.topk(flat, DISK_K)
         kx = idx % w
         ky = torch.div(idx, w, rounding_mode="floor")
-        # descriptors: the 5x5 conv at the keypoints only
-        c = x.shape[1]
-        xp = F.pad(x, (2, 2, 2, 2))[0].reshape(c, -1)  # [C, (H+4)(W+4)]
-        wp = w + 4
-        dy = torch.arange(5, device=heat.device).repeat_interleave(5)
-        dx = torch.arange(5, device=heat.device).repeat(5)
-        gidx = (ky[:, None] + dy[None]) * wp + (kx[:, None] + dx[None])  # [K, 25]
-        patches = xp[:, gidx.reshape(-1)].reshape(c, DISK_K, 25).permute(1, 0, 2)
+        # descriptors: the 5x5 conv at the keypoints only. Keypoints lie >= 2 px inside, so
+        # their windows need no padding; the clamp only keeps the -inf fill entries in bounds.
+        dy = torch.arange(5, device=heat.device).repeat_interleave(5) - 2
+        dx = torch.arange(5, device=heat.device).repeat(5) - 2
+        gidx = (ky[:, None] + dy[None]) * w + (kx[:, None] + dx[None])  # [K, 25]
+        gidx = gidx.clamp(0, h * w - 1)
+        patches = xf[:, gidx.reshape(-1)].reshape(c, DISK_K, 25).permute(1, 0, 2)
         patches = patches.reshape(DISK_K, c * 25)
         wd = conv.weight[:d].reshape(d, c * 25)
         desc = patches @ wd.t() + conv.bias[:d][None]
@@ -228,44 +240,50 @@ def export_xfeat(out):
 # ---------------------------------------------------------------- LightGlue layers
 
 
-def rotate_half(x):
-    s = x.shape
-    x = x.reshape(s[0], s[1], -1, s[-1] // 2, 2)
-    x1, x2 = x[..., 0], x[..., 1]
-    return torch.stack((-x2, x1), dim=-1).reshape(s[0], s[1], -1, s[-1])
+class Attention(torch.autograd.Function):
+    """Softmax attention on `[1, N, heads * head_dim]` tensors with scale head_dim^-0.5,
+    exported as ONNX Runtime's fused `com.microsoft.MultiHeadAttention` (its CPU kernel is a
+    flash attention: the N x M score matrix is never written out)."""
+
+    @staticmethod
+    def forward(ctx, q, k, v, heads):
+        def split(t):
+            return t.reshape(1, t.shape[1], heads, -1).transpose(1, 2)
+
+        o = F.scaled_dot_product_attention(split(q), split(k), split(v))
+        return o.transpose(1, 2).reshape(1, q.shape[1], -1)
+
+    @staticmethod
+    def symbolic(g, q, k, v, heads):
+        return g.op("com.microsoft::MultiHeadAttention", q, k, v, num_heads_i=heads)
 
 
 def rotary(enc, t):
-    return t * enc[0] + rotate_half(t) * enc[1]
+    """LightGlue's rotary encoding of t `[1, N, heads, head_dim]`; enc `[2, 1, 1, N, head_dim]`."""
+    s = t.shape
+    x = t.reshape(s[0], s[1], s[2], -1, 2)
+    half = torch.stack((-x[..., 1], x[..., 0]), dim=-1).reshape(s)
+    return t * enc[0].transpose(1, 2) + half * enc[1].transpose(1, 2)
 
 
 def self_block(blk, x, enc):
-    heads = blk.num_heads
-    hd = blk.head_dim
-    qkv = blk.Wqkv(x).reshape(1, -1, heads, hd, 3).transpose(1, 2)
-    q, k, v = qkv[..., 0], qkv[..., 1], qkv[..., 2]
-    q = rotary(enc, q)
-    k = rotary(enc, k)
-    sim = torch.matmul(q, k.transpose(-1, -2)) * (hd**-0.5)
-    ctx = torch.matmul(F.softmax(sim, -1), v)
-    msg = blk.out_proj(ctx.transpose(1, 2).reshape(1, -1, heads * hd))
+    heads, hd = blk.num_heads, blk.head_dim
+    qkv = blk.Wqkv(x).reshape(1, -1, heads, hd, 3)
+    q = rotary(enc, qkv[..., 0]).reshape(1, -1, heads * hd)
+    k = rotary(enc, qkv[..., 1]).reshape(1, -1, heads * hd)
+    v = qkv[..., 2].reshape(1, -1, heads * hd)
+    msg = blk.out_proj(Attention.apply(q, k, v, heads))
     return x + blk.ffn(torch.cat([x, msg], -1))
 
 
 def cross_block(blk, x0, x1):
+    # LightGlue scales both sides by d^-0.25 and shares one similarity matrix between the two
+    # directions; two fused attentions with scale d^-0.5 compute the same messages.
     heads = blk.heads
-    def split(t):
-        return t.reshape(1, -1, heads, t.shape[-1] // heads).transpose(1, 2)
-    qk0, qk1 = split(blk.to_qk(x0)), split(blk.to_qk(x1))
-    v0, v1 = split(blk.to_v(x0)), split(blk.to_v(x1))
-    s = (blk.to_qk.out_features // heads) ** -0.25
-    qk0, qk1 = qk0 * s, qk1 * s
-    sim = torch.matmul(qk0, qk1.transpose(-1, -2))
-    m0 = torch.matmul(F.softmax(sim, -1), v1)
-    m1 = torch.matmul(F.softmax(sim.transpose(-1, -2), -1), v0)
-    def merge(t):
-        return t.transpose(1, 2).reshape(1, -1, t.shape[1] * t.shape[-1])
-    m0, m1 = blk.to_out(merge(m0)), blk.to_out(merge(m1))
+    qk0, qk1 = blk.to_qk(x0), blk.to_qk(x1)
+    v0, v1 = blk.to_v(x0), blk.to_v(x1)
+    m0 = blk.to_out(Attention.apply(qk0, qk1, v1, heads))
+    m1 = blk.to_out(Attention.apply(qk1, qk0, v0, heads))
     x0 = x0 + blk.ffn(torch.cat([x0, m0], -1))
     x1 = x1 + blk.ffn(torch.cat([x1, m1], -1))
     return x0, x1
@@ -301,12 +319,28 @@ class Layer(nn.Module):
 
 
 class Assign(nn.Module):
+    """The assignment head reduced to what `filter_matches` reads from the log assignment matrix
+    (dustbins excluded): every row's maximum and the first index that attains it, and every
+    column's first maximising index. The column-wise work runs on transposed copies, since
+    ONNX Runtime's reductions along a strided axis are 5-25x slower; both copies add the same
+    terms in the same order, so they are bit-for-bit transposes of each other."""
+
     def __init__(self, lg, i):
         super().__init__()
         self.assign = lg.log_assignment[i]
 
     def forward(self, desc0, desc1):
-        return self.assign(desc0, desc1)[0]
+        a = self.assign
+        m0, m1 = a.final_proj(desc0), a.final_proj(desc1)
+        d = m0.shape[-1]
+        sim = (m0 / d**0.25) @ (m1 / d**0.25).transpose(-1, -2)
+        z0, z1 = F.logsigmoid(a.matchability(desc0)), F.logsigmoid(a.matchability(desc1))
+        ls0 = F.log_softmax(sim, 2)
+        ls1 = F.log_softmax(sim.transpose(1, 2), 2)  # [1, N, M]
+        scores = ls0 + ls1.transpose(1, 2) + (z0 + z1.transpose(1, 2))
+        scores_t = ls1 + ls0.transpose(1, 2) + (z1 + z0.transpose(1, 2))
+        max0, arg0 = scores.max(2)
+        return max0, arg0.float(), scores_t.argmax(2).float()
 
 
 def export_lightglue(lg, name, din, out):
@@ -327,17 +361,33 @@ def export_lightglue(lg, name, din, out):
     for i in range(lg.conf.n_layers):
         torch.onnx.export(
             Layer(lg, i), (d0, d1, e0, e1), out / f"{name}_layer{i}.onnx", opset_version=17,
-            dynamo=False,
+            dynamo=False, custom_opsets={"com.microsoft": 1},
             input_names=["desc0", "desc1", "enc0", "enc1"],
             output_names=["out0", "out1", "token0", "token1", "match0", "match1"],
             dynamic_axes={"desc0": {1: "m"}, "desc1": {1: "n"}, "enc0": {3: "m"}, "enc1": {3: "n"},
                           "out0": {1: "m"}, "out1": {1: "n"}, "token0": {1: "m"},
                           "token1": {1: "n"}, "match0": {1: "m"}, "match1": {1: "n"}},
         )
+        # the fused attention has no shape inference in the exporter: state the outputs' shapes
+        path = out / f"{name}_layer{i}.onnx"
+        layer = onnx.load(path)
+        dims = {"out0": [1, "m", d], "out1": [1, "n", d], "token0": [1, "m"], "token1": [1, "n"],
+                "match0": [1, "m"], "match1": [1, "n"]}
+        for o in layer.graph.output:
+            o.type.tensor_type.shape.Clear()
+            for v in dims[o.name]:
+                dim = o.type.tensor_type.shape.dim.add()
+                if isinstance(v, str):
+                    dim.dim_param = v
+                else:
+                    dim.dim_value = v
+        onnx.save(layer, path)
         torch.onnx.export(
             Assign(lg, i), (d0, d1), out / f"{name}_assign{i}.onnx", opset_version=17,
-            dynamo=False, input_names=["desc0", "desc1"], output_names=["scores"],
-            dynamic_axes={"desc0": {1: "m"}, "desc1": {1: "n"}, "scores": {1: "m1", 2: "n1"}},
+            dynamo=False, input_names=["desc0", "desc1"],
+            output_names=["max0", "arg0", "arg1"],
+            dynamic_axes={"desc0": {1: "m"}, "desc1": {1: "n"}, "max0": {1: "m"},
+                          "arg0": {1: "m"}, "arg1": {1: "n"}},
         )
 
 
@@ -353,8 +403,22 @@ def load_lighterglue():
     return LighterGlue().net
 
 
+def describe(path):
+    """Input and output shapes of an ONNX file, dynamic axes by name."""
+    graph = onnx.load(path, load_external_data=False).graph
+
+    def shapes(values):
+        return {v.name: [d.dim_param or d.dim_value for d in v.type.tensor_type.shape.dim]
+                for v in values}
+
+    return {"inputs": shapes(graph.input), "outputs": shapes(graph.output)}
+
+
 def main():
-    out = Path(sys.argv[1])
+    args = [a for a in sys.argv[1:] if a != "--update-manifest"]
+    if len(args) != 1:
+        sys.exit("usage: python export.py OUT_DIR [--update-manifest]")
+    out = Path(args[0])
     out.mkdir(parents=True, exist_ok=True)
     manifest = json.loads(MANIFEST.read_text())
     for name, path in weight_files().items():
@@ -368,9 +432,16 @@ def main():
     export_lightglue(load_lightglue(), "lightglue", 128, out)
     export_lightglue(load_lighterglue(), "lighterglue", 64, out)
     names = sorted(p.name for p in out.glob("*.onnx"))
-    missing = [f for f in manifest["onnx"] if f not in names]
-    if missing:
-        sys.exit(f"export did not write {missing}")
+    written = {f: describe(out / f) for f in names}
+    if "--update-manifest" in sys.argv:
+        manifest["onnx"] = written
+        MANIFEST.write_text(json.dumps(manifest, indent=1) + "\n")
+        print(f"updated the onnx section of {MANIFEST}")
+    elif written != manifest["onnx"]:
+        differ = sorted(set(written) ^ set(manifest["onnx"])) or sorted(
+            f for f in written if written[f] != manifest["onnx"][f])
+        sys.exit(f"exported files differ from {MANIFEST} in {differ} "
+                 "(rerun with --update-manifest if the change is intended)")
     print(f"wrote {len(names)} ONNX files to {out}")
 
 

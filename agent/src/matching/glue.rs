@@ -52,6 +52,27 @@ impl Side {
     }
 }
 
+/// Floating-point operations (2 per multiply-add) of the matrix products of a match whose
+/// layers ran on `points` (`[a, b]` per layer) at width `d`, in GFLOP: per layer and point, the
+/// self block's projections and MLP (10 d²) and the cross block's (9 d²); the self attentions
+/// (2 d (a² + b²)) and the cross attention (3 d a b, one shared similarity matrix); then the
+/// assignment head (d² per point and d a b). Everything else (softmax, norms) is left out, so
+/// this over the machine's GEMM rate is a floor on the time a match can take.
+pub fn matmul_gflop(points: &[[u32; 2]], d: usize) -> f64 {
+    let d = d as f64;
+    let layer =
+        |a: f64, b: f64| 19.0 * d * d * (a + b) + 2.0 * d * (a * a + b * b) + 3.0 * d * a * b;
+    let mut macs: f64 = points
+        .iter()
+        .map(|&[a, b]| layer(f64::from(a), f64::from(b)))
+        .sum();
+    if let Some(&[a, b]) = points.last() {
+        let (a, b) = (f64::from(a), f64::from(b));
+        macs += d * d * (a + b) + d * a * b;
+    }
+    2.0 * macs / 1e9
+}
+
 /// LightGlue's confidence threshold of layer `i` of `n`.
 fn confidence_threshold(i: usize, n: usize) -> f32 {
     (0.8 + 0.1 * (-4.0 * i as f64 / n as f64).exp()).clamp(0.0, 1.0) as f32
@@ -140,13 +161,13 @@ impl Glue {
         let early_stop = depth_confidence > 0.0 && depth_confidence < 1.0;
         let prune = width_confidence > 0.0 && width_confidence < 1.0;
         let (d, hd) = (self.dim, self.head_dim);
-        let mut last = 0;
+        let mut points = Vec::new();
         for i in 0..layers {
-            last = i;
             if s0.len() == 0 || s1.len() == 0 {
                 break;
             }
             let (a, b) = (s0.len(), s1.len());
+            points.push([a as u32, b as u32]);
             let mut out = self.layers[i].run(
                 vec![
                     ("desc0", vec![1, a, d], std::mem::take(&mut s0.desc)),
@@ -187,53 +208,46 @@ impl Glue {
         let (a, b) = (s0.len(), s1.len());
         if a == 0 || b == 0 {
             return Ok(Matches {
-                layers: last as u32 + 1,
+                points_per_layer: points,
                 ..Matches::default()
             });
         }
-        let (_, scores) = self.assign[last]
-            .run(
-                vec![
-                    ("desc0", vec![1, a, d], s0.desc),
-                    ("desc1", vec![1, b, d], s1.desc),
-                ],
-                &["scores"],
-            )?
-            .pop()
-            .unwrap();
-        let (pairs, probs) = filter_matches(&scores, a, b, filter_threshold);
+        let mut best = self.assign[points.len() - 1].run(
+            vec![
+                ("desc0", vec![1, a, d], s0.desc),
+                ("desc1", vec![1, b, d], s1.desc),
+            ],
+            &["max0", "arg0", "arg1"],
+        )?;
+        let (_, arg1) = best.pop().unwrap();
+        let (_, arg0) = best.pop().unwrap();
+        let (_, max0) = best.pop().unwrap();
+        let (pairs, probs) = filter_matches(&max0, &arg0, &arg1, filter_threshold);
         Ok(Matches {
             pairs: pairs
                 .into_iter()
                 .map(|[i, j]| [s0.ind[i as usize], s1.ind[j as usize]])
                 .collect(),
             scores: probs,
-            layers: last as u32 + 1,
+            points_per_layer: points,
         })
     }
 }
 
-/// Mutual best matches of a log assignment matrix `[(a+1) × (b+1)]` whose probability exceeds
-/// `threshold` (LightGlue's `filter_matches`; first index wins ties, as torch's `max`).
-fn filter_matches(scores: &[f32], a: usize, b: usize, threshold: f32) -> (Vec<[u32; 2]>, Vec<f32>) {
-    let stride = b + 1;
-    let mut row_best = vec![(f32::NEG_INFINITY, 0usize); a];
-    let mut col_best = vec![(f32::NEG_INFINITY, 0usize); b];
-    for i in 0..a {
-        for j in 0..b {
-            let s = scores[i * stride + j];
-            if s > row_best[i].0 {
-                row_best[i] = (s, j);
-            }
-            if s > col_best[j].0 {
-                col_best[j] = (s, i);
-            }
-        }
-    }
+/// Mutual best matches whose probability exceeds `threshold` (LightGlue's `filter_matches`),
+/// from each row's best log assignment score `max0` and index `arg0` and each column's best
+/// index `arg1` (first index on ties, as torch's `max`; indices arrive as floats).
+fn filter_matches(
+    max0: &[f32],
+    arg0: &[f32],
+    arg1: &[f32],
+    threshold: f32,
+) -> (Vec<[u32; 2]>, Vec<f32>) {
     let mut pairs = Vec::new();
     let mut probs = Vec::new();
-    for (i, &(s, j)) in row_best.iter().enumerate() {
-        if col_best[j].1 == i {
+    for (i, (&s, &j)) in max0.iter().zip(arg0).enumerate() {
+        let j = j as usize;
+        if arg1.get(j).is_some_and(|&back| back as usize == i) {
             let p = s.exp();
             if p > threshold {
                 pairs.push([i as u32, j as u32]);
@@ -250,18 +264,29 @@ mod tests {
 
     #[test]
     fn filter_keeps_mutual_confident_pairs() {
-        // 2 × 3 inner scores (plus the dustbin row/column)
+        // rows 0, 1 and 2 pick columns 0, 0 and 1; column 0 picks row 0, column 1 row 2
         let l = |p: f32| p.ln();
-        #[rustfmt::skip]
-        let s = vec![
-            l(0.8), l(0.1), l(0.05), 0.0,
-            l(0.7), l(0.05), l(0.2), 0.0,
-            0.0, 0.0, 0.0, 0.0,
-        ];
-        let (pairs, probs) = filter_matches(&s, 2, 3, 0.1);
-        // row 1's best is column 0, whose best is row 0: not mutual
+        let max0 = [l(0.8), l(0.7), l(0.05)];
+        let arg0 = [0.0, 0.0, 1.0];
+        let arg1 = [0.0, 2.0];
+        let (pairs, probs) = filter_matches(&max0, &arg0, &arg1, 0.1);
+        // row 1 is not its column's best; row 2 is mutual but below the threshold
         assert_eq!(pairs, vec![[0, 0]]);
         assert!((probs[0] - 0.8).abs() < 1e-5);
+        let (pairs, _) = filter_matches(&max0, &arg0, &arg1, 0.01);
+        assert_eq!(pairs, vec![[0, 0], [2, 1]]);
+    }
+
+    #[test]
+    fn matmul_count_at_the_paper_setting() {
+        // one layer of 2048 x 2048 points at d = 256: 19·d²·4096 + 2·d·2·2048² + 3·d·2048²
+        // multiply-adds, plus the assignment's d²·4096 + d·2048²
+        let macs = 19.0 * 65536.0 * 4096.0 + 7.0 * 256.0 * 2048.0f64.powi(2);
+        let assign = 65536.0 * 4096.0 + 256.0 * 2048.0f64.powi(2);
+        let got = matmul_gflop(&[[2048, 2048]], 256);
+        assert!((got - 2.0 * (macs + assign) / 1e9).abs() < 1e-9, "{got}");
+        assert!((got - 27.0).abs() < 1.0, "about 27 GFLOP: {got}");
+        assert_eq!(matmul_gflop(&[], 256), 0.0);
     }
 
     #[test]

@@ -145,6 +145,14 @@ impl Matcher {
     }
 }
 
+impl Matcher {
+    /// The matrix-product arithmetic of match `m` (LightGlue's layers and assignment), GFLOP;
+    /// see [`super::glue::matmul_gflop`].
+    pub fn matmul_gflop(&self, m: &Matches) -> f64 {
+        super::glue::matmul_gflop(&m.points_per_layer, variant(self.spec.kind).dim)
+    }
+}
+
 impl Variant {
     fn dim_in(&self) -> usize {
         match self.extractor {

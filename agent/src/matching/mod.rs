@@ -146,11 +146,16 @@ pub struct Matches {
     pub pairs: Vec<[u32; 2]>,
     /// Assignment probability of each pair.
     pub scores: Vec<f32>,
-    /// Transformer layers run (adaptive depth).
-    pub layers: u32,
+    /// Points of each image still in play at each transformer layer run (adaptive depth and
+    /// width: the length is the number of layers run).
+    pub points_per_layer: Vec<[u32; 2]>,
 }
 
 impl Matches {
+    /// Transformer layers run.
+    pub fn layers(&self) -> u32 {
+        self.points_per_layer.len() as u32
+    }
     pub fn len(&self) -> usize {
         self.pairs.len()
     }
