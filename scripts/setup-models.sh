@@ -55,7 +55,11 @@ if ! complete "$built"; then
   say "exporting the published weights to ONNX"
   tmp="$built.tmp.$$"
   rm -rf "$tmp"
-  "$venv/bin/python" scripts/models/export.py "$tmp" 2>&1 | grep -v -i warn >&2 || true
+  status=0
+  "$venv/bin/python" scripts/models/export.py "$tmp" > "$tmp.log" 2>&1 || status=$?
+  grep -v -i warn "$tmp.log" >&2 || true
+  rm -f "$tmp.log"
+  [ "$status" -eq 0 ] || { say "export failed (exit $status)"; exit 1; }
   lib=$("$venv/bin/python" -c 'import onnxruntime, pathlib; d = pathlib.Path(onnxruntime.__file__).parent / "capi"; print(sorted(d.glob("libonnxruntime.so.*"))[0])')
   cp "$lib" "$tmp/libonnxruntime.so"
   echo "$key" > "$tmp/.recipe"

@@ -42,6 +42,14 @@ pub struct BenchMatchArgs {
     /// Also write the figures as JSON to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Instead of the fixture pair, time decisions on the views of this re-ID dataset
+    /// (`ieve reid generate --out`): evenly spaced entries of its index.jsonl, each view
+    /// matched against its anchor's cached features.
+    #[arg(long)]
+    pub views: Option<PathBuf>,
+    /// How many views with --views.
+    #[arg(long, default_value_t = 30)]
+    pub max_views: usize,
 }
 
 fn spec_for(kind: MatcherKind, max_keypoints: Option<u32>, input_scale: f32) -> MatcherSpec {
@@ -166,6 +174,9 @@ fn within_3px(h: &[[f64; 3]; 3], fa: &Features, fb: &Features, m: &Matches) -> f
 /// house without it (a negative: the common case while exploring). A decision = extracting the
 /// view + matching it against the goal's cached features; the positive's is reported.
 pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
+    if let Some(data) = &args.views {
+        return bench_views(&args, data);
+    }
     let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("agent/tests/fixtures/matching");
     let goal = load_rgb(&fixtures.join("a.png"))?;
     let pos = load_rgb(&fixtures.join("b.png"))?;
@@ -249,11 +260,114 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
     for l in &lines {
         println!("{l}");
     }
-    if let Some(out) = args.out {
-        let text = serde_json::to_string_pretty(&serde_json::json!({ "matchers": rows }))?;
-        let tmp = out.with_extension("json.tmp");
-        std::fs::write(&tmp, text + "\n").with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, &out).with_context(|| format!("writing {}", out.display()))?;
+    match &args.out {
+        Some(out) => write_json(out, &serde_json::json!({ "matchers": rows })),
+        None => Ok(()),
     }
-    Ok(())
+}
+
+/// Writes `value` to `out` atomically (a temporary file renamed over it).
+fn write_json(out: &Path, value: &serde_json::Value) -> Result<()> {
+    let text = serde_json::to_string_pretty(value)?;
+    let tmp = out.with_extension("json.tmp");
+    std::fs::write(&tmp, text + "\n").with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, out).with_context(|| format!("writing {}", out.display()))
+}
+
+/// `bench match --views DATA`: decisions (view extraction + match against the anchor's cached
+/// features) on real re-ID views, one per picked index entry after one warm-up decision;
+/// median, 10th and 90th percentile, and the layers LightGlue ran.
+fn bench_views(args: &BenchMatchArgs, data: &Path) -> Result<()> {
+    let index = data.join("index.jsonl");
+    let text =
+        std::fs::read_to_string(&index).with_context(|| format!("reading {}", index.display()))?;
+    let entries: Vec<serde_json::Value> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            serde_json::from_str(l).with_context(|| format!("{} line {}", index.display(), i + 1))
+        })
+        .collect::<Result<_>>()?;
+    let step = (entries.len() / args.max_views.max(1)).max(1);
+    let picked: Vec<(String, PathBuf)> = entries
+        .iter()
+        .step_by(step)
+        .take(args.max_views.max(1))
+        .map(|e| {
+            let field = |k: &str| {
+                e[k].as_str()
+                    .map(str::to_owned)
+                    .with_context(|| format!("{}: an entry without {k:?}", index.display()))
+            };
+            Ok((field("anchor")?, data.join(field("image")?)))
+        })
+        .collect::<Result<_>>()?;
+    let kinds: Vec<MatcherKind> = match args.matcher {
+        Some(k) => vec![k],
+        None => MatcherKind::ALL.to_vec(),
+    };
+    println!(
+        "{} views of {}: decision = view extraction + match, ms",
+        picked.len(),
+        data.display()
+    );
+    println!("matcher            keypoints scale   median      p10      p90  layers mean/max");
+    let mut rows = Vec::new();
+    for kind in kinds {
+        for (kp, scale) in settings(kind) {
+            let default = MatcherSpec::for_kind(kind);
+            let spec = MatcherSpec {
+                max_keypoints: kp,
+                input_scale: scale,
+                threads: args.threads.unwrap_or(default.threads),
+                ..default
+            };
+            let matcher = Matcher::new(&spec)?;
+            let mut anchors: std::collections::HashMap<String, Features> = Default::default();
+            let mut decide = |anchor: &str, view: &Path| -> Result<(f64, u32)> {
+                if !anchors.contains_key(anchor) {
+                    let path = data.join("anchors").join(anchor).join("anchor.png");
+                    let img = load_rgb(&path)?;
+                    let f = matcher.extract(img.as_raw(), img.width(), img.height())?;
+                    anchors.insert(anchor.to_owned(), f);
+                }
+                let img = load_rgb(view)?;
+                let t = Instant::now();
+                let f = matcher.extract(img.as_raw(), img.width(), img.height())?;
+                let m = matcher.match_features(&anchors[anchor], &f)?;
+                Ok((ms(t), m.layers()))
+            };
+            decide(&picked[0].0, &picked[0].1)?; // warm-up
+            let mut times = Vec::new();
+            let mut layers = Vec::new();
+            for (anchor, view) in &picked {
+                let (t, l) = decide(anchor, view)?;
+                times.push(t);
+                layers.push(l);
+            }
+            times.sort_by(f64::total_cmp);
+            let n = times.len();
+            let (p10, p90) = (times[n / 10], times[(9 * n / 10).min(n - 1)]);
+            let med = median(times.clone());
+            let mean_layers = layers.iter().sum::<u32>() as f64 / n as f64;
+            let max_layers = layers.iter().copied().max().unwrap_or(0);
+            println!(
+                "{:<18} {kp:>9} {scale:>5.2} {med:>8.1} {p10:>8.1} {p90:>8.1}  {mean_layers:>6.1}/{max_layers}",
+                kind.name()
+            );
+            rows.push(serde_json::json!({
+                "matcher": kind.name(), "max_keypoints": kp, "input_scale": scale,
+                "decision_ms_median": med, "decision_ms_p10": p10, "decision_ms_p90": p90,
+                "decision_ms": times, "layers_mean": mean_layers, "layers_max": max_layers,
+                "views": n, "threads": spec.threads,
+            }));
+        }
+    }
+    match &args.out {
+        Some(out) => write_json(
+            out,
+            &serde_json::json!({ "views_of": data.display().to_string(), "matchers": rows }),
+        ),
+        None => Ok(()),
+    }
 }
