@@ -52,6 +52,31 @@ pub struct BenchMatchArgs {
     pub max_views: usize,
 }
 
+impl BenchMatchArgs {
+    /// The matcher specs measured: per matcher, its default first (`true`), then the other
+    /// settings of [`settings`], on `--threads` when given.
+    fn specs(&self) -> Vec<(bool, MatcherSpec)> {
+        let kinds = match self.matcher {
+            Some(k) => vec![k],
+            None => MatcherKind::ALL.to_vec(),
+        };
+        let threads = self.threads;
+        kinds
+            .into_iter()
+            .flat_map(|kind| {
+                settings(kind)
+                    .into_iter()
+                    .enumerate()
+                    .map(move |(i, (kp, scale))| {
+                        let mut spec = spec_for(kind, Some(kp), scale);
+                        spec.threads = threads.unwrap_or(spec.threads);
+                        (i == 0, spec)
+                    })
+            })
+            .collect()
+    }
+}
+
 fn spec_for(kind: MatcherKind, max_keypoints: Option<u32>, input_scale: f32) -> MatcherSpec {
     let mut spec = MatcherSpec::for_kind(kind);
     if let Some(k) = max_keypoints {
@@ -186,76 +211,64 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
             .context("reading reference.json")?,
     )?;
     let h: [[f64; 3]; 3] = serde_json::from_value(reference["homography_a_to_b"].clone())?;
-    let kinds: Vec<MatcherKind> = match args.matcher {
-        Some(k) => vec![k],
-        None => MatcherKind::ALL.to_vec(),
-    };
     let repeats = args.repeats.max(1);
     let mut rows = Vec::new();
     let mut lines = Vec::new();
     println!(
         "matcher            keypoints scale  extract   match+   match-  decision  matches+/-  within 3px  layers+/-  GFLOP+  GFLOP/s+"
     );
-    for kind in kinds {
-        for (i, (kp, scale)) in settings(kind).into_iter().enumerate() {
-            let default = MatcherSpec::for_kind(kind);
-            let spec = MatcherSpec {
-                max_keypoints: kp,
-                input_scale: scale,
-                threads: args.threads.unwrap_or(default.threads),
-                ..default
-            };
-            let matcher = Matcher::new(&spec)?;
-            let goal_f = matcher.extract(goal.as_raw(), goal.width(), goal.height())?;
-            let time = |img: &RgbImage| -> Result<(f64, f64, Features, Matches)> {
-                let t = Instant::now();
-                let f = matcher.extract(img.as_raw(), img.width(), img.height())?;
-                let e = ms(t);
-                let t = Instant::now();
-                let m = matcher.match_features(&goal_f, &f)?;
-                Ok((e, ms(t), f, m))
-            };
-            time(&pos)?; // warm-up
-            let (mut ext, mut mp, mut mn, mut dec) = (vec![], vec![], vec![], vec![]);
-            let mut last = None;
-            for _ in 0..repeats {
-                let (e, m1, fp, p) = time(&pos)?;
-                let (e2, m2, _, n) = time(&neg)?;
-                ext.push(e.min(e2));
-                mp.push(m1);
-                mn.push(m2);
-                dec.push(e + m1);
-                last = Some((fp, p, n));
-            }
-            let (fp, p, n) = last.unwrap();
-            let within = within_3px(&h, &goal_f, &fp, &p);
-            let (e, m1, m2, d) = (median(ext), median(mp), median(mn), median(dec));
-            let gflop = matcher.matmul_gflop(&p);
-            println!(
-                "{:<18} {kp:>9} {scale:>5.2} {e:>8.1} {m1:>8.1} {m2:>8.1} {d:>9.1} {:>6}/{:<5} {:>9.1}% {:>5}/{:<3} {gflop:>7.1} {:>9.0}",
-                kind.name(),
-                p.len(),
-                n.len(),
-                within * 100.0,
-                p.layers(),
-                n.layers(),
-                gflop / (m1 / 1e3),
-            );
-            if i == 0 {
-                lines.push(format!("{kind} decision: {d:.1} ms"));
-            }
-            rows.push(serde_json::json!({
-                "matcher": kind.name(), "max_keypoints": kp, "input_scale": scale,
-                "agent_default": i == 0, "extract_ms": e, "match_positive_ms": m1,
-                "match_negative_ms": m2, "decision_ms": d, "matches_positive": p.len(),
-                "matches_negative": n.len(), "within_3px": within,
-                "layers_positive": p.layers(), "layers_negative": n.layers(),
-                "points_per_layer_positive": p.points_per_layer,
-                "points_per_layer_negative": n.points_per_layer,
-                "matmul_gflop_positive": gflop, "matmul_gflop_negative": matcher.matmul_gflop(&n),
-                "goal_keypoints": goal_f.len(), "repeats": repeats, "threads": spec.threads,
-            }));
+    for (agent_default, spec) in args.specs() {
+        let (kind, kp, scale) = (spec.kind, spec.max_keypoints, spec.input_scale);
+        let matcher = Matcher::new(&spec)?;
+        let goal_f = matcher.extract(goal.as_raw(), goal.width(), goal.height())?;
+        let time = |img: &RgbImage| -> Result<(f64, f64, Features, Matches)> {
+            let t = Instant::now();
+            let f = matcher.extract(img.as_raw(), img.width(), img.height())?;
+            let e = ms(t);
+            let t = Instant::now();
+            let m = matcher.match_features(&goal_f, &f)?;
+            Ok((e, ms(t), f, m))
+        };
+        time(&pos)?; // warm-up
+        let (mut ext, mut mp, mut mn, mut dec) = (vec![], vec![], vec![], vec![]);
+        let mut last = None;
+        for _ in 0..repeats {
+            let (e, m1, fp, p) = time(&pos)?;
+            let (e2, m2, _, n) = time(&neg)?;
+            ext.push(e.min(e2));
+            mp.push(m1);
+            mn.push(m2);
+            dec.push(e + m1);
+            last = Some((fp, p, n));
         }
+        let (fp, p, n) = last.unwrap();
+        let within = within_3px(&h, &goal_f, &fp, &p);
+        let (e, m1, m2, d) = (median(ext), median(mp), median(mn), median(dec));
+        let gflop = matcher.matmul_gflop(&p);
+        println!(
+            "{:<18} {kp:>9} {scale:>5.2} {e:>8.1} {m1:>8.1} {m2:>8.1} {d:>9.1} {:>6}/{:<5} {:>9.1}% {:>5}/{:<3} {gflop:>7.1} {:>9.0}",
+            kind.name(),
+            p.len(),
+            n.len(),
+            within * 100.0,
+            p.layers(),
+            n.layers(),
+            gflop / (m1 / 1e3),
+        );
+        if agent_default {
+            lines.push(format!("{kind} decision: {d:.1} ms"));
+        }
+        rows.push(serde_json::json!({
+            "matcher": kind.name(), "max_keypoints": kp, "input_scale": scale,
+            "agent_default": agent_default, "extract_ms": e, "match_positive_ms": m1,
+            "match_negative_ms": m2, "decision_ms": d, "matches_positive": p.len(),
+            "matches_negative": n.len(), "within_3px": within,
+            "layers_positive": p.layers(), "layers_negative": n.layers(),
+            "points_per_layer_positive": p.points_per_layer,
+            "points_per_layer_negative": n.points_per_layer,
+            "matmul_gflop_positive": gflop, "matmul_gflop_negative": matcher.matmul_gflop(&n),
+            "goal_keypoints": goal_f.len(), "repeats": repeats, "threads": spec.threads,
+        }));
     }
     for l in &lines {
         println!("{l}");
@@ -302,10 +315,6 @@ fn bench_views(args: &BenchMatchArgs, data: &Path) -> Result<()> {
             Ok((field("anchor")?, data.join(field("image")?)))
         })
         .collect::<Result<_>>()?;
-    let kinds: Vec<MatcherKind> = match args.matcher {
-        Some(k) => vec![k],
-        None => MatcherKind::ALL.to_vec(),
-    };
     println!(
         "{} views of {}: decision = view extraction + match, ms",
         picked.len(),
@@ -313,55 +322,47 @@ fn bench_views(args: &BenchMatchArgs, data: &Path) -> Result<()> {
     );
     println!("matcher            keypoints scale   median      p10      p90  layers mean/max");
     let mut rows = Vec::new();
-    for kind in kinds {
-        for (kp, scale) in settings(kind) {
-            let default = MatcherSpec::for_kind(kind);
-            let spec = MatcherSpec {
-                max_keypoints: kp,
-                input_scale: scale,
-                threads: args.threads.unwrap_or(default.threads),
-                ..default
-            };
-            let matcher = Matcher::new(&spec)?;
-            let mut anchors: std::collections::HashMap<String, Features> = Default::default();
-            let mut decide = |anchor: &str, view: &Path| -> Result<(f64, u32)> {
-                if !anchors.contains_key(anchor) {
-                    let path = data.join("anchors").join(anchor).join("anchor.png");
-                    let img = load_rgb(&path)?;
-                    let f = matcher.extract(img.as_raw(), img.width(), img.height())?;
-                    anchors.insert(anchor.to_owned(), f);
-                }
-                let img = load_rgb(view)?;
-                let t = Instant::now();
+    for (_, spec) in args.specs() {
+        let (kind, kp, scale) = (spec.kind, spec.max_keypoints, spec.input_scale);
+        let matcher = Matcher::new(&spec)?;
+        let mut anchors: std::collections::HashMap<String, Features> = Default::default();
+        let mut decide = |anchor: &str, view: &Path| -> Result<(f64, u32)> {
+            if !anchors.contains_key(anchor) {
+                let path = data.join("anchors").join(anchor).join("anchor.png");
+                let img = load_rgb(&path)?;
                 let f = matcher.extract(img.as_raw(), img.width(), img.height())?;
-                let m = matcher.match_features(&anchors[anchor], &f)?;
-                Ok((ms(t), m.layers()))
-            };
-            decide(&picked[0].0, &picked[0].1)?; // warm-up
-            let mut times = Vec::new();
-            let mut layers = Vec::new();
-            for (anchor, view) in &picked {
-                let (t, l) = decide(anchor, view)?;
-                times.push(t);
-                layers.push(l);
+                anchors.insert(anchor.to_owned(), f);
             }
-            times.sort_by(f64::total_cmp);
-            let n = times.len();
-            let (p10, p90) = (times[n / 10], times[(9 * n / 10).min(n - 1)]);
-            let med = median(times.clone());
-            let mean_layers = layers.iter().sum::<u32>() as f64 / n as f64;
-            let max_layers = layers.iter().copied().max().unwrap_or(0);
-            println!(
-                "{:<18} {kp:>9} {scale:>5.2} {med:>8.1} {p10:>8.1} {p90:>8.1}  {mean_layers:>6.1}/{max_layers}",
-                kind.name()
-            );
-            rows.push(serde_json::json!({
-                "matcher": kind.name(), "max_keypoints": kp, "input_scale": scale,
-                "decision_ms_median": med, "decision_ms_p10": p10, "decision_ms_p90": p90,
-                "decision_ms": times, "layers_mean": mean_layers, "layers_max": max_layers,
-                "views": n, "threads": spec.threads,
-            }));
+            let img = load_rgb(view)?;
+            let t = Instant::now();
+            let f = matcher.extract(img.as_raw(), img.width(), img.height())?;
+            let m = matcher.match_features(&anchors[anchor], &f)?;
+            Ok((ms(t), m.layers()))
+        };
+        decide(&picked[0].0, &picked[0].1)?; // warm-up
+        let mut times = Vec::new();
+        let mut layers = Vec::new();
+        for (anchor, view) in &picked {
+            let (t, l) = decide(anchor, view)?;
+            times.push(t);
+            layers.push(l);
         }
+        times.sort_by(f64::total_cmp);
+        let n = times.len();
+        let (p10, p90) = (times[n / 10], times[(9 * n / 10).min(n - 1)]);
+        let med = median(times.clone());
+        let mean_layers = layers.iter().sum::<u32>() as f64 / n as f64;
+        let max_layers = layers.iter().copied().max().unwrap_or(0);
+        println!(
+            "{:<18} {kp:>9} {scale:>5.2} {med:>8.1} {p10:>8.1} {p90:>8.1}  {mean_layers:>6.1}/{max_layers}",
+            kind.name()
+        );
+        rows.push(serde_json::json!({
+            "matcher": kind.name(), "max_keypoints": kp, "input_scale": scale,
+            "decision_ms_median": med, "decision_ms_p10": p10, "decision_ms_p90": p90,
+            "decision_ms": times, "layers_mean": mean_layers, "layers_max": max_layers,
+            "views": n, "threads": spec.threads,
+        }));
     }
     match &args.out {
         Some(out) => write_json(
