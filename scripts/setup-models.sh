@@ -55,6 +55,7 @@ if ! complete "$built"; then
   say "exporting the published weights to ONNX"
   tmp="$built.tmp.$$"
   rm -rf "$tmp"
+  mkdir -p "$CACHE/models"
   status=0
   "$venv/bin/python" scripts/models/export.py "$tmp" > "$tmp.log" 2>&1 || status=$?
   grep -v -i warn "$tmp.log" >&2 || true
