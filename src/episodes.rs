@@ -134,28 +134,38 @@ pub fn generate(
                 )?)
             })?;
             eprintln!(
-                "{name}: {} goals, {} episodes{}",
+                "{name}: {} goals, {} episodes, {} view points on sealed floor{}{}",
                 samples.goals.len(),
                 samples.episodes.len(),
+                samples.sealed_view_points,
                 if samples.skipped_instances.is_empty() {
                     String::new()
                 } else {
                     format!(", skipped {:?}", samples.skipped_instances)
+                },
+                if samples.sealed_goals.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({:?} had only sealed view points)", samples.sealed_goals)
                 }
             );
             Ok((name.clone(), samples))
         })
         .collect();
     let mut dataset = EpisodeDataset::default();
+    let (mut sealed_points, mut sealed_goals) = (0, 0);
     for r in results {
         let (_, s) = r?;
+        sealed_points += s.sealed_view_points;
+        sealed_goals += s.sealed_goals.len();
         dataset.goals.extend(s.goals);
         dataset.episodes.extend(s.episodes);
     }
     dataset.episodes.truncate(total);
     let path = dataset.write(&out, split.name())?;
     println!(
-        "{} episodes, {} goals over {} houses in {:.1} s -> {}",
+        "{} episodes, {} goals over {} houses ({sealed_points} view points on sealed floor \
+         dropped, {sealed_goals} goals dropped for having no other) in {:.1} s -> {}",
         dataset.episodes.len(),
         dataset.goals.len(),
         houses,

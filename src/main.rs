@@ -2,6 +2,7 @@
 //! code; all the work lives in the library crates.
 
 mod bench;
+mod check_episodes;
 mod episodes;
 mod images;
 mod matching;
@@ -86,6 +87,22 @@ enum EpisodesCommand {
         #[arg(long)]
         per_scene: Option<usize>,
         /// Output root; the split goes to <out>/<split>/ (default: <scenes>/episodes).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Recompute every episode's start geodesic on the current navigation grid and compare it
+    /// with the stored one (also counts view points off the start's island).
+    #[command(
+        after_help = "Example:\n  ieve episodes check --episodes scenes/smoke/episodes/smoke"
+    )]
+    Check {
+        /// Episodes: a split folder or its split file.
+        #[arg(long)]
+        episodes: PathBuf,
+        /// Folder holding the scenes (default: each episode's scene_id as a path).
+        #[arg(long)]
+        scenes: Option<PathBuf>,
+        /// Also write the summary and every episode's check as JSON here.
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -347,6 +364,14 @@ fn run(cli: Cli) -> Result<()> {
                     out,
                 },
         } => episodes::generate(split, scenes, per_scene, out),
+        Command::Episodes {
+            command:
+                EpisodesCommand::Check {
+                    episodes,
+                    scenes,
+                    out,
+                },
+        } => check_episodes::run(&episodes, scenes.as_deref(), out.as_ref()),
         Command::Run(a) => {
             let agent = agent_choice(&a)?;
             let opts = episodes::RunOptions {

@@ -19,6 +19,13 @@ use rapier3d::math::Pose;
 use rapier3d::prelude::{ColliderBuilder, PhysicsWorld, RigidBodyBuilder, SharedShape};
 use serde::{Deserialize, Serialize};
 
+/// The gap rapier's character controller keeps between the collider and the scene, metres. The
+/// collider is this much thinner than `radius_m` and this much shorter at both ends, so the body
+/// keeps exactly `radius_m` from every obstacle in its height band (`max_climb_m`, `height_m`)
+/// — the clearance the navigation grid gives its cells
+/// (`crate::nav`: a gap is open to both when it is at least the diameter wide).
+pub const CONTROLLER_SKIN_M: f32 = 0.01;
+
 /// The robot's body, camera and action caps (plain data).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -71,10 +78,18 @@ impl EmbodimentSpec {
                 return Err(format!("embodiment: {name} = {v} must be positive"));
             }
         }
-        if !(0.0..self.height_m).contains(&self.max_climb_m) {
+        if self.radius_m <= 2.0 * CONTROLLER_SKIN_M {
             return Err(format!(
-                "embodiment: max_climb_m = {} must lie in [0, height_m)",
-                self.max_climb_m
+                "embodiment: radius_m = {} must exceed {} m (twice the controller's skin)",
+                self.radius_m,
+                2.0 * CONTROLLER_SKIN_M
+            ));
+        }
+        if !(0.0..self.height_m - 4.0 * CONTROLLER_SKIN_M).contains(&self.max_climb_m) {
+            return Err(format!(
+                "embodiment: max_climb_m = {} must lie in [0, height_m - {} m)",
+                self.max_climb_m,
+                4.0 * CONTROLLER_SKIN_M
             ));
         }
         if !(self.camera_height_m > 0.0 && self.camera_height_m <= self.height_m) {
@@ -147,7 +162,11 @@ pub struct ActionError {
 pub struct Physics {
     spec: EmbodimentSpec,
     world: PhysicsWorld,
+    /// What the controller moves: the body less its skin ([`CONTROLLER_SKIN_M`]).
     shape: SharedShape,
+    /// The body for overlap queries: `radius_m` less half the skin, so that touching (where the
+    /// controller leaves the body, give or take its tolerance) is not overlapping.
+    body: SharedShape,
     controller: KinematicCharacterController,
     /// Height of the collider's centre above the floor point.
     center_above_floor_m: f32,
@@ -199,7 +218,7 @@ impl Physics {
         let half_height = (spec.height_m - spec.max_climb_m) * 0.5;
         let controller = KinematicCharacterController {
             up: Vec3::Y,
-            offset: CharacterLength::Absolute(0.01),
+            offset: CharacterLength::Absolute(CONTROLLER_SKIN_M),
             slide: spec.sliding,
             autostep: None,
             snap_to_ground: None,
@@ -208,7 +227,16 @@ impl Physics {
         Ok(Physics {
             spec: spec.clone(),
             world,
-            shape: SharedShape::cylinder(half_height, spec.radius_m),
+            // Thinner and shorter by the skin on every side: with the skin the body spans
+            // exactly [max_climb_m, height_m] above the floor and `radius_m` around its axis.
+            shape: SharedShape::cylinder(
+                half_height - CONTROLLER_SKIN_M,
+                spec.radius_m - CONTROLLER_SKIN_M,
+            ),
+            body: SharedShape::cylinder(
+                half_height - 0.5 * CONTROLLER_SKIN_M,
+                spec.radius_m - 0.5 * CONTROLLER_SKIN_M,
+            ),
             controller,
             center_above_floor_m: spec.max_climb_m + half_height,
         })
@@ -218,12 +246,13 @@ impl Physics {
         &self.spec
     }
 
-    /// Whether the body would overlap the scene standing at `position` (a floor point).
+    /// Whether the body would overlap the scene standing at `position` (a floor point) by more
+    /// than half the controller's skin (5 mm).
     pub fn is_colliding_at(&self, position: Vec3) -> bool {
         let pose = Pose::from_translation(position + Vec3::Y * self.center_above_floor_m);
         let queries = self.world.query_pipeline();
         queries
-            .intersect_shape(pose, self.shape.as_ref())
+            .intersect_shape(pose, self.body.as_ref())
             .next()
             .is_some()
     }

@@ -3,7 +3,10 @@
 //!
 //! - **View points** of a goal instance: a 0.1 m grid over its box expanded by 1.0 m; a cell is
 //!   kept when it is navigable, within 1.0 m of the box, and the object is seen from it (at least
-//!   one pixel) at camera pitch −30°, 0° or +30° while facing the object.
+//!   one pixel) at camera pitch −30°, 0° or +30° while facing the object. The point must lie on
+//!   an island a start could be drawn from (radius ≥ `min_island_radius_m`: the sealed inside of
+//!   a hollow wardrobe is not), and all of a goal's view points on one island (the one holding
+//!   most of them); [`SceneSamples`] counts what was dropped so.
 //! - **Image goals**: cameras at 0.5 / 1.0 / 1.5 / 2.0 m from the box centre every 10°, snapped
 //!   to navigable space, 5 per position: height U(0.8, 1.5) m, facing the object ± U(5°), pitch
 //!   aimed at the box centre ± U(5°), integer hfov U[60, 120]. Kept when the object's visible
@@ -29,6 +32,28 @@ use crate::episode::{
 };
 use crate::nav::{NavGrid, SplitMix64};
 use crate::render::{CameraSpec, GpuScene, RenderError, Renderer};
+
+/// Version of the episode generator, written into every episode's `info` under
+/// [`GENERATOR_VERSION_KEY`]. Bumped whenever the same seed gives other episodes or other
+/// geodesic distances, so that runs over old and new files are not mixed silently.
+///
+/// - 1 (no key): clearance of `agent_radius_m + cell_m / 2` from blocked cell centres.
+/// - 2: exact clearance (`agent_radius_m` from the geometry itself), view points only on
+///   floor a start can reach.
+pub const GENERATOR_VERSION: u32 = 2;
+/// The `info` key holding [`GENERATOR_VERSION`].
+pub const GENERATOR_VERSION_KEY: &str = "ieve_generator_version";
+
+/// The generator version an episode was written by: its `info` key, 1 for ieve files written
+/// before the key existed (and for habitat's own files, which carry none).
+pub fn generator_version(episode: &Episode) -> u32 {
+    episode
+        .info
+        .extra
+        .get(GENERATOR_VERSION_KEY)
+        .and_then(|v| v.as_u64())
+        .map_or(1, |v| v as u32)
+}
 
 /// Parameters of goal and episode sampling (plain data; defaults follow the public generator).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -150,6 +175,13 @@ pub struct SceneSamples {
     pub episodes: Vec<Episode>,
     /// Goal-category instances skipped: no view point or no image goal passed the filters.
     pub skipped_instances: Vec<String>,
+    /// View point candidates dropped because they lie on floor no start can reach (an island
+    /// smaller than `min_island_radius_m`, such as the inside of a hollow wardrobe, or another
+    /// island than the goal's other view points).
+    pub sealed_view_points: usize,
+    /// Goal-category instances whose every visible view point was sealed that way (a subset of
+    /// `skipped_instances`).
+    pub sealed_goals: Vec<String>,
 }
 
 /// The scene's goal-category instance rendered alone (for object coverage).
@@ -184,6 +216,13 @@ fn count(ids: &[u32], id: u32) -> usize {
     ids.iter().filter(|&&i| i == id).count()
 }
 
+/// A goal's view points, and how many candidates were dropped for lying on floor the robot
+/// cannot reach from a start (a sealed pocket, or another island than the goal's).
+struct ViewPoints {
+    points: Vec<ViewPoint>,
+    sealed: usize,
+}
+
 struct Sampler<'a> {
     scene: &'a Scene,
     nav: &'a NavGrid,
@@ -214,7 +253,7 @@ impl Sampler<'_> {
             })
     }
 
-    fn view_points(&mut self, inst: &Instance) -> Result<Vec<ViewPoint>, SamplingError> {
+    fn view_points(&mut self, inst: &Instance) -> Result<ViewPoints, SamplingError> {
         let s = self.spec;
         let obb = inst.obb;
         let reach = s.view_point_max_m + obb.half_extents.x.max(obb.half_extents.z) * 1.5;
@@ -230,6 +269,7 @@ impl Sampler<'_> {
         };
         let floor = self.nav.floor_y_m();
         let mut out = Vec::new();
+        let mut sealed = 0;
         for j in lo.y.floor() as i32..=hi.y.ceil() as i32 {
             for i in lo.x.floor() as i32..=hi.x.ceil() as i32 {
                 let p = Vec3::new(i as f32 * cell, floor, j as f32 * cell);
@@ -240,7 +280,16 @@ impl Sampler<'_> {
                     local.z.abs() - obb.half_extents.z,
                 )
                 .max(Vec2::ZERO);
-                if out_xz.length() > s.view_point_max_m || !self.nav.is_navigable(p) {
+                if out_xz.length() > s.view_point_max_m {
+                    continue;
+                }
+                // Only floor the robot can reach: a navigable cell on an island with room to
+                // start from (the inside of a hollow wardrobe or a closed cupboard is not).
+                let Some(island) = self.nav.island(p) else {
+                    continue;
+                };
+                if self.nav.islands()[island as usize].radius_m < s.min_island_radius_m {
+                    sealed += 1;
                     continue;
                 }
                 let eye = p + Vec3::Y * s.camera_height_m;
@@ -258,17 +307,36 @@ impl Sampler<'_> {
                     }
                 }
                 if best > 0.0 {
-                    out.push(ViewPoint {
-                        agent_state: AgentState {
-                            position: p.to_array(),
-                            rotation: rotation_from_yaw(yaw),
+                    out.push((
+                        island,
+                        ViewPoint {
+                            agent_state: AgentState {
+                                position: p.to_array(),
+                                rotation: rotation_from_yaw(yaw),
+                            },
+                            iou: best,
                         },
-                        iou: best,
-                    });
+                    ));
                 }
             }
         }
-        Ok(out)
+        // One island per goal (the one with the most view points; the lowest id on a tie), so
+        // that every start the episodes draw can reach every view point.
+        let mut per_island: BTreeMap<u32, usize> = BTreeMap::new();
+        for (island, _) in &out {
+            *per_island.entry(*island).or_default() += 1;
+        }
+        let main = per_island
+            .iter()
+            .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+            .map(|(island, _)| *island);
+        let (kept, other): (Vec<_>, Vec<_>) = out
+            .into_iter()
+            .partition(|(island, _)| Some(*island) == main);
+        Ok(ViewPoints {
+            points: kept.into_iter().map(|(_, v)| v).collect(),
+            sealed: sealed + other.len(),
+        })
     }
 
     fn image_goals(&mut self, inst: &Instance) -> Result<Vec<ImageGoal>, SamplingError> {
@@ -398,7 +466,14 @@ pub fn sample_scene(
         .iter()
         .filter(|i| i.category.is_some())
     {
-        let view_points = sampler.view_points(inst)?;
+        let ViewPoints {
+            points: view_points,
+            sealed,
+        } = sampler.view_points(inst)?;
+        out.sealed_view_points += sealed;
+        if view_points.is_empty() && sealed > 0 {
+            out.sealed_goals.push(inst.name.clone());
+        }
         let image_goals = if view_points.is_empty() {
             Vec::new()
         } else {
@@ -483,7 +558,11 @@ pub fn sample_scene(
             info: EpisodeInfo {
                 geodesic_distance: geodesic,
                 euclidean_distance: euclidean,
-                extra: Default::default(),
+                extra: [(
+                    GENERATOR_VERSION_KEY.to_string(),
+                    serde_json::Value::from(GENERATOR_VERSION),
+                )]
+                .into(),
             },
             goals: Vec::new(),
             object_category: goal.object_category.clone(),

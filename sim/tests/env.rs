@@ -91,6 +91,17 @@ fn sampled_episodes_follow_the_generator_rules() {
         assert!((1.0..=30.0).contains(&e.info.geodesic_distance));
         assert!(e.info.geodesic_distance / e.info.euclidean_distance >= 1.05 - 1e-4);
         assert!(f.world.nav.island_radius(e.start_position_vec()) >= 1.5);
+        // Issue 21: every view point lies on the start's island (none on sealed floor).
+        let island = f.world.nav.island(e.start_position_vec());
+        for vp in &goal.view_points {
+            assert_eq!(f.world.nav.island(vp.position()), island, "{vp:?}");
+        }
+        assert_eq!(
+            ieve_sim::sampling::generator_version(e),
+            ieve_sim::sampling::GENERATOR_VERSION
+        );
+        // The start itself keeps the radius: the body does not overlap the scene there.
+        assert!(!f.world.physics.is_colliding_at(e.start_position_vec()));
     }
 }
 
@@ -231,4 +242,108 @@ fn clipped_actions_are_counted_and_nan_ends_the_episode_with_an_error() {
     assert!(r.error.is_none());
     assert_eq!((r.steps, r.clipped_actions), (5, 10));
     assert_eq!(r.path_length_m, 0.0, "linear −1 (clipped) does not move");
+}
+
+/// An axis-aligned box as 12 outward-facing triangles of instance `id`.
+fn add_box(b: &mut ieve_scenes::SceneBuilder, min: glam::Vec3, max: glam::Vec3, id: u32) {
+    use glam::{Vec2, Vec3};
+    let c = |x: usize, y: usize, z: usize| {
+        Vec3::new([min.x, max.x][x], [min.y, max.y][y], [min.z, max.z][z])
+    };
+    let faces = [
+        [c(0, 0, 0), c(0, 0, 1), c(0, 1, 1), c(0, 1, 0)],
+        [c(1, 0, 0), c(1, 1, 0), c(1, 1, 1), c(1, 0, 1)],
+        [c(0, 0, 0), c(1, 0, 0), c(1, 0, 1), c(0, 0, 1)],
+        [c(0, 1, 0), c(0, 1, 1), c(1, 1, 1), c(1, 1, 0)],
+        [c(0, 0, 0), c(0, 1, 0), c(1, 1, 0), c(1, 0, 0)],
+        [c(0, 0, 1), c(1, 0, 1), c(1, 1, 1), c(0, 1, 1)],
+    ];
+    for f in faces {
+        let n = (f[1] - f[0]).cross(f[2] - f[0]).normalize();
+        let v: Vec<ieve_scenes::Vertex> = f
+            .iter()
+            .map(|&position| ieve_scenes::Vertex {
+                position,
+                normal: n,
+                uv: Vec2::ZERO,
+                texture: 0,
+                instance: id,
+            })
+            .collect();
+        b.add_vertices(&v, &[0, 1, 2, 0, 2, 3]);
+    }
+}
+
+/// Issue 21: a chair shut inside a closet (a sealed pocket of floor) gets no view points and no
+/// episodes, and the generator counts it; the chair in the open room is sampled as usual.
+#[test]
+fn issue_21_a_goal_in_a_sealed_closet_is_dropped_and_counted() {
+    use glam::{Quat, Vec3};
+    use ieve_scenes::{Annotation, Category, Instance, Obb, SceneBuilder};
+    let mut b = SceneBuilder::new();
+    b.add_texture(ieve_scenes::gltf_io::solid([0.6, 0.5, 0.4]));
+    let v = Vec3::new;
+    add_box(&mut b, v(-0.1, -0.1, -0.1), v(6.1, 0.0, 6.1), 0); // floor slab
+    for (lo, hi) in [
+        (v(-0.1, 0.0, -0.1), v(6.1, 2.5, 0.0)),
+        (v(-0.1, 0.0, 6.0), v(6.1, 2.5, 6.1)),
+        (v(-0.1, 0.0, 0.0), v(0.0, 2.5, 6.0)),
+        (v(6.0, 0.0, 0.0), v(6.1, 2.5, 6.0)),
+        // The closet: walls 5 cm thick round [3.8, 5.4]², 2 m high, and its top.
+        (v(3.75, 0.0, 3.75), v(5.45, 2.0, 3.8)),
+        (v(3.75, 0.0, 5.4), v(5.45, 2.0, 5.45)),
+        (v(3.75, 0.0, 3.8), v(3.8, 2.0, 5.4)),
+        (v(5.4, 0.0, 3.8), v(5.45, 2.0, 5.4)),
+        (v(3.75, 2.0, 3.75), v(5.45, 2.05, 5.45)),
+    ] {
+        add_box(&mut b, lo, hi, 0);
+    }
+    let chairs = [(1, v(4.6, 0.4, 4.6)), (2, v(1.5, 0.4, 1.5))];
+    let mut annotation = Annotation::empty("closet");
+    for (id, centre) in chairs {
+        let half = v(0.25, 0.4, 0.25);
+        add_box(&mut b, centre - half, centre + half, id);
+        annotation.instances.push(Instance {
+            id,
+            name: format!("chair_{id}"),
+            class: "chair".into(),
+            category: Some(Category::Chair),
+            variant: None,
+            room: None,
+            obb: Obb {
+                center: centre,
+                half_extents: half,
+                rotation: Quat::IDENTITY,
+            },
+            surface_area_m2: 8.0 * 0.25 * 0.4 + 2.0 * 0.25 * 0.25,
+        });
+    }
+    let scene = b.finish("closet", annotation);
+    let world = World::new(scene, &EnvSpec::default()).expect("world");
+    let closet = world.nav.island(Vec3::new(4.1, 0.0, 4.1));
+    assert!(closet.is_some(), "the closet's floor is navigable");
+    assert_ne!(closet, world.nav.island(Vec3::new(1.0, 0.0, 3.0)));
+    let mut renderer = Renderer::new(&RendererOptions::default()).expect("a wgpu adapter");
+    let request = SceneRequest {
+        scene_id: "closet.glb".into(),
+        episodes: 4,
+        seed: 1,
+        first_episode_id: 0,
+    };
+    let samples = sample_scene(
+        &world.scene,
+        &world.nav,
+        &mut renderer,
+        &SamplingSpec::default(),
+        &request,
+    )
+    .expect("sampled");
+    assert_eq!(samples.sealed_goals, vec!["chair_1".to_string()]);
+    assert!(samples.sealed_view_points > 0);
+    assert!(samples.skipped_instances.contains(&"chair_1".to_string()));
+    assert_eq!(samples.goals.len(), 1, "{:?}", samples.goals.keys());
+    assert_eq!(samples.episodes.len(), 4);
+    for e in &samples.episodes {
+        assert_eq!(e.goal_object_id, "2");
+    }
 }

@@ -283,22 +283,28 @@ fn open_room_cells_keep_the_clearance() {
         "floor at {}",
         grid.floor_y_m()
     );
-    // Clearance 0.17 + half a cell from the blocked cells that touch the wall faces: navigable
-    // from about 0.22 m off the wall.
+    // Exact clearance: navigable where the cell centre is at least 0.17 m off the wall face.
     assert!(grid.is_navigable(p(5.0, 5.0)));
     assert!(grid.is_navigable(p(0.26, 5.0)));
-    assert!(!grid.is_navigable(p(0.15, 5.0)));
+    assert!(
+        !grid.is_navigable(p(0.14, 5.0)),
+        "cell centre 0.125 m off the wall"
+    );
+    assert!(
+        grid.is_navigable(p(0.15, 5.0)),
+        "cell centre 0.175 m off the wall"
+    );
     assert!(!grid.is_navigable(p(9.85, 5.0)));
     assert!(!grid.is_navigable(p(-0.05, 5.0)), "inside the wall");
     assert!(!grid.is_navigable(p(20.0, 5.0)), "outside the grid");
     assert_eq!(grid.islands().len(), 1);
     let side_m = grid.navigable_area_m2().sqrt();
     assert!(
-        (side_m - (10.0 - 2.0 * 0.225)).abs() < 0.06,
+        (side_m - (10.0 - 2.0 * 0.17)).abs() < 0.06,
         "navigable square side {side_m} m"
     );
     // Island radius: half the diagonal of the navigable square.
-    let want = (10.0 - 2.0 * 0.225) * 0.5 * 2f32.sqrt();
+    let want = (10.0 - 2.0 * 0.17) * 0.5 * 2f32.sqrt();
     let got = grid.island_radius(p(5.0, 5.0));
     assert!(
         (got - want).abs() < 0.08,
@@ -313,7 +319,7 @@ fn snap_moves_to_the_nearest_navigable_cell_centre() {
     let s = grid.snap(p(0.05, 3.0)).expect("something is navigable");
     assert!(grid.is_navigable(s));
     assert!(
-        (s.x - 0.225).abs() < 0.03 && (s.z - 3.0).abs() < 0.03,
+        (s.x - 0.175).abs() < 0.03 && (s.z - 3.0).abs() < 0.03,
         "{s}"
     );
     assert_eq!(s.y, 0.0);
@@ -511,10 +517,9 @@ fn around_a_doorway_the_geodesic_bends_at_the_jamb() {
     let (s, g) = (p(2.0, 5.0), p(8.0, 5.0));
     let got = grid.geodesic_distance(s, g).expect("through the door");
     // Symmetric: twice the tangent-and-arc from s round the first corner, plus the 0.1 m
-    // between the corners. Clearance: 0.17 m radius plus the half to one cell the blocked
-    // cells add: take 0.22 m.
+    // between the corners. Clearance: exactly the 0.17 m radius.
     let (c1, c2) = (Vec2::new(4.95, 3.45), Vec2::new(5.05, 3.45));
-    let rho = 0.22;
+    let rho = 0.17;
     // From s: the tangent to the circle round c1, then the arc until the path runs along +x.
     let arc_half = {
         let sv = Vec2::new(2.0, 5.0);
@@ -576,7 +581,7 @@ fn an_l_shaped_corridor_bends_round_its_inner_corner() {
         .geodesic_distance(p(s.x, s.y), p(g.x, g.y))
         .expect("connected");
     let c = Vec2::new(4.8, 1.2);
-    let want = around_corner(s, c, g, 0.22);
+    let want = around_corner(s, c, g, 0.17);
     let lower = s.distance(c) + c.distance(g);
     eprintln!(
         "L corridor: {got:.4} m, analytic {want:.4} m (corner undilated {lower:.4} m), error {:.3}%",
@@ -614,12 +619,12 @@ fn many_goals_give_the_nearest() {
 #[test]
 fn goals_off_navigable_space_are_snapped_or_dropped() {
     let grid = build(&open_room());
-    // 0.1 m from the wall: not navigable, snapped to about x = 0.225.
+    // 0.1 m from the wall: not navigable, snapped to about x = 0.175.
     let field = grid.distance_field(&[p(0.1, 5.0), p(-3.0, 5.0)]);
     assert_eq!(field.goals().len(), 1);
     assert_eq!(field.dropped_goal_count(), 1);
     assert!(grid.is_navigable(field.goals()[0]));
-    let d = field.distance(p(4.225, 5.0)).expect("reachable");
+    let d = field.distance(p(4.175, 5.0)).expect("reachable");
     assert!((d - 4.0).abs() < 0.04, "{d}");
     let none = grid.distance_field(&[p(-3.0, 5.0)]);
     assert!(none.goals().is_empty());
@@ -875,4 +880,180 @@ fn ten_room_houses_build_fast_with_every_doorway_open() {
         }
     }
     assert!(found > 0, "no 10-room house among the seeds");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Issue 21: exact clearance. A gap is open to the grid exactly when the band its centre may use
+// (w − 2r wide) holds a cell centre, and the rapier cylinder (the real `Env`) agrees.
+
+/// A 10 × 6 m room split at x = 5 by a wall 0.1 m thick with a gap of `gap_m` centred at
+/// z = `centre_z`.
+fn gap_room(gap_m: f32, centre_z: f32) -> Scene {
+    let mut l = Layout::default();
+    l.floor(0.0, 0.0, 10.0, 6.0, 0.0)
+        .walls_around(0.0, 0.0, 10.0, 6.0);
+    let (x0, x1) = (4.95, 5.05);
+    let (za, zb) = (centre_z - gap_m / 2.0, centre_z + gap_m / 2.0);
+    l.block(Vec3::new(x0, 0.0, 0.0), Vec3::new(x1, 2.5, za));
+    l.block(Vec3::new(x0, 0.0, zb), Vec3::new(x1, 2.5, 6.0));
+    l.scene(&format!("gap-{gap_m}-{centre_z}"))
+}
+
+const GAPS_M: [f32; 5] = [0.30, 0.34, 0.36, 0.40, 0.45];
+
+#[test]
+fn issue_21_a_gap_is_open_exactly_when_a_cell_centre_keeps_the_radius_from_both_jambs() {
+    let r = NavSpec::default().agent_radius_m;
+    let (a, b) = (p(2.0, 3.0), p(8.0, 3.0));
+    for gap in GAPS_M {
+        for shift in [0.0, 0.0125, 0.025, 0.0375] {
+            let centre = 3.0 + shift;
+            let grid = build(&gap_room(gap, centre));
+            let open = grid.island(a) == grid.island(b);
+            // Cell centres along z, and how far inside the band |z − centre| ≤ gap/2 − r each
+            // lies.
+            let h = grid.cell_m();
+            let z0 = grid.origin_xz().y + 0.5 * h;
+            let margin = (0..grid.depth())
+                .map(|j| (gap / 2.0 - r) - (z0 + j as f32 * h - centre).abs())
+                .fold(f32::NEG_INFINITY, f32::max);
+            if margin.abs() < 1e-4 {
+                continue; // a centre exactly on the band's edge: either answer is exact
+            }
+            assert_eq!(
+                open,
+                margin > 0.0,
+                "gap {gap} m at z = {centre}: grid says open = {open}, band margin {margin}"
+            );
+            if gap < 2.0 * r {
+                assert!(!open, "a gap narrower than the robot is closed");
+            }
+            if gap >= 2.0 * r + h {
+                assert!(
+                    open,
+                    "a gap a cell wider than the robot is open: {gap} at {centre}"
+                );
+            }
+            if open {
+                let d = grid.geodesic_distance(a, b).expect("connected");
+                assert!(relative_error(d, 6.0) < 0.01, "{gap}: {d}");
+            }
+        }
+    }
+}
+
+#[test]
+fn issue_21_clearance_is_the_exact_distance_to_a_wall() {
+    let grid = build(&open_room());
+    let r = grid.spec().agent_radius_m;
+    for x in [0.18f32, 0.2, 0.25, 0.3] {
+        let (i, j) = grid.cell_of(p(x, 5.0)).expect("inside");
+        let c = grid.cell_center(i, j);
+        let got = grid.clearance_m(i, j).expect("inside");
+        // The wall's face is at x = 0; clearances past radius + one cell read that cap.
+        let want = c.x.min(r + grid.cell_m());
+        assert!((got - want).abs() < 1e-5, "x {}: {got} vs {want}", c.x);
+        assert_eq!(grid.is_navigable(c), c.x >= r - 1e-5, "x {}", c.x);
+    }
+}
+
+/// Drives straight ahead at full speed for `steps` steps.
+struct Straight {
+    steps: u32,
+}
+
+impl ieve_sim::baselines::Agent for Straight {
+    fn act(
+        &mut self,
+        _env: &ieve_sim::env::Env,
+        _obs: &ieve_sim::env::Observations,
+    ) -> ieve_sim::physics::VelocityAction {
+        self.steps = self.steps.saturating_sub(1);
+        ieve_sim::physics::VelocityAction {
+            linear_velocity: 1.0,
+            velocity_stop: if self.steps == 0 { 1.0 } else { -1.0 },
+            ..Default::default()
+        }
+    }
+}
+
+/// An episode from (2, 3) facing +x to a view point at (8, 3), and its goal.
+fn gap_episode() -> (ieve_sim::episode::Episode, ieve_sim::episode::Goal) {
+    let yaw = -std::f32::consts::FRAC_PI_2; // facing +x
+    let episode = serde_json::json!({
+        "episode_id": "0", "scene_id": "gap.glb",
+        "start_position": [2.0, 0.0, 3.0],
+        "start_rotation": ieve_sim::episode::rotation_from_yaw(yaw),
+        "info": {"geodesic_distance": 6.0, "euclidean_distance": 6.0},
+        "goals": [], "object_category": "chair", "goal_object_id": "1", "goal_image_id": 0
+    });
+    let goal = serde_json::json!({
+        "position": [8.5, 0.5, 3.0], "object_id": 1, "object_name": "chair_1",
+        "object_category": "chair", "object_surface_area": 1.0,
+        "view_points": [{"agent_state": {"position": [8.0, 0.0, 3.0],
+                         "rotation": [0.0, 0.0, 0.0, 1.0]}, "iou": 1.0}],
+        "image_goals": [{"position": [7.0, 1.0, 3.0], "rotation": [0.0, 0.0, 0.0, 1.0],
+                         "frame_coverage": 0.5, "object_coverage": 0.9, "hfov": 90,
+                         "image_dimensions": [512, 512]}]
+    });
+    (
+        serde_json::from_value(episode).expect("episode"),
+        serde_json::from_value(goal).expect("goal"),
+    )
+}
+
+#[test]
+fn issue_21_the_robot_gets_through_the_gaps_the_grid_opens() {
+    use ieve_sim::baselines::{ShortestPathFollower, run_episode};
+    use ieve_sim::env::{EnvSpec, World};
+    use ieve_sim::render::{Renderer, RendererOptions};
+
+    let spec = EnvSpec::default();
+    let r = spec.embodiment.radius_m;
+    let mut renderer = Renderer::new(&RendererOptions::default()).expect("a wgpu adapter");
+    let (episode, goal) = gap_episode();
+    let mut table = Vec::new();
+    for gap in GAPS_M {
+        let world = World::new(gap_room(gap, 3.0), &spec).expect("world");
+        let gpu = renderer.upload(&world.scene).expect("upload");
+        let grid_open = world.nav.island(p(2.0, 3.0)) == world.nav.island(p(8.0, 3.0));
+        // Straight through the middle of the gap: 30 steps of 0.35 m reach the far wall unless
+        // the gap holds the robot back at x ≈ 4.95 − r.
+        let straight = run_episode(
+            &world,
+            &gpu,
+            &spec,
+            &mut renderer,
+            &episode,
+            &goal,
+            &mut Straight { steps: 30 },
+        );
+        assert!(straight.error.is_none(), "{straight:?}");
+        let through = straight.path_length_m > 4.0;
+        table.push((gap, grid_open, through, straight.path_length_m));
+        if gap < 2.0 * r {
+            assert!(!through && !grid_open, "gap {gap}: {straight:?}");
+        }
+        if gap >= 2.0 * r + world.nav.cell_m() {
+            assert!(through && grid_open, "gap {gap}: {straight:?}");
+        }
+        // The robot gets through wherever the grid says open (the grid may close a gap less
+        // than one cell wider than the robot, never open one the robot cannot pass).
+        assert!(!grid_open || through, "gap {gap}: grid open, robot blocked");
+        if grid_open {
+            let follow = run_episode(
+                &world,
+                &gpu,
+                &spec,
+                &mut renderer,
+                &episode,
+                &goal,
+                &mut ShortestPathFollower::default(),
+            );
+            assert!(follow.error.is_none(), "{follow:?}");
+            assert_eq!(follow.success, 1.0, "gap {gap}: {follow:?}");
+            assert!(follow.spl >= 0.9, "gap {gap}: {follow:?}");
+        }
+    }
+    eprintln!("(gap m, grid open, robot through, path m): {table:?}");
 }

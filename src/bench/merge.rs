@@ -36,6 +36,8 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<RunPlan> {
             Some("total_episodes")
         } else if p.shard.count != count {
             Some("shard.count")
+        } else if p.generator_versions != first.generator_versions {
+            Some("generator_versions")
         } else {
             None
         };

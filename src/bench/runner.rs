@@ -139,6 +139,12 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
             .iter()
             .map(|e| (e.scene_id.clone(), e.episode_id.clone()))
             .collect(),
+        generator_versions: selected
+            .iter()
+            .map(ieve_sim::sampling::generator_version)
+            .collect::<BTreeSet<u32>>()
+            .into_iter()
+            .collect(),
     };
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("creating {}", opts.out.display()))?;

@@ -7,7 +7,7 @@ use glam::{Vec2, Vec3};
 use ieve_scenes::Scene;
 use serde::{Deserialize, Serialize};
 
-use super::edt::squared_distance_cells;
+use super::clearance::exact_clearance;
 use super::field::{DistanceField, ShortestPath};
 use super::spec::{NavError, NavSpec};
 
@@ -87,11 +87,11 @@ pub struct Island {
 }
 
 /// A triangle prepared for rasterisation.
-struct Tri {
-    v: [Vec3; 3],
-    up: bool,
-    y_min: f32,
-    y_max: f32,
+pub(crate) struct Tri {
+    pub v: [Vec3; 3],
+    pub up: bool,
+    pub y_min: f32,
+    pub y_max: f32,
 }
 
 fn prepare(scene: &Scene) -> Vec<Tri> {
@@ -157,14 +157,20 @@ fn height_at(t: &Tri, p: Vec2) -> Option<f32> {
 }
 
 /// A convex polygon of at most 9 vertices (a triangle clipped by four half-planes).
-struct Poly {
-    v: [Vec3; 9],
-    n: usize,
+pub(crate) struct Poly {
+    pub v: [Vec3; 9],
+    pub n: usize,
 }
 
 impl Poly {
+    pub fn triangle(t: [Vec3; 3]) -> Poly {
+        let mut v = [Vec3::ZERO; 9];
+        v[..3].copy_from_slice(&t);
+        Poly { v, n: 3 }
+    }
+
     /// Keeps the part where `sign · (p[axis] - at) >= -eps` (Sutherland–Hodgman).
-    fn clip(&self, axis: usize, at: f32, sign: f32) -> Poly {
+    pub fn clip(&self, axis: usize, at: f32, sign: f32) -> Poly {
         const EPS: f32 = 1e-5;
         let mut out = Poly {
             v: [Vec3::ZERO; 9],
@@ -192,11 +198,7 @@ impl Poly {
 /// The height range of the part of the triangle above the square [x0, x1] × [z0, z1], if any
 /// (closed square, so geometry on a cell edge touches both cells).
 fn column_height_range(t: &Tri, x0: f32, x1: f32, z0: f32, z1: f32) -> Option<(f32, f32)> {
-    let mut p = Poly {
-        v: [Vec3::ZERO; 9],
-        n: 3,
-    };
-    p.v[..3].copy_from_slice(&t.v);
+    let mut p = Poly::triangle(t.v);
     for (axis, at, sign) in [(0, x0, 1.0), (0, x1, -1.0), (2, z0, 1.0), (2, z1, -1.0)] {
         p = p.clip(axis, at, sign);
         if p.n == 0 {
@@ -223,7 +225,8 @@ pub struct NavGrid {
     /// Floor height per cell, metres; NaN where no floor.
     floor_height_m: Arc<[f32]>,
     flags: Vec<u8>,
-    /// Distance from the cell centre to the nearest blocked cell centre, metres.
+    /// Distance from the cell centre to the nearest geometry in its slab or floorless cell,
+    /// metres, exact up to the agent radius plus one cell (clearer cells read that cap).
     clearance_m: Vec<f32>,
     island_of: Vec<u32>,
     islands: Vec<Island>,
@@ -281,7 +284,6 @@ impl NavGrid {
             width: wf as usize,
             depth: df as usize,
         };
-        let (width, depth) = (frame.width, frame.depth);
 
         // Floor: the highest upward-facing surface within max_climb of the floor height above
         // the cell centre.
@@ -351,15 +353,18 @@ impl NavGrid {
             }
         }
 
-        // Clearance: exact distance between cell centres to the nearest blocked cell. A cell is
-        // navigable when its centre keeps the agent radius plus half a cell (the blocking
-        // geometry may lie anywhere in the blocked cell) from every blocked cell centre.
-        let blocked: Vec<bool> = flags.iter().map(|&f| f != FLOOR).collect();
-        let clearance_m: Vec<f32> = squared_distance_cells(&blocked, width, depth)
-            .into_iter()
-            .map(|d2| d2.sqrt() * h)
-            .collect();
-        let min_clearance_m = spec.agent_radius_m + 0.5 * h - 1e-5;
+        // Clearance: the exact distance from each floor cell's centre to the geometry in its
+        // slab and to floorless cells (see `clearance.rs`). A cell is navigable when it is
+        // floor, not an obstacle, and its centre keeps the agent radius from all of it.
+        let clearance_m = exact_clearance(
+            &frame,
+            &tris,
+            &floor_h,
+            climb,
+            spec.agent_height_m,
+            spec.agent_radius_m + h,
+        );
+        let min_clearance_m = spec.agent_radius_m - 1e-5;
         for (f, c) in flags.iter_mut().zip(&clearance_m) {
             if *f == FLOOR && *c >= min_clearance_m {
                 *f |= NAVIGABLE;
@@ -534,8 +539,10 @@ impl NavGrid {
         self.flag(i, j, NAVIGABLE)
     }
 
-    /// Distance from the centre of cell (i, j) to the nearest blocked (obstacle or floorless)
-    /// cell centre, metres; `None` outside the grid.
+    /// Distance in x/z from the centre of cell (i, j) to the nearest geometry that would touch
+    /// the agent standing there (any triangle inside its height slab) or to the nearest cell
+    /// without floor, metres; exact up to `agent_radius_m + cell_m`, and that cap beyond it;
+    /// 0 where the cell has no floor; `None` outside the grid.
     pub fn clearance_m(&self, i: usize, j: usize) -> Option<f32> {
         (i < self.frame.width && j < self.frame.depth)
             .then(|| self.clearance_m[self.frame.index(i, j)])
@@ -635,7 +642,9 @@ impl NavGrid {
     }
 
     /// A navigable point drawn uniformly by area, from a source of uniform numbers in [0, 1)
-    /// (three draws); `None` when nothing is navigable. Deterministic given the source, e.g.
+    /// (three draws: a cell, then a point in it; in cells whose clearance exceeds the agent
+    /// radius by less than half a cell diagonal the point is pulled towards the centre so that it
+    /// keeps the radius too); `None` when nothing is navigable. Deterministic given the source, e.g.
     /// `grid.sample_navigable(&mut || rng.next_f32())` with a [`super::SplitMix64`].
     pub fn sample_navigable(&self, uniform: &mut impl FnMut() -> f32) -> Option<Vec3> {
         self.sample_from(&self.navigable_cells, uniform)
@@ -666,11 +675,14 @@ impl NavGrid {
         let pick = ((unit(uniform()) * cells.len() as f32) as usize).min(cells.len() - 1);
         let k = cells[pick] as usize;
         let (i, j) = self.frame.coords(k);
-        let (du, dv) = (unit(uniform()), unit(uniform()));
+        let (du, dv) = (unit(uniform()) - 0.5, unit(uniform()) - 0.5);
         let f = self.frame;
-        let x = f.origin_xz.x + (i as f32 + du) * f.cell_m;
-        let z = f.origin_xz.y + (j as f32 + dv) * f.cell_m;
-        Some(Vec3::new(x, self.cell_floor_y(k), z))
+        // Off the centre only as far as the cell's spare clearance allows, so the point itself
+        // keeps the agent radius (cells next to obstacles give their centre).
+        let spare = (self.clearance_m[k] - self.spec.agent_radius_m).max(0.0);
+        let shrink = (spare / (f.cell_m * std::f32::consts::FRAC_1_SQRT_2)).min(1.0);
+        let c = f.center_xz(i, j) + Vec2::new(du, dv) * f.cell_m * shrink;
+        Some(Vec3::new(c.x, self.cell_floor_y(k), c.y))
     }
 
     /// Geodesic distance field to the nearest of `goals` over the navigable cells (see

@@ -10,8 +10,11 @@
 //!   `max_climb_m` of the floor height above its centre; an *obstacle* when any triangle passes
 //!   through the slab (floor + max_climb, floor + agent_height) over its closed square (exact
 //!   triangle/column clipping, so thin walls never leak); *navigable* when it is floor, not an
-//!   obstacle, and its centre lies at least `agent_radius_m + cell_m / 2` from every blocked
-//!   cell centre (exact Euclidean distance transform). Navigable cells form 4-connected
+//!   obstacle, and its centre lies at least `agent_radius_m` (in x/z) from every triangle's part
+//!   inside that slab and from the square of every cell without floor — the exact clearance of
+//!   the agent's cylinder, computed against the triangles themselves (`clearance.rs`), so a
+//!   gap between two obstacles is open exactly when it is at least the agent's diameter wide
+//!   and a cell centre lies within the band the centre may use. Navigable cells form 4-connected
 //!   [`Island`]s. Point queries: [`NavGrid::is_navigable`], [`NavGrid::snap`],
 //!   [`NavGrid::island`], [`NavGrid::island_radius`], [`NavGrid::sample_navigable`].
 //! - [`NavGrid::distance_field`] solves the Eikonal equation from one or many goals by the fast
@@ -29,6 +32,7 @@
 //! Units: metres; the y of query points is ignored (one floor), returned points lie on the
 //! floor height of their cell.
 
+mod clearance;
 mod edt;
 mod field;
 mod grid;
