@@ -5,6 +5,12 @@
 #     already installed (then the renderer uses the GPU).
 #   - the matcher's ONNX models and ONNX Runtime (scripts/setup-models.sh).
 # Needs: cargo (the Rust toolchain of the machine).
+#
+# Environment (all optional; scripts/tests/setup-paths.sh uses them):
+#   IEVE_VULKAN_ICD_DIRS  where Vulkan drivers' ICD files are looked for, colon-separated
+#                         (default /usr/share/vulkan/icd.d:/etc/vulkan/icd.d)
+#   IEVE_SETUP_DRY_RUN    1: print the apt-get commands instead of running them
+#   and those of scripts/setup-models.sh (IEVE_MODELS_DIR, IEVE_CACHE, ...).
 set -euo pipefail
 
 say() { printf '[setup] %s\n' "$*" >&2; }
@@ -14,22 +20,33 @@ if ! command -v cargo >/dev/null 2>&1; then
   exit 1
 fi
 
-have_icd() { ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json >/dev/null 2>&1; }
-have_loader() { ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1'; }
-gpu_icd() { ls /usr/share/vulkan/icd.d/nvidia*.json /etc/vulkan/icd.d/nvidia*.json >/dev/null 2>&1; }
+icd() {  # icd GLOB: whether an ICD file matching GLOB is in one of the ICD folders
+  local d f
+  local IFS=:
+  for d in ${IEVE_VULKAN_ICD_DIRS:-/usr/share/vulkan/icd.d:/etc/vulkan/icd.d}; do
+    for f in "$d"/$1; do [ -f "$f" ] && return 0; done
+  done
+  return 1
+}
+# (grep reads all: with -q it may exit first, and pipefail would count ldconfig's SIGPIPE.)
+have_loader() { ldconfig -p 2>/dev/null | grep 'libvulkan\.so\.1' >/dev/null; }
 
-if gpu_icd && have_loader; then
+if icd 'nvidia*.json' && have_loader; then
   say "GPU Vulkan driver found: rendering on the GPU"
-elif have_loader && ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
+elif icd 'lvp_icd*.json' && have_loader; then
   say "Mesa lavapipe (software Vulkan) already installed"
 else
-  if [ "$(id -u)" -ne 0 ] && ! command -v sudo >/dev/null 2>&1; then
-    say "need root to apt-get install mesa-vulkan-drivers libvulkan1"; exit 1
-  fi
   SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
-  say "installing Mesa lavapipe (software Vulkan): apt-get install mesa-vulkan-drivers libvulkan1"
-  $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq mesa-vulkan-drivers libvulkan1 >/dev/null
+  if [ "${IEVE_SETUP_DRY_RUN:-0}" = 1 ]; then
+    say "dry run: $SUDO apt-get install -y mesa-vulkan-drivers libvulkan1"
+  else
+    if [ -n "$SUDO" ] && ! command -v sudo >/dev/null 2>&1; then
+      say "need root to apt-get install mesa-vulkan-drivers libvulkan1"; exit 1
+    fi
+    say "installing Mesa lavapipe (software Vulkan): apt-get install mesa-vulkan-drivers libvulkan1"
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq mesa-vulkan-drivers libvulkan1 >/dev/null
+  fi
 fi
 
 # Mesa warns when this is unset.

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# The test command: set-up (see scripts/setup.sh), then the whole workspace's tests, release
-# build (the renderer and the generators are CPU-heavy; debug builds test far slower).
+# The test command: set-up (see scripts/setup.sh), a check of the set-up's fresh-machine paths
+# (scripts/tests/setup-paths.sh, seconds), then the whole workspace's tests, release build (the
+# renderer and the generators are CPU-heavy; debug builds test far slower).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/setup.sh
+scripts/tests/setup-paths.sh
 cargo test --workspace --release --locked "$@"
