@@ -56,7 +56,8 @@ if ! command -v python3 >/dev/null 2>&1 || ! python3 -c 'import venv, ensurepip'
 fi
 
 key=$(cat scripts/models/export.py "$REQS" "$MANIFEST" | sha256sum | cut -c1-16)
-files=$(python3 -c 'import json,sys; print("\n".join(json.load(open(sys.argv[1]))["onnx"]))' \
+# (-S: no site packages, which can take a tenth of a second to import; json is enough.)
+files=$(python3 -S -c 'import json,sys; print("\n".join(json.load(open(sys.argv[1]))["onnx"]))' \
   "$MANIFEST")
 
 complete() {  # complete DIR: every manifest file, the runtime library and the recipe key
@@ -113,17 +114,20 @@ if ! complete "$built"; then
   rm -f "$tmp.log"
 fi
 
-# .recipe goes first and comes back last: a copy cut short leaves no recipe, so is redone.
+# .recipe goes first and comes back last: a copy cut short leaves no recipe, so is redone. The
+# files are copied into a folder beside them, then renamed over the old ones (a running ieve
+# keeps the old libonnxruntime.so it mapped, rather than seeing it rewritten).
 mkdir -p "$MODELS"
 rm -f "$MODELS/.recipe" "$MODELS/.sha256"
-for f in $files libonnxruntime.so; do
-  cp "$built/$f" "$MODELS/$f.tmp"
-  mv "$MODELS/$f.tmp" "$MODELS/$f"
-done
+rm -rf "$MODELS"/.incoming.* "$MODELS"/*.tmp  # what copies cut short left
+incoming=$(abs "$MODELS")/.incoming.$$
+trap 'rm -rf "$incoming"' EXIT
+mkdir "$incoming"
 # shellcheck disable=SC2086  # $files: one name a line, none with spaces
-(cd "$built" && sha256sum $files libonnxruntime.so) > "$MODELS/.sha256.tmp"
-mv "$MODELS/.sha256.tmp" "$MODELS/.sha256"
-cp "$built/.recipe" "$MODELS/.recipe.tmp"
-mv "$MODELS/.recipe.tmp" "$MODELS/.recipe"
+(cd "$built" && cp $files libonnxruntime.so "$incoming/" &&
+  sha256sum $files libonnxruntime.so > "$incoming/.sha256")
+mv -f "$incoming"/* "$incoming/.sha256" "$MODELS/"
+cp "$built/.recipe" "$incoming/.recipe"
+mv -f "$incoming/.recipe" "$MODELS/.recipe"
 complete "$MODELS" || { say "copy to $MODELS failed: its files differ from $built"; exit 1; }
 say "models installed in $MODELS (from $built)"

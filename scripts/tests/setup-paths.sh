@@ -22,7 +22,7 @@ trap 'rm -rf "$T"' EXIT
 MANIFEST=$ROOT/assets/models/manifest.json
 KEY=$(cat scripts/models/export.py scripts/models/requirements.txt "$MANIFEST" | sha256sum | cut -c1-16)
 REQS_KEY=$(sha256sum scripts/models/requirements.txt | cut -c1-16)
-mapfile -t FILES < <(python3 -c 'import json,sys; print("\n".join(json.load(open(sys.argv[1]))["onnx"]))' "$MANIFEST")
+mapfile -t FILES < <(python3 -S -c 'import json,sys; print("\n".join(json.load(open(sys.argv[1]))["onnx"]))' "$MANIFEST")
 
 passed=0 failed=0
 check() {  # check NAME COMMAND...: one check; on failure shows the last run's output
@@ -41,7 +41,7 @@ mkdir -p "$S"
 # The export: writes every ONNX file of the manifest into OUT_DIR (STANDIN_EXPORT=fail: two of
 # them, then exit 3; =partial: all but one, exit 0); logs each call to $S/calls.
 cat > "$S/exporter" <<EOF
-#!/usr/bin/env python3
+#!$(command -v python3) -S
 import json, os, pathlib, sys
 out = pathlib.Path(sys.argv[1])
 with open("$S/calls", "a") as f:
@@ -62,7 +62,7 @@ standin_python() {  # standin_python DIR LIBTEXT: DIR/bin/python, with an onnxru
   mkdir -p "$1/bin" "$1/site/onnxruntime/capi"
   : > "$1/site/onnxruntime/__init__.py"
   echo "$2" > "$1/site/onnxruntime/capi/libonnxruntime.so.1.32.0"
-  printf '#!/bin/sh\nPYTHONPATH="%s/site" exec python3 "$@"\n' "$1" > "$1/bin/python"
+  printf '#!/bin/sh\nPYTHONPATH="%s/site" exec python3 -S "$@"\n' "$1" > "$1/bin/python"
   chmod +x "$1/bin/python"
 }
 standin_python "$S/env" "runtime of IEVE_EXPORT_PYTHON"
@@ -77,7 +77,7 @@ if [ "\$1" = -m ] && [ "\$2" = venv ]; then
   dir=\$3
   echo "\$dir" >> "$S/venv-calls"
   mkdir -p "\$dir/bin"
-  printf '#!/bin/sh\nPYTHONPATH="%s/site" exec "%s" "\$@"\n' "\$dir" "$PYTHON3" > "\$dir/bin/python"
+  printf '#!/bin/sh\nPYTHONPATH="%s/site" exec "%s" -S "\$@"\n' "\$dir" "$PYTHON3" > "\$dir/bin/python"
   cat > "\$dir/bin/pip" <<'PIP'
 #!/bin/sh
 echo "pip \$*" >> "$S/pip-calls"
@@ -130,7 +130,7 @@ installed() {  # installed DIR [LIBTEXT]: every manifest file, the runtime, the 
   done
   [ -f "$dir/libonnxruntime.so" ] || { echo "$dir: no libonnxruntime.so" >> "$T/out"; return 1; }
   [ -z "$lib" ] || [ "$(cat "$dir/libonnxruntime.so")" = "$lib" ] || return 1
-  [ -z "$(find "$dir" -name '*.tmp*')" ] || { echo "$dir: temporaries left" >> "$T/out"; return 1; }
+  [ -z "$(find "$dir" -name '*.tmp*' -o -name '.incoming*')" ] || { echo "$dir: temporaries left" >> "$T/out"; return 1; }
   [ ! -f "$dir/.sha256" ] || (cd "$dir" && sha256sum --quiet -c .sha256 >> "$T/out" 2>&1)
 }
 cached() {  # cached CACHE: the export in CACHE/models/<key>, nothing else there
@@ -227,8 +227,9 @@ half() {  # half NAME: a copy of the complete models folder, to cut up
 d=$(fresh); half m
 rm "$d/m/.recipe" "$d/m/.sha256" "$d/m/${FILES[5]}" "$d/m/libonnxruntime.so"
 head -c 3 "$COMPLETE_MODELS/${FILES[6]}" > "$d/m/${FILES[6]}.tmp"
+mkdir "$d/m/.incoming.12345"; head -c 3 "$COMPLETE_MODELS/${FILES[7]}" > "$d/m/.incoming.12345/${FILES[7]}"
 models IEVE_CACHE="$d/empty-cache" IEVE_MODELS_DIR="$d/m" "${STANDIN[@]}"
-check "half-copied models, no recipe, empty cache: exported again, completed" \
+check "half-copied models (no recipe, files missing, temporaries left), empty cache: exported, completed" \
   eval '[ $rc = 0 ] && installed "$d/m" && cached "$d/empty-cache"'
 
 d=$(fresh); half m
@@ -249,12 +250,19 @@ models IEVE_CACHE="$COMPLETE_CACHE" IEVE_MODELS_DIR="$d/m"
 check "models under a stale .recipe: recopied" \
   eval '[ $rc = 0 ] && says "models installed" && installed "$d/m"'
 
-# A copy that dies half-way (cp fails on its 6th call, leaving half a file behind).
+# A copy that dies half-way (cp copies 5 files, half of the 6th, and fails).
 d=$(fresh); half m; mkdir "$d/bin"
 cat > "$d/bin/cp" <<EOF
-#!/bin/sh
+#!/usr/bin/env bash
 n=\$(( \$(cat "$d/cp-calls" 2>/dev/null || echo 0) + 1 )); echo \$n > "$d/cp-calls"
-if [ \$n = 6 ]; then for last; do :; done; head -c 7 "\$1" > "\$last"; exit 1; fi
+if [ \$n = 1 ] && [ \$# -gt 6 ]; then
+  dest=\${*: -1}; i=0
+  for src in "\${@:1:\$#-1}"; do
+    i=\$((i + 1))
+    if [ \$i = 6 ]; then head -c 7 "\$src" > "\$dest/\$(basename "\$src")"; exit 1; fi
+    /bin/cp "\$src" "\$dest/"
+  done
+fi
 exec /bin/cp "\$@"
 EOF
 chmod +x "$d/bin/cp"
