@@ -7,3 +7,8 @@ cd "$(dirname "$0")/.."
 source scripts/setup.sh
 scripts/tests/setup-paths.sh
 cargo test --workspace --release --locked "$@"
+# CI (root, CI=true): the Slurm job array of scripts/slurm/bench.sbatch on a one-node cluster,
+# merged and compared with a single-machine run (about 4 minutes; by hand: see that script).
+if [[ "${CI:-}" == true && "$(id -u)" -eq 0 ]]; then
+  scripts/slurm/test-cluster.sh
+fi

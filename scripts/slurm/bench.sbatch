@@ -1,37 +1,69 @@
 #!/usr/bin/env bash
-# One benchmark suite over the val split as a Slurm job array, one shard per task, then a
-# merge job that writes the report (identical to a single-machine run's, apart from its
-# wall-clock "Cost" section). Submit from the repository root, after `./scripts/main.sh` has
-# built target/release/ieve and `ieve scenes generate --split val` + `ieve episodes generate
-# --split val` have written the val split (on a shared file system):
+# One benchmark suite as a Slurm job array, one shard per task, then a merge job that writes
+# the report (identical to a single-machine run's, apart from its wall-clock "Cost" section).
+# Run it (do not sbatch it) from anywhere, after `./scripts/main.sh` has built
+# target/release/ieve and, for table1/table2, `ieve scenes generate --split val` + `ieve
+# episodes generate --split val` have written the val split (on a file system the nodes share):
 #
 #   SUITE=table1 SHARDS=16 scripts/slurm/bench.sbatch      # submits the array and the merge
 #
 # Each task runs `ieve bench run --shard $SLURM_ARRAY_TASK_ID/$SHARDS` into
-# runs/$SUITE-shards/$SLURM_ARRAY_TASK_ID (resumable: resubmitting a failed task continues it);
-# the merge job runs `ieve bench merge --out runs/$SUITE runs/$SUITE-shards/*` once all tasks
-# succeeded.
+# $OUT-shards/$SLURM_ARRAY_TASK_ID (resumable: resubmitting a failed task continues it); the
+# merge job runs `ieve bench merge --out $OUT` over exactly those SHARDS folders once every
+# task succeeded. Slurm's logs go to $OUT-shards/slurm-*.out. Jobs run in the repository root.
+#
+# Settings (environment), with their defaults:
+#   SUITE=table1      smoke, table1, table2 or a suite FILE.json
+#   SHARDS=16         tasks of the array
+#   EPISODES=         episodes file or split folder (empty: the suite's default_episodes)
+#   OUT=runs/$SUITE   the merged run folder (shards beside it, in $OUT-shards/)
+#   BIN=target/release/ieve
+#   CPUS=8            --cpus-per-task of each shard (its --threads); at most a node's CPUs
+#   MEM=16G           --mem of each shard
+#   TIME=08:00:00     --time of each shard
+#   SBATCH_ARGS=      more sbatch options for both jobs (e.g. "--partition=cpu --account=x")
+# The environment (IEVE_MODELS_DIR, ORT_DYLIB_PATH, RUST_LOG, ...) goes with the jobs. On
+# nodes with Vulkan, WGPU_BACKEND=vulkan avoids the crash at exit of issue 19 (1), which fails
+# a task (and so cancels the merge) after its work is done; running this script again finishes
+# the run (the shards resume: what they recorded is not run again).
+# Checked on a one-node cluster by scripts/slurm/test-cluster.sh.
 #SBATCH --job-name=ieve-bench
-#SBATCH --cpus-per-task=8
-#SBATCH --mem=16G
-#SBATCH --time=08:00:00
-#SBATCH --output=runs/slurm-%x-%A_%a.out
 set -euo pipefail
 SUITE=${SUITE:-table1}
 SHARDS=${SHARDS:-16}
-EPISODES=${EPISODES:-scenes/val/episodes/val}
+EPISODES=${EPISODES:-}
+OUT=${OUT:-runs/$SUITE}
 BIN=${BIN:-target/release/ieve}
 if [[ -z "${SLURM_JOB_ID:-}" ]]; then
   # Not inside Slurm: submit the array, then the merge depending on it.
-  mkdir -p runs
-  array=$(sbatch --parsable --array=0-$((SHARDS - 1)) \
-    --export=ALL,SUITE="$SUITE",SHARDS="$SHARDS",EPISODES="$EPISODES",BIN="$BIN" "$0")
-  sbatch --dependency=afterok:"$array" --job-name=ieve-merge --cpus-per-task=1 --time=00:30:00 \
-    --output="runs/slurm-merge-$SUITE-%j.out" \
-    --wrap="$BIN bench merge --out runs/$SUITE runs/$SUITE-shards/*"
-  echo "submitted array $array ($SHARDS shards of $SUITE) and its merge"
+  self=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/$(basename "${BASH_SOURCE[0]}")
+  cd "$(dirname "$self")/../.."
+  shards="$OUT-shards"
+  mkdir -p "$shards"
+  biggest=$(sinfo -h -o %c 2>/dev/null | tr -d + | sort -n | tail -n 1 || true)
+  if [[ -n "$biggest" && "$biggest" -lt "${CPUS:-8}" ]]; then
+    echo "warning: CPUS=${CPUS:-8} but the largest node has $biggest: the shards would pend" \
+      "for ever (Reason=PartitionConfig); set CPUS=$biggest or less" >&2
+  fi
+  # shellcheck disable=SC2206  # SBATCH_ARGS: options split on spaces
+  extra=(${SBATCH_ARGS:-})
+  array=$(sbatch --parsable --chdir="$PWD" --array=0-$((SHARDS - 1)) \
+    --cpus-per-task="${CPUS:-8}" --mem="${MEM:-16G}" --time="${TIME:-08:00:00}" \
+    --output="$shards/slurm-%A_%a.out" "${extra[@]}" \
+    --export=ALL,SUITE="$SUITE",SHARDS="$SHARDS",EPISODES="$EPISODES",OUT="$OUT",BIN="$BIN" \
+    "$self")
+  array=${array%%;*}
+  dirs=$(for ((i = 0; i < SHARDS; i++)); do printf ' %q' "$shards/$i"; done)
+  merge=$(sbatch --parsable --chdir="$PWD" --dependency=afterok:"$array" \
+    --job-name=ieve-merge --cpus-per-task=1 --time=00:30:00 \
+    --output="$shards/slurm-merge-%j.out" "${extra[@]}" \
+    --wrap="exec $(printf '%q' "$BIN") bench merge --out $(printf '%q' "$OUT")$dirs")
+  merge=${merge%%;*}
+  echo "submitted array $array ($SHARDS shards of $SUITE) and its merge $merge: $OUT"
   exit 0
 fi
-"$BIN" bench run --suite "$SUITE" --episodes "$EPISODES" \
+episodes=()
+[[ -z "$EPISODES" ]] || episodes=(--episodes "$EPISODES")
+exec "$BIN" bench run --suite "$SUITE" "${episodes[@]}" \
   --shard "$SLURM_ARRAY_TASK_ID/$SHARDS" --threads "${SLURM_CPUS_PER_TASK:-1}" \
-  --out "runs/$SUITE-shards/$SLURM_ARRAY_TASK_ID"
+  --out "$OUT-shards/$SLURM_ARRAY_TASK_ID"
