@@ -81,7 +81,7 @@ mkdir -p "$W/state" "$W/spool"
 cat > "$SLURM_CONF" <<EOF
 # A one-node cluster for scripts/slurm/test-cluster.sh (a container: no cgroups).
 ClusterName=ieve-test
-SlurmctldHost=$node
+SlurmctldHost=$node(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
@@ -108,7 +108,7 @@ DependencyParameters=kill_invalid_depend
 MinJobAge=3600
 SlurmctldTimeout=30
 SlurmdTimeout=30
-NodeName=$node $hw State=UNKNOWN
+NodeName=$node NodeAddr=127.0.0.1 $hw State=UNKNOWN
 PartitionName=test Nodes=$node Default=YES MaxTime=INFINITE State=UP
 EOF
 say "starting slurmctld and slurmd ($node: $hw)"
