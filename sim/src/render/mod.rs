@@ -78,7 +78,7 @@ pub enum RenderError {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BackendChoice {
-    /// All compiled-in backends, narrowed by `WGPU_BACKEND` when set.
+    /// Vulkan, and GL only where Vulkan has no adapter; `WGPU_BACKEND` decides when set.
     #[default]
     Auto,
     Vulkan,

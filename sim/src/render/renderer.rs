@@ -331,14 +331,44 @@ fn pick_adapter(
 impl Renderer {
     /// Opens a headless device and builds the pipelines.
     pub fn new(options: &RendererOptions) -> Result<Renderer, RenderError> {
-        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
-        match options.backend {
-            BackendChoice::Auto => {}
-            BackendChoice::Vulkan => desc.backends = wgpu::Backends::VULKAN,
-            BackendChoice::Gl => desc.backends = wgpu::Backends::GL,
-        }
-        let instance = wgpu::Instance::new(desc);
-        let adapter = pick_adapter(&instance, options)?;
+        let instance_of = |backends: Option<wgpu::Backends>| {
+            let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+            if let Some(b) = backends {
+                desc.backends = b;
+            }
+            wgpu::Instance::new(desc)
+        };
+        let forced = match options.backend {
+            BackendChoice::Auto => None,
+            BackendChoice::Vulkan => Some(wgpu::Backends::VULKAN),
+            BackendChoice::Gl => Some(wgpu::Backends::GL),
+        };
+        // Auto: Vulkan first, GL only where Vulkan has no adapter. An instance that includes GL
+        // opens EGL, and EGL's teardown on a worker thread raced the exit handlers and crashed
+        // finished runs at exit (issue 19). `WGPU_BACKEND` still decides when set.
+        let vulkan_first = forced.is_none() && std::env::var_os("WGPU_BACKEND").is_none();
+        let first = instance_of(if vulkan_first {
+            Some(wgpu::Backends::VULKAN)
+        } else {
+            forced
+        });
+        let (_instance, adapter) = match pick_adapter(&first, options) {
+            Ok(a) => (first, a),
+            Err(RenderError::NoAdapter { tried }) if vulkan_first => {
+                drop(first);
+                let gl = instance_of(Some(wgpu::Backends::GL));
+                match pick_adapter(&gl, options) {
+                    Ok(a) => (gl, a),
+                    Err(RenderError::NoAdapter { tried: gl_tried }) => {
+                        return Err(RenderError::NoAdapter {
+                            tried: format!("Vulkan: {tried}; GL: {gl_tried}"),
+                        });
+                    }
+                    Err(e) => return Err(e),
+                }
+            }
+            Err(e) => return Err(e),
+        };
         let info = adapter.get_info();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("ieve-sim renderer"),
