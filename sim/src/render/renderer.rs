@@ -340,6 +340,13 @@ impl Renderer {
         let instance = wgpu::Instance::new(desc);
         let adapter = pick_adapter(&instance, options)?;
         let info = adapter.get_info();
+        tracing::info!(
+            "adapter: {} ({:?}, {:?}, {})",
+            info.name,
+            info.backend,
+            info.device_type,
+            info.driver_info
+        );
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("ieve-sim renderer"),
             required_features: wgpu::Features::empty(),
