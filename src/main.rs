@@ -5,7 +5,9 @@ mod bench;
 mod episodes;
 mod images;
 mod matching;
+mod progress;
 mod reid;
+mod values;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -13,14 +15,19 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
+use ieve_agent::matching::MatcherSpec;
 use ieve_scenes::Split;
 use ieve_sim::render::{BenchOptions, CameraSpec, Renderer, RendererOptions, camera_pose};
+use values::{ExploreArg, MatcherArg, PerceptionArg, SplitArg, SwitchArg};
 
 #[derive(Parser)]
 #[command(
     name = "ieve",
     version,
-    about = "Instance ImageGoal Navigation: simulator, IEVE agent and benchmarks"
+    about = "Instance ImageGoal Navigation: simulator, IEVE agent and benchmarks",
+    after_help = "Progress goes to stderr: a bar on a terminal, a plain line every 10 s (or every \
+                  tenth of the work) otherwise. Logs go to stderr too, filtered by RUST_LOG \
+                  (default: warn; e.g. RUST_LOG=info shows the GPU adapter and model choices)."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -35,6 +42,9 @@ enum Command {
         command: ScenesCommand,
     },
     /// Render RGB, depth, instance and semantic images of a scene from one camera pose.
+    #[command(
+        after_help = "Example:\n  ieve render --scene scenes/smoke/smoke-000.glb --yaw 90 --out runs/render"
+    )]
     Render(RenderArgs),
     /// Generate IIN episodes (Habitat's InstanceImageNav format).
     Episodes {
@@ -43,6 +53,10 @@ enum Command {
     },
     /// Run an agent over episodes: `<out>/episodes.jsonl` (appended, resumable) and
     /// `<out>/summary.json`.
+    #[command(after_help = "Examples:\n  ieve run --agent shortest-path --episodes \
+                            scenes/smoke/episodes/smoke --out runs/sp\n  ieve run --agent ieve \
+                            --perception gt-semantic --matcher xfeat-lighterglue --episodes \
+                            scenes/smoke/episodes/smoke --limit 2 --out runs/ieve")]
     Run(RunArgs),
     /// Benchmarks that print figures.
     Bench {
@@ -50,6 +64,10 @@ enum Command {
         command: BenchCommand,
     },
     /// Match two images with DISK + LightGlue or XFeat + LighterGlue; prints JSON.
+    #[command(
+        after_help = "Example:\n  ieve match goal.png view.png --matcher xfeat-lighterglue \
+                            --out matches.png"
+    )]
     Match(matching::MatchArgs),
     /// The instance re-ID dataset and the fit of the switch thresholds.
     Reid {
@@ -61,13 +79,15 @@ enum Command {
 #[derive(Subcommand)]
 enum ScenesCommand {
     /// Write a split's houses as `.glb` + `.annotation.json` + `.floorplan.png`.
+    #[command(after_help = "Example:\n  ieve scenes generate --split smoke --out /tmp/smoke")]
     Generate {
-        #[arg(long)]
-        split: Split,
+        /// The split whose houses are written.
+        #[arg(long, value_enum)]
+        split: SplitArg,
         /// Output folder (default: scenes/<split>).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Only the first N houses of the split.
+        /// Only the first N houses of the split (default: all of them).
         #[arg(long)]
         limit: Option<u32>,
     },
@@ -76,9 +96,11 @@ enum ScenesCommand {
 #[derive(Subcommand)]
 enum EpisodesCommand {
     /// Sample goals (view points, image goals) and episodes over a split's houses.
+    #[command(after_help = "Example:\n  ieve episodes generate --split smoke --out /tmp/episodes")]
     Generate {
-        #[arg(long)]
-        split: Split,
+        /// The split whose houses are sampled.
+        #[arg(long, value_enum)]
+        split: SplitArg,
         /// Folder of the split's houses (default: scenes/<split>).
         #[arg(long)]
         scenes: Option<PathBuf>,
@@ -94,13 +116,19 @@ enum EpisodesCommand {
 /// `ieve run`'s agents.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum AgentArg {
+    /// Follows the geodesic to the goal (privileged: an upper bound).
     ShortestPath,
+    /// Uniform random velocities (a lower bound).
     Random,
+    /// The IEVE agent (the flags marked IEVE below apply).
     Ieve,
+    /// The Mod-IIN baseline (--config and --matcher apply).
+    ModIin,
 }
 
 #[derive(Args)]
 struct RunArgs {
+    /// The agent that runs every episode.
     #[arg(long, value_enum)]
     agent: AgentArg,
     /// A split folder or its `<split>.json.gz`.
@@ -109,39 +137,48 @@ struct RunArgs {
     /// Folder holding the scenes (default: each episode's scene_id as a path).
     #[arg(long)]
     scenes: Option<PathBuf>,
+    /// Only the first N episodes of the file (default: all of them).
     #[arg(long)]
     limit: Option<usize>,
+    /// Output folder: episodes.jsonl, summary.json (and for IEVE traces/, agent_summary.json);
+    /// a folder with results already in it is resumed.
     #[arg(long)]
     out: PathBuf,
-    /// IEVE: the agent's configuration (JSON, `ieve_agent::IeveConfig`); flags below override it.
+    /// IEVE: the agent's configuration (JSON, `ieve_agent::IeveConfig`); Mod-IIN: its
+    /// configuration (JSON, `ieve_agent::mod_iin::ModIinConfig`); flags below override it
+    /// (default: the agent's defaults).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// IEVE: oracle, gt-semantic, noisy-semantic or onnx (with --seg-model and --class-map).
-    #[arg(long)]
-    perception: Option<ieve_agent::PerceptionKind>,
+    /// IEVE: the perception (default: the config's, gt-semantic).
+    #[arg(long, value_enum)]
+    perception: Option<PerceptionArg>,
     /// IEVE, perception onnx: the instance-segmentation model (ONNX; see
-    /// `ieve_agent::segmenter` for its inputs and outputs).
+    /// `ieve_agent::segmenter` for its inputs and outputs; default: the config's).
     #[arg(long)]
     seg_model: Option<PathBuf>,
-    /// IEVE, perception onnx: the model's labels → goal categories (`ieve-class-map/1` JSON).
+    /// IEVE, perception onnx: the model's labels → goal categories (`ieve-class-map/1` JSON;
+    /// default: the config's).
     #[arg(long)]
     class_map: Option<PathBuf>,
-    /// IEVE: eve or ee.
-    #[arg(long)]
-    switch: Option<ieve_agent::SwitchKind>,
-    /// IEVE: frontier or random.
-    #[arg(long)]
-    explore: Option<ieve_agent::ExploreKind>,
-    /// IEVE: disk-lightglue or xfeat-lighterglue (the matcher's defaults for that kind).
-    #[arg(long)]
-    matcher: Option<ieve_agent::matching::MatcherKind>,
-    /// IEVE: the switch thresholds file (`ieve reid calibrate`'s output).
+    /// IEVE: the switch policy (default: the config's, eve).
+    #[arg(long, value_enum)]
+    switch: Option<SwitchArg>,
+    /// IEVE: the exploration (default: the config's, frontier).
+    #[arg(long, value_enum)]
+    explore: Option<ExploreArg>,
+    /// IEVE and Mod-IIN: the matcher, with that matcher's default settings (default: the
+    /// config's, disk-lightglue).
+    #[arg(long, value_enum)]
+    matcher: Option<MatcherArg>,
+    /// IEVE: the switch thresholds file (`ieve reid calibrate`'s output; default: the
+    /// config's).
     #[arg(long)]
     thresholds: Option<PathBuf>,
-    /// IEVE: also write a top-down map picture per episode (`<out>/viz/`).
+    /// IEVE: also write a top-down map picture per episode (`<out>/viz/`; default: off).
     #[arg(long)]
     viz: bool,
-    /// Also write every step's colour frame, `<out>/frames/<scene>__<episode>/<step>.png`.
+    /// Also write every step's colour frame, `<out>/frames/<scene>__<episode>/<step>.png`
+    /// (default: off).
     #[arg(long)]
     frames: bool,
 }
@@ -149,34 +186,40 @@ struct RunArgs {
 /// The agent a `run` names, with its validated configuration.
 fn agent_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
     use ieve_sim::baselines::BaselineKind;
-    let ieve_only = a.config.is_some()
-        || a.perception.is_some()
+    let ieve_only = a.perception.is_some()
         || a.seg_model.is_some()
         || a.class_map.is_some()
         || a.switch.is_some()
         || a.explore.is_some()
-        || a.matcher.is_some()
         || a.thresholds.is_some()
         || a.viz;
     let baseline = match a.agent {
         AgentArg::ShortestPath => Some(BaselineKind::ShortestPath),
         AgentArg::Random => Some(BaselineKind::Random),
-        AgentArg::Ieve => None,
+        AgentArg::Ieve | AgentArg::ModIin => None,
     };
     if let Some(kind) = baseline {
-        if ieve_only {
+        if ieve_only || a.config.is_some() || a.matcher.is_some() {
             bail!(
-                "--config, --perception, --seg-model, --class-map, --switch, --explore, --matcher, --thresholds and --viz apply to --agent ieve only"
+                "--config, --perception, --seg-model, --class-map, --switch, --explore, --matcher, --thresholds and --viz apply to --agent ieve only (--config and --matcher to mod-iin too)"
             );
         }
         return Ok(episodes::AgentChoice::Baseline(kind));
+    }
+    if a.agent == AgentArg::ModIin {
+        if ieve_only {
+            bail!(
+                "--perception, --seg-model, --class-map, --switch, --explore, --thresholds and --viz apply to --agent ieve only"
+            );
+        }
+        return mod_iin_choice(a);
     }
     let mut config = match &a.config {
         Some(p) => ieve_agent::IeveConfig::read(p)?,
         None => ieve_agent::IeveConfig::default(),
     };
     if let Some(p) = a.perception {
-        config.perception = p;
+        config.perception = p.into();
     }
     if a.seg_model.is_some() || a.class_map.is_some() {
         let spec = match (config.onnx.take(), &a.seg_model, &a.class_map) {
@@ -195,22 +238,47 @@ fn agent_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
         config.onnx = Some(Box::new(spec));
     }
     if let Some(s) = a.switch {
-        config.switch = s;
+        config.switch = s.into();
     }
     if let Some(e) = a.explore {
-        config.explore = e;
+        config.explore = e.into();
     }
     if let Some(m) = a.matcher {
-        config.matcher = ieve_agent::matching::MatcherSpec {
-            models_dir: config.matcher.models_dir.clone(),
-            ..ieve_agent::matching::MatcherSpec::for_kind(m)
-        };
+        config.matcher = matcher_for(m, &config.matcher);
     }
     if let Some(t) = &a.thresholds {
         config.thresholds = ieve_agent::thresholds::SwitchThresholds::read(t)?;
     }
     config.validate("ieve config (after flags)")?;
     Ok(episodes::AgentChoice::Ieve(Box::new(config)))
+}
+
+/// `kind`'s default matcher settings, keeping `old`'s models folder.
+fn matcher_for(kind: MatcherArg, old: &MatcherSpec) -> MatcherSpec {
+    MatcherSpec {
+        models_dir: old.models_dir.clone(),
+        ..MatcherSpec::for_kind(kind.into())
+    }
+}
+
+/// `run --agent mod-iin`: `--config` (a `ModIinConfig` JSON, as in a suite's `mod-iin`
+/// variant) and `--matcher` over the defaults.
+fn mod_iin_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
+    let mut config = match &a.config {
+        Some(p) => {
+            let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
+            serde_json::from_slice::<ieve_agent::mod_iin::ModIinConfig>(&bytes)
+                .with_context(|| format!("{}: not a Mod-IIN configuration", p.display()))?
+        }
+        None => ieve_agent::mod_iin::ModIinConfig::default(),
+    };
+    if let Some(m) = a.matcher {
+        config.matcher = matcher_for(m, &config.matcher);
+    }
+    config
+        .validate()
+        .map_err(|m| anyhow::anyhow!("mod-iin config (after flags): {m}"))?;
+    Ok(episodes::AgentChoice::ModIin(Box::new(config)))
 }
 
 #[derive(Args)]
@@ -222,23 +290,29 @@ struct RenderArgs {
     /// Camera position X,Y,Z in metres (default: a standing pose inside the house).
     #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
     position: Option<Vec3>,
-    /// Yaw in degrees (0 looks along −z; positive turns left).
+    /// Yaw in degrees, 0 looks along −z, positive turns left (default: the standing pose's,
+    /// else 0).
     #[arg(long, allow_hyphen_values = true)]
     yaw: Option<f32>,
     /// Pitch in degrees (positive looks up).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pitch: f32,
+    /// Image width, pixels (the agent camera's).
     #[arg(long, default_value_t = 480)]
     width: u32,
+    /// Image height, pixels (the agent camera's).
     #[arg(long, default_value_t = 640)]
     height: u32,
+    /// Horizontal field of view, degrees (the agent camera's).
     #[arg(long, default_value_t = 42.0)]
     hfov: f32,
-    /// Depth clipping range, metres.
+    /// Near end of the depth range, metres.
     #[arg(long, default_value_t = 0.5)]
     depth_min: f32,
+    /// Far end of the depth range, metres.
     #[arg(long, default_value_t = 5.0)]
     depth_max: f32,
+    /// Output folder for rgb.png, depth.png, depth.npy (metres), instance.png and semantic.png.
     #[arg(long)]
     out: PathBuf,
 }
@@ -246,10 +320,12 @@ struct RenderArgs {
 #[derive(Subcommand)]
 enum BenchCommand {
     /// Frames per second of the renderer on a scene.
+    #[command(after_help = "Example:\n  ieve bench render --repeats 3 --out runs/render.json")]
     Render {
+        /// The scene rendered (a `.glb` with its annotation beside it).
         #[arg(long, default_value = "scenes/smoke/smoke-000.glb")]
         scene: PathBuf,
-        /// Also write the figures as JSON to this file.
+        /// Also write the figures as JSON to this file (default: print only).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Repetitions whose median is reported.
@@ -257,21 +333,29 @@ enum BenchCommand {
         repeats: usize,
     },
     /// Environment steps per second (physics + RGB, depth and ids every step).
+    #[command(after_help = "Example:\n  ieve bench sim --steps 200 --out runs/sim.json")]
     Sim {
-        /// Episodes whose first episode is stepped.
+        /// Episodes whose first episode is stepped (a split folder or its `.json.gz`).
         #[arg(long, default_value = "scenes/smoke/episodes/smoke")]
         episodes: PathBuf,
+        /// Environment steps per measurement (one thread, then one per core).
         #[arg(long, default_value_t = 500)]
         steps: u32,
+        /// Also write the figures as JSON to this file (default: print only).
         #[arg(long)]
         out: Option<PathBuf>,
     },
     /// Milliseconds per extraction and per match, both matchers, at the agent's settings.
+    #[command(after_help = "Example:\n  ieve bench match --matcher xfeat-lighterglue --repeats 3")]
     Match(matching::BenchMatchArgs),
     /// Run a suite of agent variants over the same episodes: `<out>/<variant>/episodes.jsonl`
     /// (resumable), `<out>/report.md` with the paper's numbers beside ours.
+    #[command(
+        after_help = "Examples:\n  ieve bench run --suite smoke --out runs/smoke\n  ieve \
+                            bench run --suite table1 --shard 0/4 --out runs/table1-0"
+    )]
     Run {
-        /// smoke, table1, table2, or a suite FILE.json.
+        /// smoke, table1, table2 (built in), or a suite FILE.json.
         #[arg(long)]
         suite: bench::suite::SuiteRef,
         /// A split folder or its `<split>.json.gz` (default: the suite's).
@@ -280,7 +364,8 @@ enum BenchCommand {
         /// Folder holding the scenes (default: each episode's scene_id as a path).
         #[arg(long)]
         scenes: Option<PathBuf>,
-        /// Run N episodes, evenly spaced through the (scene_id, episode_id) order.
+        /// Run N episodes, evenly spaced through the (scene_id, episode_id) order (default:
+        /// all of them).
         #[arg(long)]
         limit: Option<usize>,
         /// Run shard I of N (0-based): the episodes at positions ≡ I mod N.
@@ -289,13 +374,21 @@ enum BenchCommand {
         /// Worker threads (default: one per core).
         #[arg(long)]
         threads: Option<usize>,
+        /// Run folder: plan.json, <variant>/episodes.jsonl, report.md; a folder with results
+        /// of the same plan already in it is resumed.
         #[arg(long)]
         out: PathBuf,
     },
     /// Merge the folders of `bench run --shard I/N` (all N) into one run folder and report.
+    #[command(
+        after_help = "Example:\n  ieve bench merge --out runs/table1 runs/table1-0 \
+                            runs/table1-1 runs/table1-2 runs/table1-3"
+    )]
     Merge {
+        /// The merged run folder (records and report.md).
         #[arg(long)]
         out: PathBuf,
+        /// The shards' run folders, all N of one plan.
         #[arg(required = true)]
         shards: Vec<PathBuf>,
     },
@@ -316,8 +409,26 @@ fn parse_vec3(s: &str) -> Result<Vec3, String> {
     }
 }
 
+/// Collects log records on stderr, filtered by `RUST_LOG` (default: `warn`): `tracing`'s (ort,
+/// the renderer's adapter line) and, through the bridge, the `log` crate's (wgpu).
+fn init_logging() {
+    use std::io::IsTerminal;
+    use tracing_subscriber::EnvFilter;
+    use tracing_subscriber::filter::LevelFilter;
+    let filter = EnvFilter::builder()
+        .with_default_directive(LevelFilter::WARN.into())
+        .from_env_lossy();
+    // A second subscriber (none here) would be the only way this fails: keep the first.
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(progress::LogWriter)
+        .with_ansi(std::io::stderr().is_terminal())
+        .try_init();
+}
+
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
+    init_logging();
     match run(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
@@ -331,7 +442,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Scenes {
             command: ScenesCommand::Generate { split, out, limit },
-        } => generate(split, out, limit),
+        } => generate(split.into(), out, limit),
         Command::Render(args) => render(args),
         Command::Reid { command } => reid::run(command),
         Command::Match(args) => matching::run_match(args),
@@ -346,7 +457,7 @@ fn run(cli: Cli) -> Result<()> {
                     per_scene,
                     out,
                 },
-        } => episodes::generate(split, scenes, per_scene, out),
+        } => episodes::generate(split.into(), scenes, per_scene, out),
         Command::Run(a) => {
             let agent = agent_choice(&a)?;
             let opts = episodes::RunOptions {
@@ -399,21 +510,30 @@ fn generate(split: Split, out: Option<PathBuf>, limit: Option<u32>) -> Result<()
         .min(split.house_count());
     let spec = split.spec();
     let started = Instant::now();
+    let display = progress::Progress::new(
+        progress::Spec::plain(format!("scenes generate {}", split.name()), "houses"),
+        count as u64,
+        true,
+    );
     for i in 0..count {
         let name = split.house_name(i);
         let w = ieve_scenes::splits::write_house(&dir, &name, split.seed(i), &spec)
             .with_context(|| format!("house {name}"))?;
-        println!(
-            "{}: seed {}, {} rooms, {} instances, {} triangles, {:.2} MB -> {}",
-            w.name,
-            w.seed,
-            w.rooms,
-            w.instances,
-            w.triangles,
-            w.glb_bytes as f64 / 1e6,
-            w.glb.display()
-        );
+        display.suspend(|| {
+            println!(
+                "{}: seed {}, {} rooms, {} instances, {} triangles, {:.2} MB -> {}",
+                w.name,
+                w.seed,
+                w.rooms,
+                w.instances,
+                w.triangles,
+                w.glb_bytes as f64 / 1e6,
+                w.glb.display()
+            )
+        });
+        display.inc(false, false);
     }
+    display.finish();
     println!(
         "{count} houses of split {} in {:.1} s -> {}",
         split.name(),
@@ -594,4 +714,160 @@ fn bench_poses(scene: &ieve_scenes::Scene) -> Vec<glam::Mat4> {
 /// Writes a file atomically (temporary file, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     ieve_scenes::error::write_atomic(path, bytes).map_err(Into::into)
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::{CommandFactory, Parser};
+
+    use super::Cli;
+
+    /// The commands that run (no subcommands of their own), with their names from the root.
+    fn leaves(cmd: &clap::Command, path: &str, out: &mut Vec<(String, clap::Command)>) {
+        let path = format!("{path} {}", cmd.get_name()).trim().to_string();
+        let subs: Vec<_> = cmd
+            .get_subcommands()
+            .filter(|s| s.get_name() != "help")
+            .collect();
+        for s in &subs {
+            leaves(s, &path, out);
+        }
+        if subs.is_empty() {
+            out.push((path, cmd.clone()));
+        }
+    }
+
+    fn all_leaves() -> Vec<(String, clap::Command)> {
+        let mut cmd = Cli::command();
+        cmd.build();
+        let mut out = Vec::new();
+        leaves(&cmd, "", &mut out);
+        out
+    }
+
+    #[test]
+    fn the_command_line_is_well_formed() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn every_argument_of_every_subcommand_has_a_help_line() {
+        let leaves = all_leaves();
+        assert!(leaves.len() >= 14, "{} commands", leaves.len());
+        let mut missing = Vec::new();
+        for (path, cmd) in &leaves {
+            for arg in cmd.get_arguments() {
+                let help = arg
+                    .get_help()
+                    .or(arg.get_long_help())
+                    .map(|h| h.to_string())
+                    .unwrap_or_default();
+                if help.trim().is_empty() {
+                    missing.push(format!("{path} {}", arg.get_id()));
+                }
+            }
+        }
+        assert!(missing.is_empty(), "arguments without help: {missing:?}");
+    }
+
+    #[test]
+    fn every_subcommand_has_a_usage_example_that_parses() {
+        for (path, cmd) in all_leaves() {
+            let after = cmd
+                .get_after_help()
+                .map(|h| h.to_string())
+                .unwrap_or_default();
+            let examples: Vec<&str> = after
+                .lines()
+                .map(str::trim)
+                .filter(|l| l.starts_with(&format!("{path} ")))
+                .collect();
+            assert!(!examples.is_empty(), "`{path}` has no example: {after:?}");
+            for e in examples {
+                let parsed = Cli::try_parse_from(e.split_whitespace());
+                assert!(parsed.is_ok(), "`{e}`: {:?}", parsed.err());
+            }
+        }
+    }
+
+    #[test]
+    fn closed_sets_list_their_values() {
+        let leaves = all_leaves();
+        for (path, id, values) in [
+            ("ieve run", "agent", "shortest-path random ieve mod-iin"),
+            (
+                "ieve run",
+                "perception",
+                "oracle gt-semantic noisy-semantic onnx",
+            ),
+            ("ieve run", "switch", "eve ee"),
+            ("ieve run", "explore", "frontier random"),
+            ("ieve run", "matcher", "disk-lightglue xfeat-lighterglue"),
+            ("ieve scenes generate", "split", "smoke train val test"),
+            ("ieve episodes generate", "split", "smoke train val test"),
+            ("ieve reid generate", "split", "smoke train val test"),
+            (
+                "ieve reid evaluate",
+                "matcher",
+                "disk-lightglue xfeat-lighterglue",
+            ),
+            ("ieve reid calibrate", "omega", "whole in-mask box"),
+            ("ieve reid compare", "omega", "whole in-mask box"),
+            ("ieve match", "matcher", "disk-lightglue xfeat-lighterglue"),
+            (
+                "ieve bench match",
+                "matcher",
+                "disk-lightglue xfeat-lighterglue",
+            ),
+        ] {
+            let cmd = leaves
+                .iter()
+                .find(|(p, _)| p == path)
+                .map(|(_, c)| c)
+                .unwrap_or_else(|| panic!("no command {path}"));
+            let arg = cmd
+                .get_arguments()
+                .find(|a| a.get_id() == id)
+                .unwrap_or_else(|| panic!("{path}: no --{id}"));
+            let listed: Vec<String> = arg
+                .get_possible_values()
+                .iter()
+                .map(|v| v.get_name().to_string())
+                .collect();
+            assert_eq!(listed.join(" "), values, "{path} --{id}");
+        }
+    }
+
+    #[test]
+    fn run_accepts_mod_iin_with_its_config_and_matcher_but_not_ieve_flags() {
+        let parse = |extra: &[&str]| {
+            let mut args = vec![
+                "ieve",
+                "run",
+                "--agent",
+                "mod-iin",
+                "--episodes",
+                "e",
+                "--out",
+                "o",
+            ];
+            args.extend_from_slice(extra);
+            match Cli::try_parse_from(args).map(|c| c.command) {
+                Ok(super::Command::Run(a)) => super::agent_choice(&a),
+                Ok(_) => panic!("not a run"),
+                Err(e) => panic!("{e}"),
+            }
+        };
+        match parse(&["--matcher", "xfeat-lighterglue"]) {
+            Ok(super::episodes::AgentChoice::ModIin(c)) => {
+                assert_eq!(
+                    c.matcher.kind,
+                    ieve_agent::matching::MatcherKind::XfeatLighterglue
+                )
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(parse(&["--switch", "ee"]).is_err());
+        assert!(parse(&["--viz"]).is_err());
+    }
 }

@@ -9,21 +9,24 @@ use clap::Args;
 use ieve_agent::matching::{Features, Matcher, MatcherKind, MatcherSpec, Matches};
 use image::{Rgb, RgbImage};
 
+use crate::values::MatcherArg;
+
 #[derive(Args)]
 pub struct MatchArgs {
     /// First image (e.g. the goal image).
     pub a: PathBuf,
     /// Second image (e.g. the agent's view).
     pub b: PathBuf,
-    #[arg(long, default_value = "disk-lightglue")]
-    pub matcher: MatcherKind,
+    /// The matcher, at its default settings unless the flags below say otherwise.
+    #[arg(long, value_enum, default_value = "disk-lightglue")]
+    pub matcher: MatcherArg,
     /// Most keypoints per image (default: the matcher's).
     #[arg(long)]
     pub max_keypoints: Option<u32>,
-    /// Resize factor of the images before extraction.
+    /// Resize factor of the images before extraction, 1 = native size.
     #[arg(long, default_value_t = 1.0)]
     pub input_scale: f32,
-    /// Draw the matches side by side into this PNG.
+    /// Draw the matches side by side into this PNG (default: JSON only).
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -34,12 +37,12 @@ pub struct BenchMatchArgs {
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
     /// Only this matcher (default: both).
-    #[arg(long)]
-    pub matcher: Option<MatcherKind>,
+    #[arg(long, value_enum)]
+    pub matcher: Option<MatcherArg>,
     /// ONNX Runtime intra-op threads (default: the matcher's, 2).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Also write the figures as JSON to this file.
+    /// Also write the figures as JSON to this file (default: print only).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Instead of the fixture pair, time decisions on the views of this re-ID dataset
@@ -47,7 +50,7 @@ pub struct BenchMatchArgs {
     /// matched against its anchor's cached features.
     #[arg(long)]
     pub views: Option<PathBuf>,
-    /// How many views with --views.
+    /// How many views with --views (evenly spaced through the index).
     #[arg(long, default_value_t = 30)]
     pub max_views: usize,
 }
@@ -57,7 +60,7 @@ impl BenchMatchArgs {
     /// settings of [`settings`], on `--threads` when given.
     fn specs(&self) -> Vec<(bool, MatcherSpec)> {
         let kinds = match self.matcher {
-            Some(k) => vec![k],
+            Some(k) => vec![k.into()],
             None => MatcherKind::ALL.to_vec(),
         };
         let threads = self.threads;
@@ -97,7 +100,7 @@ fn ms(t: Instant) -> f64 {
 }
 
 pub fn run_match(args: MatchArgs) -> Result<()> {
-    let spec = spec_for(args.matcher, args.max_keypoints, args.input_scale);
+    let spec = spec_for(args.matcher.into(), args.max_keypoints, args.input_scale);
     let t = Instant::now();
     let matcher = Matcher::new(&spec)?;
     let load_ms = ms(t);

@@ -2,25 +2,33 @@
 //! f_switch's thresholds (the work is in the `ieve-reid` crate; this turns flags into requests).
 
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use ieve_agent::matching::{Matcher, MatcherKind, MatcherSpec};
-use ieve_reid::calibrate::{CalibrateOptions, Omega};
+use ieve_reid::calibrate::CalibrateOptions;
 use ieve_reid::{EvaluateOptions, GenerateEvent, GenerateRequest, ReidSpec};
 use ieve_scenes::Split;
+
+use crate::progress::{Progress, Spec};
+use crate::values::{MatcherArg, OmegaArg, SplitArg};
 
 #[derive(Subcommand)]
 pub enum ReidCommand {
     /// Generate anchors (goal images) with positive and negative agent views per level.
+    #[command(
+        after_help = "Example:\n  ieve reid generate --split smoke --anchors 6 --out \
+                            runs/reid-smoke"
+    )]
     Generate {
-        /// train, val (or smoke).
-        #[arg(long)]
-        split: Split,
+        /// The split whose houses are used (train and val for a calibration).
+        #[arg(long, value_enum)]
+        split: SplitArg,
         /// Anchors over all houses, spread round-robin (default: 4 per house).
         #[arg(long)]
         anchors: Option<usize>,
-        /// Use the first N houses of the split (default: 12 train, 6 val, 3 smoke).
+        /// Use the first N houses of the split (default: 12 train, 6 val and test, 3 smoke).
         #[arg(long)]
         houses: Option<u32>,
         /// Folder of the split's houses (default: scenes/<split>).
@@ -30,30 +38,41 @@ pub enum ReidCommand {
         /// it exists, else goals are sampled like `ieve episodes generate` does).
         #[arg(long)]
         episodes: Option<PathBuf>,
+        /// Seed of the anchors' and views' sampling (replaces the spec's).
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// A spec JSON (ReidSpec) replacing the defaults; --seed still applies.
+        /// A spec JSON (ReidSpec) replacing the defaults; --seed still applies (default: the
+        /// built-in spec).
         #[arg(long)]
         spec: Option<PathBuf>,
         /// Positives and negatives per level (default: the spec's, 10 each).
         #[arg(long)]
         per_level: Option<usize>,
+        /// Dataset folder (spec.json, anchors/, index.jsonl); a folder of the same settings
+        /// is resumed.
         #[arg(long)]
         out: PathBuf,
     },
     /// Match every anchor/view pair: ω per pair into <out>/pairs.jsonl (resumable).
+    #[command(
+        after_help = "Example:\n  ieve reid evaluate --data runs/reid-smoke --matcher \
+                            xfeat-lighterglue --mask"
+    )]
     Evaluate {
+        /// The dataset folder (`ieve reid generate --out`).
         #[arg(long)]
         data: PathBuf,
-        #[arg(long)]
-        matcher: MatcherKind,
-        /// Also match with the view's keypoints restricted to the candidate's box.
+        /// The matcher, at its default settings unless the flags below say otherwise.
+        #[arg(long, value_enum)]
+        matcher: MatcherArg,
+        /// Also match with the view's keypoints restricted to the candidate's box (default:
+        /// off).
         #[arg(long)]
         mask: bool,
         /// Output folder (default: <data>/eval-<matcher>).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Only the first N anchors.
+        /// Only the first N anchors (default: all of them).
         #[arg(long)]
         limit_anchors: Option<usize>,
         /// ONNX Runtime threads per call.
@@ -62,11 +81,16 @@ pub enum ReidCommand {
         /// Most keypoints per image (default: the matcher's).
         #[arg(long)]
         max_keypoints: Option<u32>,
-        /// Resize factor of the images before extraction (default: the matcher's).
+        /// Resize factor of the images before extraction, 1 = native size (default: the
+        /// matcher's).
         #[arg(long)]
         input_scale: Option<f32>,
     },
     /// Fit the switch thresholds on train, score val; writes thresholds.json and report.md.
+    #[command(
+        after_help = "Example:\n  ieve reid calibrate --train runs/reid-train/eval-disk-lightglue \
+                            --val runs/reid-val/eval-disk-lightglue --out runs/calibration"
+    )]
     Calibrate {
         /// Evaluation folder of the train dataset.
         #[arg(long)]
@@ -74,31 +98,43 @@ pub enum ReidCommand {
         /// Evaluation folder of the val dataset.
         #[arg(long)]
         val: PathBuf,
+        /// Output folder (thresholds.json, report.md).
         #[arg(long)]
         out: PathBuf,
-        /// The ω to fit on: whole (the release), in-mask, box.
-        #[arg(long, default_value = "whole")]
-        omega: Omega,
+        /// The ω to fit on.
+        #[arg(long, value_enum, default_value = "whole")]
+        omega: OmegaArg,
+        /// Most false-positive rate allowed at the upper threshold, per level (a share, 0–1).
         #[arg(long, default_value_t = 0.05)]
         fp_target: f32,
+        /// Most share of close positives the lower threshold may reject (0–1).
         #[arg(long, default_value_t = 0.05)]
         fn_target: f32,
+        /// The lower threshold applies to views closer to the goal than this, metres.
         #[arg(long, default_value_t = 1.0)]
         reject_distance_m: f32,
     },
     /// Compare matcher settings on the same pairs: AUC of ω per level, and each setting's
     /// difference from the first with a paired bootstrap interval over anchors.
+    #[command(
+        after_help = "Example:\n  ieve reid compare --eval runs/reid-val/eval-disk-lightglue \
+                            --eval runs/reid-val/eval-xfeat-lighterglue --out runs/compare.md"
+    )]
     Compare {
         /// Evaluation folders (`ieve reid evaluate --out`), the reference first.
         #[arg(long = "eval", required = true, num_args = 1..)]
         evals: Vec<PathBuf>,
-        #[arg(long, default_value = "whole")]
-        omega: Omega,
+        /// The ω compared.
+        #[arg(long, value_enum, default_value = "whole")]
+        omega: OmegaArg,
+        /// Bootstrap resamples of the anchors.
         #[arg(long, default_value_t = 2000)]
         resamples: usize,
+        /// Seed of the bootstrap.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Also write the table (markdown) and the figures (JSON beside it) here.
+        /// Also write the table (markdown) and the figures (JSON beside it) here (default:
+        /// print only).
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -125,6 +161,7 @@ pub fn run(command: ReidCommand) -> Result<()> {
             per_level,
             out,
         } => {
+            let split = Split::from(split);
             let scenes_dir = scenes.unwrap_or_else(|| PathBuf::from("scenes").join(split.name()));
             let n_houses = houses
                 .unwrap_or_else(|| default_houses(split))
@@ -157,24 +194,24 @@ pub fn run(command: ReidCommand) -> Result<()> {
                 spec,
                 out: out.clone(),
             };
+            let progress = Progress::new(
+                Spec::plain(format!("reid generate {}", split.name()), "anchors"),
+                req.anchors as u64,
+                true,
+            );
             let summary = ieve_reid::generate(&req, &|e| match e {
                 GenerateEvent::HouseReady {
                     house,
                     goals,
                     anchors,
-                } => eprintln!("{house}: {goals} goals, {anchors} anchors"),
-                GenerateEvent::AnchorDone {
-                    anchor,
-                    images,
-                    resumed,
-                } => eprintln!(
-                    "  {anchor}: {images} views{}",
-                    if resumed { " (already done)" } else { "" }
-                ),
+                } => progress.println(&format!("{house}: {goals} goals, {anchors} anchors")),
+                GenerateEvent::AnchorDone { .. } => progress.inc(false, false),
                 GenerateEvent::HouseSkipped { house, reason } => {
-                    eprintln!("{house}: skipped: {reason}")
+                    progress.println(&format!("{house}: skipped: {reason}"))
                 }
-            })?;
+            });
+            progress.finish();
+            let summary = summary?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
             println!("-> {}", out.display());
             Ok(())
@@ -189,6 +226,7 @@ pub fn run(command: ReidCommand) -> Result<()> {
             max_keypoints,
             input_scale,
         } => {
+            let matcher = MatcherKind::from(matcher);
             let out = out.unwrap_or_else(|| data.join(format!("eval-{}", matcher.name())));
             let defaults = MatcherSpec::for_kind(matcher);
             let spec = MatcherSpec {
@@ -203,12 +241,23 @@ pub fn run(command: ReidCommand) -> Result<()> {
                 limit_anchors,
                 ..EvaluateOptions::default()
             };
+            // Made on the first report, which brings the total (pairs left to match).
+            let display: OnceLock<Progress> = OnceLock::new();
             let info = ieve_reid::evaluate(&data, &out, &m, &options, &|p| {
-                if p.done % 20 == 0 || p.done == p.total {
-                    eprint!("\r{}/{} pairs ", p.done, p.total);
-                }
-            })?;
-            eprintln!();
+                display
+                    .get_or_init(|| {
+                        Progress::new(
+                            Spec::plain(format!("reid evaluate {matcher}"), "pairs"),
+                            p.total as u64,
+                            true,
+                        )
+                    })
+                    .update(p.done as u64, 0, 0);
+            });
+            if let Some(d) = display.get() {
+                d.finish();
+            }
+            let info = info?;
             println!(
                 "{} pairs of {} anchors ({:.1} s, {:.0} ms per pair this run) -> {}",
                 info.pairs,
@@ -234,7 +283,7 @@ pub fn run(command: ReidCommand) -> Result<()> {
                 }
             }
             let options = CalibrateOptions {
-                omega,
+                omega: omega.into(),
                 fp_target,
                 fn_target,
                 reject_distance_m,
@@ -255,7 +304,7 @@ pub fn run(command: ReidCommand) -> Result<()> {
                 .iter()
                 .map(|d| ieve_reid::calibrate::PairSet::read(d))
                 .collect::<Result<Vec<_>, _>>()?;
-            let c = ieve_reid::compare(&sets, omega, resamples, seed)?;
+            let c = ieve_reid::compare(&sets, omega.into(), resamples, seed)?;
             let md = ieve_reid::comparison_markdown(&c);
             print!("{md}");
             if let Some(out) = out {

@@ -1,8 +1,8 @@
 //! The `bench run` / `bench merge` commands: parsed arguments → validated options → run →
-//! report, with a progress bar on stderr.
+//! report, with progress on stderr ([`crate::progress`]).
 
 use std::path::PathBuf;
-use std::sync::Mutex;
+use std::sync::OnceLock;
 
 use anyhow::Result;
 
@@ -10,6 +10,7 @@ use super::report;
 use super::runner::{self, Progress, RunOptions};
 use super::shard::Shard;
 use super::suite::SuiteRef;
+use crate::progress;
 
 /// `ieve bench run`.
 pub fn run(
@@ -31,32 +32,27 @@ pub fn run(
         threads,
         out: out.clone(),
     };
-    let last_print = Mutex::new(0usize);
-    let bar = |p: &Progress| {
-        if let Ok(mut last) = last_print.lock() {
-            if p.done == *last {
-                return;
-            }
-            *last = p.done;
-        }
-        let width = 30;
-        let filled = (p.done * width)
-            .checked_div(p.total)
-            .unwrap_or(width)
-            .min(width);
-        eprint!(
-            "\r[{}{}] {}/{} episodes, Success@1m {:.2}, {} errors, {:.0} episodes/h ",
-            "#".repeat(filled),
-            "-".repeat(width - filled),
-            p.done,
-            p.total,
-            p.successes as f64 / p.done.max(1) as f64,
-            p.errors,
-            p.done as f64 / p.elapsed_secs.max(1e-9) * 3600.0
-        );
+    // Made on the first report, which brings the total (episodes left to run).
+    let display: OnceLock<progress::Progress> = OnceLock::new();
+    let report_progress = |p: &Progress| {
+        display
+            .get_or_init(|| {
+                progress::Progress::new(
+                    progress::Spec::episodes(
+                        format!("bench run {} shard {}", opts.suite.name, opts.shard),
+                        "Success@1m",
+                    ),
+                    p.total as u64,
+                    true,
+                )
+            })
+            .update(p.done as u64, p.successes as u64, p.errors as u64);
     };
-    let outcome = runner::run(&opts, &bar)?;
-    eprintln!();
+    let outcome = runner::run(&opts, &report_progress);
+    if let Some(d) = display.get() {
+        d.finish();
+    }
+    let outcome = outcome?;
     eprintln!(
         "suite {}: {} variants × {} episodes (shard {} of the {} planned); ran {}, {} already \
          done, {} errors, {:.1} s on {} threads",

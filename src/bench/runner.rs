@@ -50,7 +50,6 @@ pub struct Progress {
     pub total: usize,
     pub successes: usize,
     pub errors: usize,
-    pub elapsed_secs: f64,
 }
 
 /// What a run did.
@@ -236,7 +235,6 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
                     total,
                     successes,
                     errors,
-                    elapsed_secs: started.elapsed().as_secs_f64(),
                 });
             });
         }
