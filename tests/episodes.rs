@@ -276,3 +276,41 @@ fn frames_record_every_step_without_changing_the_run() {
     assert_eq!((first.width(), first.height()), (480, 640));
     assert!(!plain.join("frames").exists());
 }
+
+#[test]
+fn mod_iin_runs_through_ieve_run_on_one_smoke_episode() {
+    // The smoke suite's Mod-IIN: XFeat + LighterGlue, 512 keypoints, half-size images,
+    // matching every third step.
+    let out = tmp_dir("mod-iin");
+    std::fs::create_dir_all(&out).unwrap();
+    let config = out.join("mod-iin.json");
+    let json = serde_json::json!({
+        "matcher": {
+            "kind": "xfeat-lighterglue",
+            "max_keypoints": 512,
+            "input_scale": 0.5,
+            "threads": 1
+        },
+        "match_every_steps": 3
+    });
+    std::fs::write(&config, serde_json::to_vec(&json).unwrap()).unwrap();
+    ieve(&[
+        "run",
+        "--agent",
+        "mod-iin",
+        "--config",
+        config.to_str().unwrap(),
+        "--episodes",
+        SMOKE,
+        "--limit",
+        "1",
+        "--out",
+        out.join("run").to_str().unwrap(),
+    ]);
+    let summary: Summary =
+        serde_json::from_slice(&std::fs::read(out.join("run/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary.episodes, 1, "{summary:?}");
+    assert_eq!(summary.errors, 0, "{summary:?}");
+    let log = std::fs::read_to_string(out.join("run/episodes.jsonl")).unwrap();
+    assert_eq!(log.lines().count(), 1);
+}
