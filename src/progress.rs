@@ -184,6 +184,12 @@ impl Progress {
     /// A display of `total` units: a bar when stderr is a terminal, plain lines otherwise,
     /// nothing unless `show`.
     pub fn new(spec: Spec, total: u64, show: bool) -> Progress {
+        Progress::since(Instant::now(), spec, total, show)
+    }
+
+    /// [`Progress::new`] for work that began at `started` (a display made on the work's
+    /// first report, which brings the total): the rate and the ETA count from there.
+    pub fn since(started: Instant, spec: Spec, total: u64, show: bool) -> Progress {
         let display = if !show {
             Display::Hidden
         } else if std::io::stderr().is_terminal() {
@@ -196,13 +202,13 @@ impl Progress {
                 .progress_chars("#>-");
             let bar = ProgressBar::new(total).with_style(style);
             bar.set_prefix(spec.label.clone());
+            bar.set_elapsed(started.elapsed());
             bar.enable_steady_tick(Duration::from_secs(1));
             set_active_bar(Some(bar.clone()));
             Display::Bar(bar)
         } else {
             Display::Lines
         };
-        let now = Instant::now();
         Progress {
             spec,
             display,
@@ -211,11 +217,11 @@ impl Progress {
                     total,
                     ..Counts::default()
                 },
-                last_line: now,
+                last_line: Instant::now(),
                 last_line_done: 0,
                 finished: false,
             }),
-            started: now,
+            started,
         }
     }
 

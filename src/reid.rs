@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
+use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
@@ -243,10 +244,12 @@ pub fn run(command: ReidCommand) -> Result<()> {
             };
             // Made on the first report, which brings the total (pairs left to match).
             let display: OnceLock<Progress> = OnceLock::new();
+            let started = Instant::now();
             let info = ieve_reid::evaluate(&data, &out, &m, &options, &|p| {
                 display
                     .get_or_init(|| {
-                        Progress::new(
+                        Progress::since(
+                            started,
                             Spec::plain(format!("reid evaluate {matcher}"), "pairs"),
                             p.total as u64,
                             true,

@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 use std::sync::OnceLock;
+use std::time::Instant;
 
 use anyhow::Result;
 
@@ -34,10 +35,12 @@ pub fn run(
     };
     // Made on the first report, which brings the total (episodes left to run).
     let display: OnceLock<progress::Progress> = OnceLock::new();
+    let started = Instant::now();
     let report_progress = |p: &Progress| {
         display
             .get_or_init(|| {
-                progress::Progress::new(
+                progress::Progress::since(
+                    started,
                     progress::Spec::episodes(
                         format!("bench run {} shard {}", opts.suite.name, opts.shard),
                         "Success@1m",
