@@ -1,5 +1,5 @@
 //! `ieve episodes generate` and `ieve run`: sampling an IIN split over a split's houses, and
-//! running an agent (a reference agent or IEVE) over episodes in parallel with resumable,
+//! running an agent (a reference agent, IEVE or Mod-IIN) over episodes in parallel with resumable,
 //! append-only output ([`run_batch`]).
 
 use std::cell::RefCell;

@@ -1,5 +1,9 @@
 //! `ieve`: the command line over the ieve crates. Parse → build a validated plan → run → exit
 //! code; all the work lives in the library crates.
+//!
+//! Closed sets of values are clap enums ([`values`]); the long commands report through one
+//! progress display ([`progress`]); log records (`tracing`, and `log` through its bridge) go to
+//! stderr, filtered by `RUST_LOG` (default `warn`).
 
 mod bench;
 mod episodes;
