@@ -370,6 +370,13 @@ impl Renderer {
             Err(e) => return Err(e),
         };
         let info = adapter.get_info();
+        tracing::info!(
+            "adapter: {} ({:?}, {:?}, {})",
+            info.name,
+            info.backend,
+            info.device_type,
+            info.driver_info
+        );
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("ieve-sim renderer"),
             required_features: wgpu::Features::empty(),
