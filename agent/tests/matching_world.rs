@@ -21,7 +21,10 @@ fn repo(p: &str) -> std::path::PathBuf {
         .join(p)
 }
 
-fn render(renderer: &mut Renderer, gpu: &GpuScene, view: &ImageGoal) -> (Vec<u8>, Vec<u32>) {
+/// A rendered view: RGB and instance ids.
+type View = (Vec<u8>, Vec<u32>);
+
+fn render(renderer: &mut Renderer, gpu: &GpuScene, view: &ImageGoal) -> View {
     let camera = CameraSpec {
         width_px: 512,
         height_px: 512,
@@ -66,7 +69,7 @@ fn same_instance_beats_look_alikes() {
     let goal = |id: u32| &data.goals[&format!("smoke-001_{id}")];
     let target = goal(6);
     assert_eq!(target.object_category, "chair");
-    let views: Vec<(Vec3, (Vec<u8>, Vec<u32>))> = target
+    let views: Vec<(Vec3, View)> = target
         .image_goals
         .iter()
         .map(|v| (Vec3::from_array(v.position), render(&mut renderer, &gpu, v)))
@@ -84,7 +87,7 @@ fn same_instance_beats_look_alikes() {
         .collect();
     assert!(positives.len() >= 3, "{} positive pairs", positives.len());
     // Negatives: each look-alike's first 4 goal views without the target in them.
-    let others: Vec<(u32, (Vec<u8>, Vec<u32>))> = [7u32, 16]
+    let others: Vec<(u32, View)> = [7u32, 16]
         .iter()
         .flat_map(|&id| {
             assert_eq!(goal(id).object_category, "chair");
