@@ -17,7 +17,7 @@ use serde::Serialize;
 use super::plots::{self, TrajectoryMap};
 use super::record::{self, EpisodeKey, EpisodeRecord, Mode, RunPlan};
 use super::runner::{self, scene_path};
-use super::stats::{Estimate, mean_t, wilson};
+use super::stats::{Estimate, PairedTable, mcnemar_exact, mean_t, newcombe_paired, wilson};
 use super::suite::{Metric, OrderingClaim, PaperNumbers, Variant};
 
 /// Heading of the wall-clock section; everything from it on is excluded from comparisons.
@@ -65,7 +65,14 @@ pub struct OrderingResult {
     /// Ours: means over the shared episodes, and the paired difference (better − worse).
     pub ours_better: f64,
     pub ours_worse: f64,
+    /// Paired difference better − worse: Newcombe's interval for the success measures,
+    /// Student's t for the others.
     pub difference: Estimate,
+    /// Success measures: the paired 2×2 table (first = better) and the exact McNemar p.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub table: Option<PairedTable>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mcnemar_p: Option<f64>,
     pub verdict: Verdict,
 }
 
@@ -99,14 +106,17 @@ impl Verdict {
         }
     }
 
-    /// From a paired difference better − worse.
-    pub fn of(d: &Estimate) -> Verdict {
+    /// From a paired difference better − worse and, for binary outcomes, the exact McNemar p:
+    /// significant when the interval excludes 0 and p < 0.05 (at small n Newcombe's interval
+    /// can exclude 0 where the exact test does not reject; both must agree).
+    pub fn of(d: &Estimate, mcnemar_p: Option<f64>) -> Verdict {
         if d.n == 0 {
             return Verdict::NotEvaluable;
         }
+        let test_agrees = mcnemar_p.is_none_or(|p| p < 0.05);
         match d.ci95 {
-            Some([lo, _]) if lo > 0.0 => Verdict::Holds,
-            Some([_, hi]) if hi < 0.0 => Verdict::Reversed,
+            Some([lo, _]) if lo > 0.0 && test_agrees => Verdict::Holds,
+            Some([_, hi]) if hi < 0.0 && test_agrees => Verdict::Reversed,
             _ if d.value > 0.0 => Verdict::SameDirectionNotSignificant,
             _ if d.value < 0.0 => Verdict::OppositeNotSignificant,
             _ => Verdict::Tie,
@@ -214,7 +224,13 @@ fn ordering(
         })
         .collect();
     let n = pairs.len().max(1) as f64;
-    let difference = mean_t(&pairs.iter().map(|(x, y)| x - y).collect::<Vec<_>>());
+    let binary = matches!(claim.metric, Metric::Success | Metric::Success1m);
+    let table = binary.then(|| PairedTable::of(&pairs));
+    let difference = match &table {
+        Some(t) => newcombe_paired(t),
+        None => mean_t(&pairs.iter().map(|(x, y)| x - y).collect::<Vec<_>>()),
+    };
+    let mcnemar_p = table.as_ref().map(mcnemar_exact);
     OrderingResult {
         claim: claim.claim.clone(),
         better: claim.better.clone(),
@@ -224,8 +240,10 @@ fn ordering(
         paper_worse: suite_variant(&claim.worse).and_then(|p| claim.metric.paper_value(&p)),
         ours_better: pairs.iter().map(|p| p.0).sum::<f64>() / n,
         ours_worse: pairs.iter().map(|p| p.1).sum::<f64>() / n,
-        verdict: Verdict::of(&difference),
+        verdict: Verdict::of(&difference, mcnemar_p),
         difference,
+        mcnemar_p,
+        table,
     }
 }
 
@@ -396,15 +414,18 @@ pub fn write_report(out: &Path) -> Result<String> {
         let _ = writeln!(
             w,
             "Each claim is tested on the episodes both variants ran: the paired per-episode \
-             difference (better − worse) with its 95% Student-t interval. *holds* = in the \
-             paper's direction with an interval above 0; *reversed* = below 0; otherwise the \
-             direction is given as not significant.\n"
+             difference (better − worse) with its 95% interval — Newcombe's interval for paired \
+             proportions for the success measures (with the exact McNemar p and the discordant \
+             pairs, better-only / worse-only), Student's t for SPL. *holds* = in the paper's \
+             direction with an interval above 0 (and, for success, McNemar p < 0.05); \
+             *reversed* = the same against it; otherwise the direction is given as not \
+             significant.\n"
         );
         let _ = writeln!(
             w,
-            "| Claim | Measure | Paper (better / worse) | Ours (better / worse) | Difference [95%] | Verdict |"
+            "| Claim | Measure | Paper (better / worse) | Ours (better / worse) | Difference [95%] | McNemar p (discordant) | Verdict |"
         );
-        let _ = writeln!(w, "|---|---|---|---|---|---|");
+        let _ = writeln!(w, "|---|---|---|---|---|---|---|");
         for o in &orderings {
             let paper = match (o.paper_better, o.paper_worse) {
                 (Some(b), Some(x)) => format!("{b:.3} / {x:.3}"),
@@ -412,7 +433,7 @@ pub fn write_report(out: &Path) -> Result<String> {
             };
             let _ = writeln!(
                 w,
-                "| {} (`{}` vs `{}`) | {} | {} | {:.3} / {:.3} | {} | **{}** |",
+                "| {} (`{}` vs `{}`) | {} | {} | {:.3} / {:.3} | {} | {} | **{}** |",
                 o.claim,
                 o.better,
                 o.worse,
@@ -421,6 +442,10 @@ pub fn write_report(out: &Path) -> Result<String> {
                 o.ours_better,
                 o.ours_worse,
                 o.difference.fmt(3),
+                match (o.mcnemar_p, o.table) {
+                    (Some(p), Some(t)) => format!("{p:.3} ({} / {})", t.only_first, t.only_second),
+                    _ => "—".into(),
+                },
                 o.verdict.text()
             );
         }
@@ -944,21 +969,37 @@ mod tests {
     #[test]
     fn verdicts_follow_the_interval() {
         let e = |value: f64, ci95: Option<[f64; 2]>, n: usize| Estimate { value, ci95, n };
-        assert_eq!(Verdict::of(&e(0.2, Some([0.1, 0.3]), 10)), Verdict::Holds);
         assert_eq!(
-            Verdict::of(&e(-0.2, Some([-0.3, -0.1]), 10)),
+            Verdict::of(&e(0.2, Some([0.1, 0.3]), 10), None),
+            Verdict::Holds
+        );
+        assert_eq!(
+            Verdict::of(&e(-0.2, Some([-0.3, -0.1]), 10), None),
             Verdict::Reversed
         );
         assert_eq!(
-            Verdict::of(&e(0.1, Some([-0.1, 0.3]), 10)),
+            Verdict::of(&e(0.1, Some([-0.1, 0.3]), 10), None),
             Verdict::SameDirectionNotSignificant
         );
         assert_eq!(
-            Verdict::of(&e(-0.1, Some([-0.3, 0.1]), 10)),
+            Verdict::of(&e(-0.1, Some([-0.3, 0.1]), 10), None),
             Verdict::OppositeNotSignificant
         );
-        assert_eq!(Verdict::of(&e(0.0, Some([0.0, 0.0]), 10)), Verdict::Tie);
-        assert_eq!(Verdict::of(&e(0.0, None, 0)), Verdict::NotEvaluable);
+        assert_eq!(
+            Verdict::of(&e(0.0, Some([0.0, 0.0]), 10), None),
+            Verdict::Tie
+        );
+        assert_eq!(Verdict::of(&e(0.0, None, 0), None), Verdict::NotEvaluable);
+        // Issue 14: an interval above 0 with an exact McNemar p of 0.0625 (5 / 0 discordant
+        // pairs) is not significant.
+        assert_eq!(
+            Verdict::of(&e(0.417, Some([0.087, 0.680]), 12), Some(0.0625)),
+            Verdict::SameDirectionNotSignificant
+        );
+        assert_eq!(
+            Verdict::of(&e(0.917, Some([0.553, 0.985]), 12), Some(0.001)),
+            Verdict::Holds
+        );
     }
 
     #[test]

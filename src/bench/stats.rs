@@ -2,9 +2,14 @@
 //! is a pure function of its results):
 //!
 //! - proportions (Success, Success@1m): the Wilson score interval;
-//! - means (SPL, SoftSPL, steps) and paired differences between two variants over the same
-//!   episodes: Student's t interval, mean ± t(0.975, n − 1) · s / √n, with s the sample
-//!   standard deviation (n − 1 in the denominator).
+//! - means (SPL, SoftSPL, steps) and paired differences of such measures between two variants
+//!   over the same episodes: Student's t interval, mean ± t(0.975, n − 1) · s / √n, with s the
+//!   sample standard deviation (n − 1 in the denominator);
+//! - paired differences of binary outcomes (Success of two variants on the same episodes):
+//!   Newcombe's hybrid score interval for the difference of paired proportions (Newcombe 1998,
+//!   method 10, from the two Wilson intervals and the phi correlation of the 2×2 table), and the
+//!   exact McNemar test (a two-sided binomial test on the discordant pairs). A t interval on
+//!   0/1 differences collapses to a point when every pair differs the same way.
 //!
 //! The t quantile is found by bisection on the t distribution's CDF, written with the
 //! regularised incomplete beta function (Lentz's continued fraction).
@@ -83,6 +88,97 @@ pub fn mean_t(samples: &[f64]) -> Estimate {
         ci95: Some([mean - half, mean + half]),
         n,
     }
+}
+
+/// A paired 2×2 table of binary outcomes: `both`, `only_first`, `only_second`, `neither`
+/// succeeded.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PairedTable {
+    pub both: usize,
+    pub only_first: usize,
+    pub only_second: usize,
+    pub neither: usize,
+}
+
+impl PairedTable {
+    /// Counts pairs of outcomes (a success is a value > 0.5).
+    pub fn of(pairs: &[(f64, f64)]) -> PairedTable {
+        let mut t = PairedTable::default();
+        for &(x, y) in pairs {
+            match (x > 0.5, y > 0.5) {
+                (true, true) => t.both += 1,
+                (true, false) => t.only_first += 1,
+                (false, true) => t.only_second += 1,
+                (false, false) => t.neither += 1,
+            }
+        }
+        t
+    }
+
+    pub fn n(&self) -> usize {
+        self.both + self.only_first + self.only_second + self.neither
+    }
+}
+
+/// Newcombe's (1998, method 10) 95% interval for p_first − p_second of paired proportions; no
+/// interval without pairs.
+pub fn newcombe_paired(t: &PairedTable) -> Estimate {
+    let n = t.n();
+    if n == 0 {
+        return Estimate {
+            value: 0.0,
+            ci95: None,
+            n,
+        };
+    }
+    let (a, b, c, d) = (
+        t.both as f64,
+        t.only_first as f64,
+        t.only_second as f64,
+        t.neither as f64,
+    );
+    let nf = n as f64;
+    let (p1, p2) = ((a + b) / nf, (a + c) / nf);
+    let w1 = wilson(t.both + t.only_first, n).ci95.unwrap_or([p1, p1]);
+    let w2 = wilson(t.both + t.only_second, n).ci95.unwrap_or([p2, p2]);
+    let margins = (a + b) * (c + d) * (a + c) * (b + d);
+    let phi = if margins > 0.0 {
+        (a * d - b * c) / margins.sqrt()
+    } else {
+        0.0
+    };
+    let (dl1, du1) = (p1 - w1[0], w1[1] - p1);
+    let (dl2, du2) = (p2 - w2[0], w2[1] - p2);
+    let delta = (dl1 * dl1 - 2.0 * phi * dl1 * du2 + du2 * du2)
+        .max(0.0)
+        .sqrt();
+    let epsilon = (du1 * du1 - 2.0 * phi * du1 * dl2 + dl2 * dl2)
+        .max(0.0)
+        .sqrt();
+    let diff = p1 - p2;
+    Estimate {
+        value: diff,
+        ci95: Some([(diff - delta).max(-1.0), (diff + epsilon).min(1.0)]),
+        n,
+    }
+}
+
+/// The exact McNemar test's two-sided p-value: the binomial(b + c, 1/2) probability of a split
+/// of the discordant pairs at least as uneven as the one seen (1 without discordant pairs).
+pub fn mcnemar_exact(t: &PairedTable) -> f64 {
+    let m = t.only_first + t.only_second;
+    let k = t.only_first.min(t.only_second);
+    if m == 0 {
+        return 1.0;
+    }
+    // ln C(m, i) − m ln 2, summed in linear space.
+    let ln_choose = |i: usize| {
+        ln_gamma(m as f64 + 1.0) - ln_gamma(i as f64 + 1.0) - ln_gamma((m - i) as f64 + 1.0)
+    };
+    let tail: f64 = (0..=k)
+        .map(|i| (ln_choose(i) - m as f64 * std::f64::consts::LN_2).exp())
+        .sum();
+    (2.0 * tail).min(1.0)
 }
 
 /// The 0.975 quantile of Student's t with `df` degrees of freedom (df ≥ 1).
@@ -198,6 +294,52 @@ pub fn ln_gamma(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn paired_proportions_get_newcombes_interval_and_the_exact_mcnemar_p() {
+        // Issue 14: shortest path vs random on 12 smoke episodes, all discordant one way. A t
+        // interval on the 0/1 differences read 1.000 [1.000, 1.000].
+        let t = PairedTable::of(&[(1.0, 0.0); 12]);
+        assert_eq!(t.only_first, 12);
+        let e = newcombe_paired(&t);
+        let [lo, hi] = e.ci95.expect("interval");
+        assert!((e.value - 1.0).abs() < 1e-12);
+        // Worked by hand: Wilson(12/12) = [0.7575, 1], Wilson(0/12) = [0, 0.2425], phi = 0:
+        // lower = 1 − √(0.2425² + 0.2425²) = 0.6570.
+        assert!((lo - 0.6570).abs() < 5e-4, "{lo}");
+        assert_eq!(hi, 1.0);
+        // p = 2 · 0.5¹² = 1/2048.
+        assert!((mcnemar_exact(&t) - 2.0 / 4096.0).abs() < 1e-12);
+
+        // Swapping the variants negates the interval.
+        let s = PairedTable {
+            both: 20,
+            only_first: 9,
+            only_second: 3,
+            neither: 18,
+        };
+        let r = PairedTable {
+            only_first: 3,
+            only_second: 9,
+            ..s
+        };
+        let (a, b) = (newcombe_paired(&s), newcombe_paired(&r));
+        let ([a0, a1], [b0, b1]) = (a.ci95.unwrap(), b.ci95.unwrap());
+        assert!((a.value - 0.12).abs() < 1e-12 && (a.value + b.value).abs() < 1e-12);
+        assert!((a0 + b1).abs() < 1e-9 && (a1 + b0).abs() < 1e-9);
+        assert!(a0 < a.value && a.value < a1);
+        // 3 of 12 discordant pairs the other way: 2 · P(X ≤ 3), X ~ B(12, 1/2) = 2 · 299/4096.
+        assert!((mcnemar_exact(&s) - 2.0 * 299.0 / 4096.0).abs() < 1e-9);
+        assert_eq!(mcnemar_exact(&PairedTable::default()), 1.0);
+        // Equal outcomes everywhere: a zero difference whose interval straddles 0.
+        let e = newcombe_paired(&PairedTable {
+            both: 5,
+            neither: 5,
+            ..PairedTable::default()
+        });
+        let [lo, hi] = e.ci95.unwrap();
+        assert!(e.value == 0.0 && lo <= 0.0 && hi >= 0.0, "{lo} {hi}");
+    }
 
     fn close(a: f64, b: f64, tol: f64) -> bool {
         (a - b).abs() <= tol
