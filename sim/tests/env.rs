@@ -2,6 +2,8 @@
 //! shortest-path follower solves them (Success ≥ 0.99, SPL ≥ 0.9), and runs are deterministic
 //! for any thread count.
 
+mod support;
+
 use std::sync::OnceLock;
 
 use ieve_scenes::house::HouseSpec;
@@ -244,36 +246,6 @@ fn clipped_actions_are_counted_and_nan_ends_the_episode_with_an_error() {
     assert_eq!(r.path_length_m, 0.0, "linear −1 (clipped) does not move");
 }
 
-/// An axis-aligned box as 12 outward-facing triangles of instance `id`.
-fn add_box(b: &mut ieve_scenes::SceneBuilder, min: glam::Vec3, max: glam::Vec3, id: u32) {
-    use glam::{Vec2, Vec3};
-    let c = |x: usize, y: usize, z: usize| {
-        Vec3::new([min.x, max.x][x], [min.y, max.y][y], [min.z, max.z][z])
-    };
-    let faces = [
-        [c(0, 0, 0), c(0, 0, 1), c(0, 1, 1), c(0, 1, 0)],
-        [c(1, 0, 0), c(1, 1, 0), c(1, 1, 1), c(1, 0, 1)],
-        [c(0, 0, 0), c(1, 0, 0), c(1, 0, 1), c(0, 0, 1)],
-        [c(0, 1, 0), c(0, 1, 1), c(1, 1, 1), c(1, 1, 0)],
-        [c(0, 0, 0), c(0, 1, 0), c(1, 1, 0), c(1, 0, 0)],
-        [c(0, 0, 1), c(1, 0, 1), c(1, 1, 1), c(0, 1, 1)],
-    ];
-    for f in faces {
-        let n = (f[1] - f[0]).cross(f[2] - f[0]).normalize();
-        let v: Vec<ieve_scenes::Vertex> = f
-            .iter()
-            .map(|&position| ieve_scenes::Vertex {
-                position,
-                normal: n,
-                uv: Vec2::ZERO,
-                texture: 0,
-                instance: id,
-            })
-            .collect();
-        b.add_vertices(&v, &[0, 1, 2, 0, 2, 3]);
-    }
-}
-
 /// Issue 21: a chair shut inside a closet (a sealed pocket of floor) gets no view points and no
 /// episodes, and the generator counts it; the chair in the open room is sampled as usual.
 #[test]
@@ -282,8 +254,9 @@ fn issue_21_a_goal_in_a_sealed_closet_is_dropped_and_counted() {
     use ieve_scenes::{Annotation, Category, Instance, Obb, SceneBuilder};
     let mut b = SceneBuilder::new();
     b.add_texture(ieve_scenes::gltf_io::solid([0.6, 0.5, 0.4]));
+    let mut g = support::Geometry::default();
     let v = Vec3::new;
-    add_box(&mut b, v(-0.1, -0.1, -0.1), v(6.1, 0.0, 6.1), 0); // floor slab
+    g.cuboid(v(-0.1, -0.1, -0.1), v(6.1, 0.0, 6.1), 0, 0); // floor slab
     for (lo, hi) in [
         (v(-0.1, 0.0, -0.1), v(6.1, 2.5, 0.0)),
         (v(-0.1, 0.0, 6.0), v(6.1, 2.5, 6.1)),
@@ -296,13 +269,13 @@ fn issue_21_a_goal_in_a_sealed_closet_is_dropped_and_counted() {
         (v(5.4, 0.0, 3.8), v(5.45, 2.0, 5.4)),
         (v(3.75, 2.0, 3.75), v(5.45, 2.05, 5.45)),
     ] {
-        add_box(&mut b, lo, hi, 0);
+        g.cuboid(lo, hi, 0, 0);
     }
     let chairs = [(1, v(4.6, 0.4, 4.6)), (2, v(1.5, 0.4, 1.5))];
     let mut annotation = Annotation::empty("closet");
     for (id, centre) in chairs {
         let half = v(0.25, 0.4, 0.25);
-        add_box(&mut b, centre - half, centre + half, id);
+        g.cuboid(centre - half, centre + half, 0, id);
         annotation.instances.push(Instance {
             id,
             name: format!("chair_{id}"),
@@ -318,6 +291,7 @@ fn issue_21_a_goal_in_a_sealed_closet_is_dropped_and_counted() {
             surface_area_m2: 8.0 * 0.25 * 0.4 + 2.0 * 0.25 * 0.25,
         });
     }
+    b.add_vertices(&g.vertices, &g.indices);
     let scene = b.finish("closet", annotation);
     let world = World::new(scene, &EnvSpec::default()).expect("world");
     let closet = world.nav.island(Vec3::new(4.1, 0.0, 4.1));

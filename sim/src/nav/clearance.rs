@@ -16,18 +16,21 @@
 use glam::Vec2;
 
 use super::edt::squared_distance_cells;
-use super::grid::{Frame, Poly, Tri};
+use super::grid::{Frame, Poly, Tri, xz_bounds};
 
 /// Per cell, metres: the clearance of every floor cell (capped at `reach_m`) and 0 for cells
-/// without floor (`floor_h` NaN).
+/// without floor (`floor_h` NaN). A cell's slab is (floor + `slab_m.0`, floor + `slab_m.1`);
+/// `band_m` is the union of all cells' slabs (triangles outside it block nothing).
 pub(crate) fn exact_clearance(
     frame: &Frame,
     tris: &[Tri],
     floor_h: &[f32],
-    max_climb_m: f32,
-    agent_height_m: f32,
+    slab_m: (f32, f32),
+    band_m: (f32, f32),
     reach_m: f32,
 ) -> Vec<f32> {
+    let (max_climb_m, agent_height_m) = slab_m;
+    let (band_lo, band_hi) = band_m;
     let h = frame.cell_m;
     let mut out: Vec<f32> = floor_h
         .iter()
@@ -35,18 +38,12 @@ pub(crate) fn exact_clearance(
         .collect();
     floorless_clearance(frame, floor_h, reach_m, &mut out);
 
-    let (mut band_lo, mut band_hi) = (f32::INFINITY, f32::NEG_INFINITY);
-    for &f in floor_h.iter().filter(|f| !f.is_nan()) {
-        band_lo = band_lo.min(f + max_climb_m);
-        band_hi = band_hi.max(f + agent_height_m);
-    }
     let reach_cells = reach_m / h;
     for t in tris
         .iter()
         .filter(|t| t.y_max > band_lo && t.y_min < band_hi)
     {
-        let p = t.v.map(|v| Vec2::new(v.x, v.z));
-        let (lo, hi) = (p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2]));
+        let (lo, hi) = xz_bounds(t);
         // Cells whose centres lie within reach of the triangle's x/z bounding box.
         let a = frame.cell_coords(lo) - 0.5 - reach_cells;
         let b = frame.cell_coords(hi) - 0.5 + reach_cells;
@@ -191,12 +188,7 @@ mod tests {
     use glam::Vec3;
 
     fn tri(v: [Vec3; 3]) -> Tri {
-        Tri {
-            v,
-            up: false,
-            y_min: v[0].y.min(v[1].y).min(v[2].y),
-            y_max: v[0].y.max(v[1].y).max(v[2].y),
-        }
+        Tri::new(v, false)
     }
 
     #[test]

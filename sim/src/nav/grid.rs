@@ -94,6 +94,17 @@ pub(crate) struct Tri {
     pub y_max: f32,
 }
 
+impl Tri {
+    pub fn new(v: [Vec3; 3], up: bool) -> Tri {
+        Tri {
+            v,
+            up,
+            y_min: v[0].y.min(v[1].y).min(v[2].y),
+            y_max: v[0].y.max(v[1].y).max(v[2].y),
+        }
+    }
+}
+
 fn prepare(scene: &Scene) -> Vec<Tri> {
     scene
         .indices
@@ -108,12 +119,7 @@ fn prepare(scene: &Scene) -> Vec<Tri> {
             if authored.dot(n) < 0.0 {
                 n = -n;
             }
-            Tri {
-                v,
-                up: n.y > UP_NORMAL_Y,
-                y_min: v[0].y.min(v[1].y).min(v[2].y),
-                y_max: v[0].y.max(v[1].y).max(v[2].y),
-            }
+            Tri::new(v, n.y > UP_NORMAL_Y)
         })
         .filter(|t| t.v.iter().all(|p| p.is_finite()))
         .collect()
@@ -360,8 +366,8 @@ impl NavGrid {
             &frame,
             &tris,
             &floor_h,
-            climb,
-            spec.agent_height_m,
+            (climb, spec.agent_height_m),
+            (band_lo, band_hi),
             spec.agent_radius_m + h,
         );
         let min_clearance_m = spec.agent_radius_m - 1e-5;
@@ -793,7 +799,7 @@ fn square_range(f: &Frame, t: &Tri) -> (usize, usize, usize, usize) {
     )
 }
 
-fn xz_bounds(t: &Tri) -> (Vec2, Vec2) {
+pub(crate) fn xz_bounds(t: &Tri) -> (Vec2, Vec2) {
     let p = t.v.map(|v| Vec2::new(v.x, v.z));
     (p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2]))
 }
@@ -803,12 +809,7 @@ mod tests {
     use super::*;
 
     fn tri(v: [Vec3; 3]) -> Tri {
-        Tri {
-            v,
-            up: false,
-            y_min: v[0].y.min(v[1].y).min(v[2].y),
-            y_max: v[0].y.max(v[1].y).max(v[2].y),
-        }
+        Tri::new(v, false)
     }
 
     #[test]
