@@ -71,6 +71,23 @@ pub(crate) fn reset_renderer() {
     RENDERER.with(|c| c.replace(None));
 }
 
+/// Frees, when dropped, the renderer of every worker thread of `pool` (the global pool when
+/// `None`) and of this thread, and waits for it. rayon does not join its workers when a pool is
+/// dropped, and the global pool's are never joined: a renderer left in a worker's thread-local
+/// was freed by that thread's destructors while `main` ran the process's exit handlers, and the
+/// driver's teardown racing its own `atexit` handlers crashed finished runs at exit (issue 19).
+pub(crate) struct ReleaseRenderers<'a>(pub(crate) Option<&'a rayon::ThreadPool>);
+
+impl Drop for ReleaseRenderers<'_> {
+    fn drop(&mut self) {
+        match self.0 {
+            Some(pool) => pool.broadcast(|_| reset_renderer()),
+            None => rayon::broadcast(|_| reset_renderer()),
+        };
+        reset_renderer();
+    }
+}
+
 /// Runs `f` with this thread's renderer, created on first use.
 pub(crate) fn with_renderer<T>(f: impl FnOnce(&mut ThreadRenderer) -> Result<T>) -> Result<T> {
     RENDERER.with(|cell| {
@@ -113,6 +130,7 @@ pub fn generate(
             );
         }
     }
+    let _release = ReleaseRenderers(None);
     let progress = Progress::new(
         Spec::plain(format!("episodes generate {}", split.name()), "houses"),
         names.len() as u64,
@@ -306,6 +324,7 @@ pub fn run_batch(
     out: &Path,
     opts: &RunOptions,
 ) -> Result<BatchOutcome> {
+    let _release = ReleaseRenderers(None);
     let scenes = opts.scenes.as_deref();
     let checks = Checks::new().with_scene_resolver(|id: &str| scene_path(id, scenes).exists());
     let dataset = EpisodeDataset::read_with(episodes_path, &checks)?;

@@ -97,6 +97,19 @@ thread_local! {
     static RENDERER: RefCell<Option<Renderer>> = const { RefCell::new(None) };
 }
 
+/// Frees, when dropped, the renderer of every worker thread of the current rayon pool and of
+/// this thread, and waits for it: rayon never joins its workers, and a renderer freed by a
+/// worker's thread-local destructors while `main` runs the exit handlers crashed finished runs
+/// (issue 19).
+struct ReleaseRenderers;
+
+impl Drop for ReleaseRenderers {
+    fn drop(&mut self) {
+        rayon::broadcast(|_| RENDERER.with(|c| c.replace(None)));
+        RENDERER.with(|c| c.replace(None));
+    }
+}
+
 fn with_renderer<T>(f: impl FnOnce(&mut Renderer) -> Result<T, ReidError>) -> Result<T, ReidError> {
     RENDERER.with(|cell| {
         let mut slot = cell.borrow_mut();
@@ -138,6 +151,7 @@ pub fn generate(
     }
     let hash = config_hash(&config);
     let houses = req.houses.len();
+    let _release = ReleaseRenderers;
     let results: Vec<Result<Vec<(AnchorRecord, bool)>, ReidError>> = req
         .houses
         .par_iter()

@@ -185,6 +185,7 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
         .num_threads(threads)
         .build()
         .context("starting the worker threads")?;
+    let _release = crate::episodes::ReleaseRenderers(Some(&pool));
     let counters = [
         AtomicUsize::new(0),
         AtomicUsize::new(0),
