@@ -19,7 +19,8 @@ use crate::perception::{Perception, PerceptionKind};
 use crate::planner::{self, Plan, Window};
 use crate::segmenter::Segmenter;
 use crate::switch::{
-    CandidateEvidence, Decision, Mode, SwitchInput, SwitchPolicy, TempGoalEvidence, f_switch,
+    CandidateEvidence, Decision, Mode, StepDecision, SwitchInput, SwitchPolicy, TempGoalEvidence,
+    f_switch,
 };
 
 /// One step of the trace.
@@ -83,6 +84,7 @@ struct Episode {
     map_plan_total_ms: f64,
     cost: AgentCost,
     last_mode: Option<Mode>,
+    last_decision: Option<StepDecision>,
 }
 
 /// Time the agent spent inside itself this episode, seconds (wall clock, for cost reports).
@@ -155,6 +157,11 @@ impl IeveAgent {
         self.ep.as_ref().map(|e| e.cost).unwrap_or_default()
     }
 
+    /// What the last step decided, about which object (for the harness's taxonomy).
+    pub fn last_decision(&self) -> Option<StepDecision> {
+        self.ep.as_ref().and_then(|e| e.last_decision)
+    }
+
     /// The last episode's map, for pictures.
     pub fn map(&self) -> Option<&SemanticMap> {
         self.ep.as_ref().map(|e| &e.map)
@@ -210,7 +217,20 @@ impl IeveAgent {
         );
         let mapping_s = t_mapping.elapsed().as_secs_f64();
 
-        // The candidate: the largest goal-class segment on the map, not mostly rejected.
+        // The release keeps a temporary goal only where it is not rejected
+        // (`new_goal_map = goal_map * self.goal_map_mask[...]`, every step).
+        let dev = cfg.deviations;
+        if !dev.skip_rejected_candidates
+            && let Some(t) = ep.temp_goal.as_mut()
+        {
+            t.retain(|&k| !ep.rejected[k as usize]);
+            if t.is_empty() {
+                ep.temp_goal = None;
+            }
+        }
+
+        // The candidate: the largest goal-class detection on the map (the release: by box
+        // diagonal, `key=lambda s: (s[2][2]-s[2][0])**2+(s[2][3]-s[2][1])**2`).
         let oracle = cfg.perception == PerceptionKind::Oracle;
         let candidate = seg
             .segments
@@ -224,10 +244,23 @@ impl IeveAgent {
                 };
                 let c = &cells[*i];
                 ok && !c.is_empty()
-                    && c.iter().filter(|&&k| ep.rejected[k as usize]).count() * 2 <= c.len()
+                    && (!dev.skip_rejected_candidates
+                        || c.iter().filter(|&&k| ep.rejected[k as usize]).count() * 2 <= c.len())
             })
-            .max_by_key(|(i, s)| (s.area_px, std::cmp::Reverse(*i)))
+            .max_by_key(|(i, s)| {
+                let size = if dev.candidate_by_area {
+                    s.area_px as u64
+                } else {
+                    let (w, h) = s.box_size_px();
+                    (w as u64).pow(2) + (h as u64).pow(2)
+                };
+                (size, std::cmp::Reverse(*i))
+            })
             .map(|(i, _)| cells[i].clone());
+        // The object a detection's decision is about: the temporary goal while one is set
+        // (the release: `if self.temp_goal is not None: goal_map = ...(self.temp_goal ...)`),
+        // else the detection.
+        let keep_temp = !dev.retarget_temp_goal && ep.temp_goal.is_some();
 
         let mut extra: Vec<usize> = vec![agent_cell];
         for set in [
@@ -270,12 +303,24 @@ impl IeveAgent {
                 let max = 2.0 * far_cells + 2.0 * reach as f32;
                 march_grid_within(win.w, win.h, &passable, &[(agent_l, 0.0)], max)
             });
-            let (geo, euclid) =
-                planner::distance_to_cells(f, &win, size, agent_cell, cells, reach, cell_m);
+            let (geo, euclid) = planner::distance_to_cells(
+                f,
+                &win,
+                size,
+                agent_cell,
+                cells,
+                reach,
+                cell_m,
+                dev.distance_to_object,
+            );
             geo.filter(|&g| g < 2.0 * euclid.max(cell_m))
         };
-        let cand_d = candidate.as_deref().map(&mut distance);
         let temp_d = ep.temp_goal.as_deref().map(&mut distance);
+        let cand_d = if keep_temp {
+            candidate.as_ref().and(temp_d)
+        } else {
+            candidate.as_deref().map(&mut distance)
+        };
 
         // ω: whole view against the whole goal image, when a candidate or a temporary goal is
         // in play and colour was rendered.
@@ -322,12 +367,40 @@ impl IeveAgent {
             }),
         };
         let policy = match cfg.switch {
-            SwitchKind::Eve => SwitchPolicy::Eve(&cfg.thresholds),
+            SwitchKind::Eve => SwitchPolicy::Eve {
+                thresholds: &cfg.thresholds,
+                deviations: dev,
+            },
             SwitchKind::Ee => SwitchPolicy::Ee {
                 threshold_matches: cfg.ee_threshold_matches,
             },
         };
         let decision = f_switch(&input, policy);
+        let (target, target_d) = match decision {
+            Decision::VerifyCandidate
+            | Decision::RejectUnreachable
+            | Decision::RejectClose
+            | Decision::ExploitCandidate
+                if keep_temp =>
+            {
+                (ep.temp_goal.as_deref(), cand_d.flatten())
+            }
+            Decision::VerifyCandidate
+            | Decision::RejectUnreachable
+            | Decision::RejectClose
+            | Decision::ExploitCandidate => (candidate.as_deref(), cand_d.flatten()),
+            Decision::KeepVerifying | Decision::RejectTempGoal | Decision::ExploitTempGoal => {
+                (ep.temp_goal.as_deref(), temp_d.flatten())
+            }
+            Decision::ExploitConfirmed => (ep.confirmed.as_deref(), None),
+            Decision::Explore | Decision::Unstuck => (None, None),
+        };
+        ep.last_decision = Some(StepDecision {
+            decision,
+            target_xy_m: target.and_then(|c| ep.map.centroid_m(c.iter().map(|&k| k as usize))),
+            d_m: target_d,
+            matches,
+        });
         let reject = |ep: &mut Episode, set: &[u32]| {
             let r = 3i64;
             for &k in set {
@@ -345,8 +418,10 @@ impl IeveAgent {
         };
         match decision {
             Decision::ExploitConfirmed => {
-                // Keep refining the target with new views of it.
-                if let (Some(c), Some(target)) = (&candidate, ep.confirmed.as_mut())
+                // Keep refining the target with new views of it (a deviation: the release's
+                // global goal is fixed once set).
+                if dev.refine_confirmed_goal
+                    && let (Some(c), Some(target)) = (&candidate, ep.confirmed.as_mut())
                     && near(c, target, size, 10)
                 {
                     merge(target, c);
@@ -360,20 +435,42 @@ impl IeveAgent {
                 }
             }
             Decision::RejectUnreachable | Decision::RejectClose => {
-                if let Some(c) = &candidate {
+                if keep_temp {
+                    if let Some(t) = ep.temp_goal.take() {
+                        reject(ep, &t);
+                    }
+                } else if let Some(c) = &candidate {
                     reject(ep, c);
+                    if !dev.retarget_temp_goal {
+                        ep.temp_goal = None;
+                    }
                 }
             }
             Decision::ExploitCandidate => {
-                let mut target = candidate.clone().unwrap_or_default();
-                if let Some(t) = &ep.temp_goal
-                    && near(&target, t, size, 10)
-                {
-                    merge(&mut target, t);
-                }
+                let target = if keep_temp {
+                    ep.temp_goal.clone().unwrap_or_default()
+                } else {
+                    let mut target = candidate.clone().unwrap_or_default();
+                    if dev.retarget_temp_goal
+                        && let Some(t) = &ep.temp_goal
+                        && near(&target, t, size, 10)
+                    {
+                        merge(&mut target, t);
+                    }
+                    target
+                };
                 ep.confirmed = Some(target);
                 ep.temp_goal = None;
                 ep.report.confirmed_at_step = Some(ep.step);
+            }
+            Decision::VerifyCandidate if !dev.retarget_temp_goal => {
+                if !keep_temp {
+                    // The detection's cells not rejected become the temporary goal (none
+                    // left: explore).
+                    let mut c = candidate.clone().unwrap_or_default();
+                    c.retain(|&k| !ep.rejected[k as usize]);
+                    ep.temp_goal = (!c.is_empty()).then_some(c);
+                }
             }
             Decision::VerifyCandidate => {
                 let c = candidate.clone().unwrap_or_default();
@@ -394,6 +491,9 @@ impl IeveAgent {
             }
         }
         let mut mode = decision.mode();
+        if mode == Mode::Verify && ep.temp_goal.is_none() {
+            mode = Mode::Explore;
+        }
 
         // Goal map of the mode, then the plan.
         let plan_to = |goal: &[usize], dilation: usize| -> Plan {
@@ -694,6 +794,7 @@ impl Agent for IeveAgent {
             map_plan_total_ms: 0.0,
             cost: AgentCost::default(),
             last_mode: None,
+            last_decision: None,
         }));
         Ok(())
     }

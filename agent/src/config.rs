@@ -89,6 +89,57 @@ impl Default for ClassifySpec {
     }
 }
 
+/// The ways this project's EVE once differed from the release (`XiaohanLei/IEVE`,
+/// `agents/instance_exp.py` @ 5c177bc, `instance_discriminator`), each kept as a named option,
+/// off by default, so its effect can be measured on the same episodes (issue 14). All off is
+/// the release's rule; [`EveDeviations::ALL`] is the rule this project ran before.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EveDeviations {
+    /// With no goal-class detection in view, confirm the temporary goal once within the reject
+    /// distance with ω ≥ lower. The release only rejects there — `if goal_dis < 100: ... if
+    /// match_points < 60: ... self.temp_goal = None` — and never confirms without a detection.
+    pub confirm_temp_goal_without_detection: bool,
+    /// With no detection in view, keep a temporary goal whose d is unknown. The release
+    /// rejects it: `if goal_dis is not None: ... else: ... self.goal_map_mask[...] = 0;
+    /// self.temp_goal = None` ("temp goal unavigable !").
+    pub keep_unreachable_temp_goal: bool,
+    /// Never consider a detection whose cells are mostly rejected. The release takes the
+    /// largest detection whatever the mask (`id_lo_whwh_speci = sorted(...)`, then `if
+    /// match_points > 100: ... self.global_goal = global_goal` with no mask); the mask only
+    /// filters new temporary goals (`new_goal_map = goal_map * self.goal_map_mask`).
+    pub skip_rejected_candidates: bool,
+    /// Re-target the temporary goal to the detection in view every step. The release keeps it,
+    /// and decides on its distance, until it is confirmed or rejected: `if self.temp_goal is
+    /// not None: goal_map = ...(self.temp_goal ...); goal_dis =
+    /// self.compute_temp_goal_distance(map_pred, goal_map, ...)`.
+    pub retarget_temp_goal: bool,
+    /// Measure d to the object's cells. The release measures it to the goal dilated by
+    /// disk(10) (`selem = skimage.morphology.disk(10); goal = cv2.dilate(goal, selem)` in
+    /// `compute_temp_goal_distance`), so its decisions happen 0.5 m farther out.
+    pub distance_to_object: bool,
+    /// Rank detections by pixel area. The release ranks them by box diagonal: `key=lambda s:
+    /// (s[2][2]-s[2][0])**2+(s[2][3]-s[2][1])**2, reverse=True`.
+    pub candidate_by_area: bool,
+    /// Merge later detections near the confirmed goal into it. The release's goal map is
+    /// fixed once set: `elif self.global_goal is not None: ... goal_map =
+    /// pu.threshold_pose_map(self.global_goal, ...)`.
+    pub refine_confirmed_goal: bool,
+}
+
+impl EveDeviations {
+    /// Every deviation on: the rule this project ran before issue 14.
+    pub const ALL: EveDeviations = EveDeviations {
+        confirm_temp_goal_without_detection: true,
+        keep_unreachable_temp_goal: true,
+        skip_rejected_candidates: true,
+        retarget_temp_goal: true,
+        distance_to_object: true,
+        candidate_by_area: true,
+        refine_confirmed_goal: true,
+    };
+}
+
 /// The whole agent.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -104,7 +155,10 @@ pub struct IeveConfig {
     /// f_switch thresholds of `eve` (the file `ieve reid calibrate` writes can be pasted here,
     /// or given with `--thresholds`).
     pub thresholds: SwitchThresholds,
-    /// The single threshold of `ee`: exploit when ω exceeds it, matches.
+    /// Departures of `eve` from the release (all off: the release).
+    pub deviations: EveDeviations,
+    /// The single threshold of `ee`: exploit when ω exceeds it, matches (the release's
+    /// `instance_discriminator_v1`: `if match_points > 100`, DISK at 2,048 keypoints).
     pub ee_threshold_matches: f32,
     pub explore: ExploreKind,
     /// `random` exploration picks a new goal this often, steps.
@@ -126,7 +180,8 @@ impl Default for IeveConfig {
             onnx: None,
             switch: SwitchKind::Eve,
             thresholds: SwitchThresholds::default(),
-            ee_threshold_matches: 60.0,
+            deviations: EveDeviations::default(),
+            ee_threshold_matches: 100.0,
             explore: ExploreKind::Frontier,
             random_goal_every_steps: 10,
             matcher: MatcherSpec::for_kind(MatcherKind::DiskLightglue),

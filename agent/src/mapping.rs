@@ -172,6 +172,19 @@ impl SemanticMap {
             .then_some((cx as usize, cy as usize))
     }
 
+    /// Mean of the centres of `cells` (flat indices) in the start frame, metres; `None` when
+    /// empty.
+    pub fn centroid_m(&self, cells: impl IntoIterator<Item = usize>) -> Option<[f32; 2]> {
+        let (mut sx, mut sy, mut n) = (0.0f64, 0.0f64, 0usize);
+        for k in cells {
+            let (x, y) = self.cell_centre_m(k % self.size, k / self.size);
+            sx += x as f64;
+            sy += y as f64;
+            n += 1;
+        }
+        (n > 0).then(|| [(sx / n as f64) as f32, (sy / n as f64) as f32])
+    }
+
     /// Centre of cell (x, y) in the start frame, metres.
     pub fn cell_centre_m(&self, x: usize, y: usize) -> (f32, f32) {
         let h = (self.size / 2) as f32;

@@ -38,7 +38,7 @@ use crate::mapping::{MapSpec, Pose, SemanticMap};
 use crate::matching::{Features, Matcher, MatcherKind, MatcherSpec};
 use crate::motion::{self, Motion};
 use crate::planner::{self, Plan, PlannerSpec, Window};
-use crate::switch::Mode;
+use crate::switch::{Decision, Mode, StepDecision};
 
 /// The release's summed-confidence threshold (SuperPoint 1,024 keypoints + SuperGlue).
 pub const RELEASE_SCORE_SUM: f32 = 24.5;
@@ -124,6 +124,7 @@ struct Episode {
     want_rgb: bool,
     cost: AgentCost,
     last_mode: Option<Mode>,
+    last_decision: Option<StepDecision>,
     best_score_sum: f32,
     found_at_step: Option<u32>,
 }
@@ -161,6 +162,12 @@ impl ModIinAgent {
     /// nothing).
     pub fn cost(&self) -> AgentCost {
         self.ep.as_ref().map(|e| e.cost).unwrap_or_default()
+    }
+
+    /// What the last step decided (the step the goal is found: `ExploitCandidate` with the
+    /// summed confidences as ω), for the harness's taxonomy.
+    pub fn last_decision(&self) -> Option<StepDecision> {
+        self.ep.as_ref().and_then(|e| e.last_decision)
     }
 
     /// The step at which the goal was found, if it was.
@@ -203,6 +210,8 @@ impl ModIinAgent {
 
         // The decision rule: Σ confidences against the goal image, keypoints on the map.
         let mut matching_s = 0.0;
+        let was_found = ep.goal_cells.is_some();
+        let mut score = None;
         if ep.goal_cells.is_none()
             && let Some(rgb) = obs.rgb.as_deref()
         {
@@ -217,6 +226,7 @@ impl ModIinAgent {
                 .map_err(|e| AgentError(format!("matcher: {e}")))?;
             matching_s = t.elapsed().as_secs_f64();
             let score_sum: f32 = found.scores.iter().sum();
+            score = Some(score_sum);
             ep.best_score_sum = ep.best_score_sum.max(score_sum);
             if score_sum >= cfg.threshold() {
                 let mut cells: Vec<usize> = found
@@ -309,6 +319,23 @@ impl ModIinAgent {
         ep.cost.matching_secs += matching_s;
         ep.cost.planning_secs += planning_s.max(total_s - mapping_s - matching_s);
         ep.last_mode = Some(mode);
+        let found_now = ep.goal_cells.is_some() && !was_found;
+        let decision = match mode {
+            _ if found_now => Decision::ExploitCandidate,
+            Mode::Unstuck => Decision::Unstuck,
+            Mode::Exploit => Decision::ExploitConfirmed,
+            Mode::Explore | Mode::Verify => Decision::Explore,
+        };
+        ep.last_decision = Some(StepDecision {
+            decision,
+            target_xy_m: ep
+                .goal_cells
+                .as_ref()
+                .filter(|_| found_now)
+                .and_then(|g| ep.map.centroid_m(g.iter().copied())),
+            d_m: None,
+            matches: score,
+        });
         Ok(action)
     }
 }
@@ -375,6 +402,7 @@ impl Agent for ModIinAgent {
             want_rgb: true,
             cost: AgentCost::default(),
             last_mode: None,
+            last_decision: None,
             best_score_sum: 0.0,
             found_at_step: None,
         }));

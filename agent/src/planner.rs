@@ -444,8 +444,9 @@ pub fn frontier(map: &SemanticMap, win: &Window, erosion_cells: usize) -> Vec<us
 }
 
 /// Geodesic distance from the agent to a set of (possibly blocked) cells, metres, and the
-/// straight-line distance: the field from the agent, read on passable cells within
-/// `reach_cells` of the set plus the straight hop to it.
+/// straight-line distance: the field from the agent read on passable cells within
+/// `reach_cells` of the set — plus the straight hop to the set with `to_cells`, or without it,
+/// the distance to the set dilated by a disk of `reach_cells` (the release's d).
 pub fn distance_to_cells(
     from_agent: &GridMarch,
     win: &Window,
@@ -454,6 +455,7 @@ pub fn distance_to_cells(
     cells: &[u32],
     reach_cells: usize,
     cell_m: f32,
+    to_cells: bool,
 ) -> (Option<f32>, f32) {
     let (ax, ay) = ((agent_cell % size) as f32, (agent_cell / size) as f32);
     let mut euclid = f32::INFINITY;
@@ -473,9 +475,11 @@ pub fn distance_to_cells(
                     continue;
                 };
                 let v = from_agent.dist_cells[l];
-                if v.is_finite() {
-                    geo = geo.min(v + ((dx * dx + dy * dy) as f32).sqrt());
+                let r2 = dx * dx + dy * dy;
+                if !v.is_finite() || (!to_cells && r2 > r * r) {
+                    continue;
                 }
+                geo = geo.min(if to_cells { v + (r2 as f32).sqrt() } else { v });
             }
         }
     }

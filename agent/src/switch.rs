@@ -1,23 +1,32 @@
 //! The switch policy f_switch (paper eq. 3) as a pure function of one step's evidence.
 //!
-//! The released rule, evaluated every step in this order (thresholds from
-//! [`SwitchThresholds`]; d = FMM distance to the candidate's projected cells, ω = matches between
-//! the whole view and the whole goal image):
-//! 1. a confirmed goal exists → exploit it (sticky for the rest of the episode);
-//! 2. the agent is stuck → unstuck;
-//! 3. a candidate (the largest goal-class detection not in the rejected mask) is in view:
-//!    d unknown (unreachable, or geodesic ≥ 2 × Euclidean) → reject; ω > upper(d) → exploit;
-//!    d < decide distance → reject; otherwise verify (the candidate becomes the temporary goal);
-//! 4. no candidate but a temporary goal: keep verifying; once d < reject distance decide —
-//!    ω < lower → reject, otherwise exploit (the release leaves this case undecided, which
-//!    parks the agent at the goal; we close it);
+//! The release's rule (`XiaohanLei/IEVE`, `agents/instance_exp.py` @ 5c177bc,
+//! `instance_discriminator`), evaluated every step in this order (thresholds from
+//! [`SwitchThresholds`]; ω = matches between the whole view and the whole goal image; the
+//! agent measures d and chooses the object, see `IeveAgent`):
+//! 1. a confirmed goal exists → exploit it (`elif self.global_goal is not None:
+//!    planner_inputs['found_goal'] = 1`), sticky for the rest of the episode;
+//! 2. the agent is stuck → unstuck (`elif self.been_stuck:`);
+//! 3. a goal-class detection is in view (`elif planner_inputs['found_goal'] == 1:`); the
+//!    object is the temporary goal if one is set, else the detection:
+//!    d unknown → reject (`if goal_dis is None: ... self.goal_map_mask[...] = 0`);
+//!    ω > upper(d) → exploit (`if match_points > 100:`); d < decide distance → exploit if ω
+//!    is above the close threshold, which the thresholds file gives as upper(d) there
+//!    (`if goal_dis < 150: if match_points > 60:`), else reject; otherwise verify (`else:
+//!    new_goal_map = goal_map * self.goal_map_mask[...]; ... self.temp_goal = temp_goal`);
+//! 4. no detection but a temporary goal: keep navigating to it; d unknown → reject it; once
+//!    d < reject distance, ω < lower → reject (`if goal_dis < 100: ... if match_points < 60:`),
+//!    otherwise keep waiting: the release never confirms here. (Named deviations:
+//!    `confirm_temp_goal_without_detection`, `keep_unreachable_temp_goal`.)
 //! 5. otherwise explore.
 //!
-//! `ee` (exploration–exploitation, the paper's baseline): exploit a candidate once ω exceeds
-//! one fixed threshold; never verify, never reject.
+//! `ee` (exploration–exploitation, the release's `instance_discriminator_v1`): exploit the
+//! detection once ω exceeds one fixed threshold (`if match_points > 100:`); never verify,
+//! never reject.
 
 use serde::{Deserialize, Serialize};
 
+use crate::config::EveDeviations;
 use crate::thresholds::SwitchThresholds;
 
 /// The agent's mode.
@@ -95,11 +104,32 @@ impl Decision {
     }
 }
 
+/// What one step decided and about which object: the agent's half of the harness's failure
+/// taxonomy (the harness resolves `target_xy_m` to a ground-truth instance; the agent never
+/// learns which one it was).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepDecision {
+    pub decision: Decision,
+    /// Centroid of the map cells the decision is about (the candidate in view, the temporary
+    /// goal or the confirmed goal), start frame (x forward, y left), metres.
+    pub target_xy_m: Option<[f32; 2]>,
+    /// d of that object, metres (`None`: unknown or implausible).
+    pub d_m: Option<f32>,
+    /// ω this step (IEVE: matches; Mod-IIN: summed confidences), when the matcher ran.
+    pub matches: Option<f32>,
+}
+
 /// Which rule to apply.
 #[derive(Clone, Copy, Debug)]
 pub enum SwitchPolicy<'a> {
-    Eve(&'a SwitchThresholds),
-    Ee { threshold_matches: f32 },
+    Eve {
+        thresholds: &'a SwitchThresholds,
+        /// Only the temporary-goal deviations matter here.
+        deviations: EveDeviations,
+    },
+    Ee {
+        threshold_matches: f32,
+    },
 }
 
 /// f_switch.
@@ -115,7 +145,10 @@ pub fn f_switch(input: &SwitchInput, policy: SwitchPolicy) -> Decision {
             Some(c) if c.matches > threshold_matches => Decision::ExploitCandidate,
             _ => Decision::Explore,
         },
-        SwitchPolicy::Eve(t) => {
+        SwitchPolicy::Eve {
+            thresholds: t,
+            deviations,
+        } => {
             if let Some(c) = input.candidate {
                 let Some(d) = c.d_m else {
                     return Decision::RejectUnreachable;
@@ -129,11 +162,14 @@ pub fn f_switch(input: &SwitchInput, policy: SwitchPolicy) -> Decision {
                 }
             } else if let Some(g) = input.temp_goal {
                 match (g.d_m, g.matches) {
+                    (None, _) if !deviations.keep_unreachable_temp_goal => Decision::RejectTempGoal,
                     (Some(d), Some(w)) if d < t.reject_distance_m => {
                         if w < t.lower_matches {
                             Decision::RejectTempGoal
-                        } else {
+                        } else if deviations.confirm_temp_goal_without_detection {
                             Decision::ExploitTempGoal
+                        } else {
+                            Decision::KeepVerifying
                         }
                     }
                     _ => Decision::KeepVerifying,

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use glam::{Vec2, Vec3};
-use ieve_agent::config::{IeveConfig, SwitchKind};
+use ieve_agent::config::{EveDeviations, IeveConfig, SwitchKind};
 use ieve_agent::mapping::{MapSpec, Pose, SemanticMap};
 use ieve_agent::matching::{MatcherKind, MatcherSpec};
 use ieve_agent::switch::{
@@ -238,7 +238,10 @@ fn fmm_matches_analytic_distances_around_a_wall() {
 #[test]
 fn f_switch_takes_every_branch() {
     let t = SwitchThresholds::default(); // 100 / 60 matches, 1.5 m / 1.0 m
-    let eve = SwitchPolicy::Eve(&t);
+    let eve = SwitchPolicy::Eve {
+        thresholds: &t,
+        deviations: EveDeviations::default(),
+    };
     let none = SwitchInput {
         confirmed: false,
         stuck: false,
@@ -323,10 +326,10 @@ fn f_switch_takes_every_branch() {
             Mode::Verify,
         ),
         (
-            "temp goal unreachable",
+            "temp goal unreachable (the release rejects it)",
             temp(None, Some(10.0)),
-            Decision::KeepVerifying,
-            Mode::Verify,
+            Decision::RejectTempGoal,
+            Mode::Explore,
         ),
         (
             "temp goal close, few",
@@ -335,10 +338,10 @@ fn f_switch_takes_every_branch() {
             Mode::Explore,
         ),
         (
-            "temp goal close, enough",
+            "temp goal close, enough: the release waits for a detection",
             temp(Some(0.9), Some(60.0)),
-            Decision::ExploitTempGoal,
-            Mode::Exploit,
+            Decision::KeepVerifying,
+            Mode::Verify,
         ),
         (
             "candidate wins over temp goal",
@@ -358,17 +361,38 @@ fn f_switch_takes_every_branch() {
         assert_eq!(got, want, "eve: {name}");
         assert_eq!(got.mode(), mode, "eve: {name}");
     }
+    // The two temporary-goal deviations, as this project ran them before issue 14.
+    let legacy = SwitchPolicy::Eve {
+        thresholds: &t,
+        deviations: EveDeviations::ALL,
+    };
+    assert_eq!(
+        f_switch(&temp(Some(0.9), Some(60.0)), legacy),
+        Decision::ExploitTempGoal
+    );
+    assert_eq!(
+        f_switch(&temp(None, Some(10.0)), legacy),
+        Decision::KeepVerifying
+    );
+    assert_eq!(
+        f_switch(&temp(Some(0.9), Some(59.0)), legacy),
+        Decision::RejectTempGoal
+    );
     // A calibrated, distance-dependent upper threshold is read at d.
     let ramp = SwitchThresholds {
         upper: vec![[1.0, 40.0], [5.0, 120.0]],
         ..SwitchThresholds::default()
     };
+    let ramp_eve = SwitchPolicy::Eve {
+        thresholds: &ramp,
+        deviations: EveDeviations::default(),
+    };
     assert_eq!(
-        f_switch(&cand(Some(3.0), 81.0), SwitchPolicy::Eve(&ramp)),
+        f_switch(&cand(Some(3.0), 81.0), ramp_eve),
         Decision::ExploitCandidate
     );
     assert_eq!(
-        f_switch(&cand(Some(3.0), 79.0), SwitchPolicy::Eve(&ramp)),
+        f_switch(&cand(Some(3.0), 79.0), ramp_eve),
         Decision::VerifyCandidate
     );
 

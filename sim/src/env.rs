@@ -152,6 +152,8 @@ pub struct Env<'w> {
     clipped_total: u32,
     started: Instant,
     timings: std::cell::Cell<EnvTimings>,
+    /// Instance ids of the last observation (kept for the harness, see [`Env::instance_ids`]).
+    instance: std::cell::RefCell<Vec<u32>>,
 }
 
 impl<'w> Env<'w> {
@@ -225,6 +227,7 @@ impl<'w> Env<'w> {
             stopped: false,
             clipped_total: 0,
             started,
+            instance: Default::default(),
             timings: std::cell::Cell::new(EnvTimings {
                 render_secs: goal_render_secs,
                 physics_secs: 0.0,
@@ -291,6 +294,11 @@ impl<'w> Env<'w> {
         let mut t = self.timings.get();
         t.render_secs += render_started.elapsed().as_secs_f64();
         self.timings.set(t);
+        let instance = self
+            .spec
+            .ground_truth_instances
+            .then(|| frame.instance.clone());
+        *self.instance.borrow_mut() = frame.instance;
         let rel = s.position - self.start.position;
         let fwd = self.start.forward();
         let right = Vec3::new(-fwd.z, 0.0, fwd.x);
@@ -299,7 +307,7 @@ impl<'w> Env<'w> {
             height: frame.height,
             rgb: frame.rgb,
             depth_m: frame.depth_m,
-            instance: self.spec.ground_truth_instances.then_some(frame.instance),
+            instance,
             gps_m: [rel.dot(fwd), rel.dot(right)],
             compass_rad: wrap_angle(s.yaw_rad - self.start.yaw_rad),
             camera_pitch_rad: s.pitch_rad,
@@ -313,6 +321,18 @@ impl<'w> Env<'w> {
     /// The robot's true state (for oracle agents, traces and tests).
     pub fn state(&self) -> RobotState {
         self.state
+    }
+
+    /// The robot's state at reset (the frame GPS and compass are relative to).
+    pub fn start_state(&self) -> RobotState {
+        self.start
+    }
+
+    /// Ground-truth instance ids of the last observation, whatever the agent's privileges: for
+    /// the harness's own bookkeeping (what was in view), never to be handed to an agent that
+    /// lacks [`EnvSpec::ground_truth_instances`].
+    pub fn instance_ids(&self) -> std::cell::Ref<'_, Vec<u32>> {
+        self.instance.borrow()
     }
 
     /// The geodesic distance field to the goal's view points (privileged: for the

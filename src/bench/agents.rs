@@ -8,6 +8,7 @@ use std::time::Instant;
 use ieve_agent::matching::{Matcher, MatcherSpec};
 use ieve_agent::mod_iin::{ModIinAgent, ModIinConfig};
 use ieve_agent::segmenter::Segmenter;
+use ieve_agent::switch::StepDecision;
 use ieve_agent::{IeveAgent, IeveConfig};
 
 use ieve_sim::baselines::{
@@ -18,6 +19,7 @@ use ieve_sim::physics::VelocityAction;
 use serde::{Deserialize, Serialize};
 
 use super::record::{Cost, Mode, ModeSecs, ModeSteps};
+use super::taxonomy::Tracer;
 
 /// Closed set of agents a variant runs, with their settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -135,6 +137,10 @@ pub trait BenchAgent: Agent {
     fn cost(&self) -> AgentCost {
         AgentCost::default()
     }
+    /// What the last action decided about which object (agents with decisions only).
+    fn decision(&self) -> Option<StepDecision> {
+        None
+    }
 }
 
 impl BenchAgent for ShortestPathFollower {}
@@ -165,6 +171,9 @@ impl BenchAgent for ModIinAgent {
     fn cost(&self) -> AgentCost {
         cost_of(ModIinAgent::cost(self))
     }
+    fn decision(&self) -> Option<StepDecision> {
+        self.last_decision()
+    }
 }
 
 impl BenchAgent for IeveAgent {
@@ -174,10 +183,14 @@ impl BenchAgent for IeveAgent {
     fn cost(&self) -> AgentCost {
         cost_of(IeveAgent::cost(self))
     }
+    fn decision(&self) -> Option<StepDecision> {
+        self.last_decision()
+    }
 }
 
 /// Wraps an agent for one episode: records the agent's position before every action (and
-/// whatever the agent says about its mode) and times the agent's calls.
+/// whatever the agent says about its mode and decisions, the latter resolved by a [`Tracer`])
+/// and times the agent's calls.
 pub struct Recorder<'a> {
     inner: &'a mut dyn BenchAgent,
     /// Top-down `[x, z]` positions, metres, one per action (the start first).
@@ -190,11 +203,13 @@ pub struct Recorder<'a> {
     pub env_timings: EnvTimings,
     /// Wall time by the mode of the action it served (see [`ModeSecs`]).
     pub mode_secs: ModeSecs,
+    /// The failure taxonomy's trace, when the harness knows the goal's instances.
+    pub tracer: Option<Tracer>,
     last: Option<(Instant, Mode)>,
 }
 
 impl<'a> Recorder<'a> {
-    pub fn new(inner: &'a mut dyn BenchAgent) -> Self {
+    pub fn new(inner: &'a mut dyn BenchAgent, tracer: Option<Tracer>) -> Self {
         Recorder {
             inner,
             trajectory_xz_m: Vec::new(),
@@ -203,6 +218,7 @@ impl<'a> Recorder<'a> {
             agent_secs: 0.0,
             env_timings: EnvTimings::default(),
             mode_secs: ModeSecs::default(),
+            tracer,
             last: None,
         }
     }
@@ -226,6 +242,9 @@ impl<'a> Recorder<'a> {
         let p = env.state().position;
         self.trajectory_xz_m.push([p.x, p.z]);
         self.env_timings = env.timings();
+        if let Some(t) = &mut self.tracer {
+            t.observe(env.start_state(), &env.instance_ids());
+        }
         // The step just simulated served the previous action's mode.
         if let Some((end, m)) = self.last {
             self.mode_secs.add(m, end.elapsed().as_secs_f64());
@@ -235,6 +254,9 @@ impl<'a> Recorder<'a> {
     fn after_act(&mut self, started: Instant) {
         let secs = started.elapsed().as_secs_f64();
         self.agent_secs += secs;
+        if let Some(t) = &mut self.tracer {
+            t.decided(self.inner.decision());
+        }
         if let Some(m) = self.inner.mode() {
             self.modes.add(m);
             self.mode_secs.add(m, secs);

@@ -5,6 +5,8 @@
 //! - [`runner`]: runs every variant over the same episodes in parallel, resumably, into
 //!   `<out>/<variant>/episodes.jsonl` ([`record`] has the formats).
 //! - [`shard`] / [`merge`]: `--shard I/N` slices, `merge` puts them back together.
+//! - [`taxonomy`]: each episode's decisive event (confirmed a look-alike, rejected the goal,
+//!   never saw it, …) from the agent's decisions and the harness's ground truth.
 //! - [`report`]: `report.md`, `results.json`, plots ([`plots`], SVG) from a run folder, with
 //!   95% intervals ([`stats`]).
 //!
@@ -21,6 +23,7 @@ pub mod runner;
 pub mod shard;
 pub mod stats;
 pub mod suite;
+pub mod taxonomy;
 
 #[cfg(test)]
 mod tests;

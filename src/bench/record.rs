@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use super::shard::Shard;
 use super::suite::Suite;
+use super::taxonomy::{DecisionTrace, Outcome};
 
 /// Format tag of `plan.json`.
 pub const PLAN_FORMAT: &str = "ieve-bench-run/2";
@@ -229,6 +230,13 @@ pub struct EpisodeRecord {
     /// thinned to at most [`TRAJECTORY_POINTS`] points.
     #[serde(default)]
     pub trajectory_xz_m: Vec<[f32; 2]>,
+    /// The agent's decisions resolved against the ground truth (agents that report decisions:
+    /// IEVE, Mod-IIN).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trace: Option<DecisionTrace>,
+    /// The decisive event ([`classify`](super::taxonomy::classify) of the result and the trace).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub outcome: Option<Outcome>,
 }
 
 /// Most points kept of a trajectory.

@@ -18,7 +18,8 @@ use super::plots::{self, TrajectoryMap};
 use super::record::{self, EpisodeKey, EpisodeRecord, Mode, RunPlan};
 use super::runner::{self, scene_path};
 use super::stats::{Estimate, PairedTable, mcnemar_exact, mean_t, newcombe_paired, wilson};
-use super::suite::{Metric, OrderingClaim, PaperNumbers, Variant};
+use super::suite::{Metric, OrderingClaim, PaperNumbers, Suite, Variant};
+use super::taxonomy::{self, Outcome};
 
 /// Heading of the wall-clock section; everything from it on is excluded from comparisons.
 pub const COST_HEADING: &str = "## Cost (wall clock)";
@@ -131,6 +132,76 @@ pub struct Results {
     pub episodes: usize,
     pub rows: Vec<Row>,
     pub orderings: Vec<OrderingResult>,
+    /// Episodes per decisive event, per variant with decisions (see [`taxonomy`]).
+    pub taxonomy: BTreeMap<String, BTreeMap<Outcome, usize>>,
+}
+
+/// The decisive event of a record of an agent with decisions: recomputed from its trace (so
+/// the report follows the current [`taxonomy::classify`]); errored records are
+/// [`Outcome::Errored`]; `None` for records without a trace.
+fn outcome(r: &EpisodeRecord) -> Option<Outcome> {
+    if r.result.error.is_some() {
+        return r.outcome.map(|_| Outcome::Errored);
+    }
+    r.trace.as_ref().map(|t| taxonomy::classify(&r.result, t))
+}
+
+/// The taxonomy table: one row per decisive event that occurs, one column per variant.
+fn write_taxonomy(
+    w: &mut String,
+    suite: &Suite,
+    collected: &[(String, BTreeMap<EpisodeKey, EpisodeRecord>)],
+) -> BTreeMap<String, BTreeMap<Outcome, usize>> {
+    let tables: BTreeMap<String, BTreeMap<Outcome, usize>> = collected
+        .iter()
+        .filter_map(|(name, recs)| {
+            let t = taxonomy::tally(recs.values().filter_map(outcome));
+            (!t.is_empty()).then(|| (name.clone(), t))
+        })
+        .collect();
+    if tables.is_empty() {
+        return tables;
+    }
+    let order: Vec<&str> = suite
+        .variants
+        .iter()
+        .map(|v| v.name.as_str())
+        .filter(|n| tables.contains_key(*n))
+        .collect();
+    let _ = writeln!(w, "## Why episodes end as they do\n");
+    let _ = writeln!(
+        w,
+        "The decisive event of each episode, from the agent's decisions resolved against the \
+         ground truth by the harness (`outcome` in each episode record): a success is a \
+         success; otherwise the confirmation decides (confirmations are sticky), then a \
+         rejection of the goal, then a verification of it under way, then whether the goal was \
+         ever in view (≥ {} pixels). Far / close: d ≥ / < {} m (the release's decide \
+         distance); in view: the confirmed look-alike had pixels in that frame. Episodes \
+         (share).\n",
+        taxonomy::SEEN_MIN_PX,
+        taxonomy::CLOSE_M
+    );
+    let _ = write!(w, "| Decisive event |");
+    for n in &order {
+        let _ = write!(w, " `{n}` |");
+    }
+    let _ = writeln!(w);
+    let _ = writeln!(w, "|---|{}", "---:|".repeat(order.len()));
+    for o in Outcome::ALL {
+        if !tables.values().any(|t| t.contains_key(&o)) {
+            continue;
+        }
+        let _ = write!(w, "| {} |", o.label());
+        for n in &order {
+            let t = &tables[*n];
+            let total: usize = t.values().sum();
+            let k = t.get(&o).copied().unwrap_or(0);
+            let _ = write!(w, " {k} ({:.0}%) |", 100.0 * k as f64 / total.max(1) as f64);
+        }
+        let _ = writeln!(w);
+    }
+    let _ = writeln!(w);
+    tables
 }
 
 /// The measure `m` of a record (errored records score 0, like `Summary`).
@@ -523,6 +594,7 @@ pub fn write_report(out: &Path) -> Result<String> {
             },
         ),
     ];
+    let taxonomy = write_taxonomy(w, suite, &collected);
     let _ = writeln!(w, "## Breakdowns\n");
     let _ = writeln!(
         w,
@@ -693,6 +765,7 @@ pub fn write_report(out: &Path) -> Result<String> {
         episodes: planned,
         rows,
         orderings,
+        taxonomy,
     };
     crate::write_atomic(
         &out.join("results.json"),

@@ -26,6 +26,7 @@ use super::record::{
 };
 use super::shard::Shard;
 use super::suite::{Suite, Variant};
+use super::taxonomy::{self, Outcome, Tracer, Truth};
 use crate::episodes::with_renderer;
 
 /// What `bench run` was asked to do.
@@ -316,6 +317,19 @@ fn look_alikes(world: &World, goal: &Goal) -> Option<u32> {
     )
 }
 
+/// The goal's instance and its look-alikes, for the taxonomy.
+fn truth(world: &World, goal: &Goal) -> Truth {
+    let a = &world.scene.annotation;
+    let category = a.instance(goal.object_id).and_then(|i| i.category);
+    let instances = a
+        .instances
+        .iter()
+        .filter(|i| i.id == goal.object_id || (category.is_some() && i.category == category))
+        .map(|i| (i.id, i.obb))
+        .collect();
+    Truth::new(goal.object_id, instances)
+}
+
 /// Runs one (variant, episode); every failure, panics included, becomes an errored record.
 fn run_one(
     loaded: &LoadedWorld,
@@ -342,6 +356,8 @@ fn run_one(
         mode_steps: None,
         cost: Default::default(),
         trajectory_xz_m: Vec::new(),
+        trace: None,
+        outcome: (!variant.agent.is_reference()).then_some(Outcome::Errored),
     };
     let (world, goal) = match (&loaded.world, goal) {
         (Err(msg), _) => return errored(msg.clone()),
@@ -360,7 +376,8 @@ fn run_one(
             Ok(a) => a,
             Err(err) => return Err(format!("building agent {}: {err}", variant.name)),
         };
-        let mut recorder = Recorder::new(agent.as_mut());
+        let tracer = (!variant.agent.is_reference()).then(|| Tracer::new(truth(world, goal)));
+        let mut recorder = Recorder::new(agent.as_mut(), tracer);
         let result = with_renderer(|t| {
             let gpu = t.scene(world)?;
             Ok(run_episode(
@@ -375,7 +392,10 @@ fn run_one(
         })
         .map_err(|err| format!("{err:#}"))?;
         let cost = recorder.cost(started.elapsed().as_secs_f64());
+        let trace = recorder.tracer.take().map(Tracer::finish);
         Ok(EpisodeRecord {
+            outcome: trace.as_ref().map(|t| taxonomy::classify(&result, t)),
+            trace,
             variant: variant.name.clone(),
             facts: facts.clone(),
             mode_steps: recorder.saw_mode.then_some(recorder.modes),
