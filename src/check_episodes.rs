@@ -162,7 +162,7 @@ pub fn run(episodes: &Path, scenes: Option<&Path>, out: Option<&PathBuf>) -> Res
         checks.extend(r?);
     }
     let summary = summarise(checks);
-    println!(
+    outln!(
         "{} episodes (generator versions {:?}): {} starts unreachable, {} changed by > 1%, {} by \
          > 5%; relative change median {:+.4}, |change| p95 {:.4}; {} goals have {} view points \
          off their starts' island",
@@ -182,7 +182,7 @@ pub fn run(episodes: &Path, scenes: Option<&Path>, out: Option<&PathBuf>) -> Res
         key(b).total_cmp(&key(a))
     });
     for c in worst.iter().take(5) {
-        println!(
+        outln!(
             "  {} episode {}: stored {:.2} m, now {}",
             ieve_sim::episode::scene_basename(&c.scene_id),
             c.episode_id,
@@ -193,7 +193,7 @@ pub fn run(episodes: &Path, scenes: Option<&Path>, out: Option<&PathBuf>) -> Res
     }
     if let Some(path) = out {
         write_atomic(path, &serde_json::to_vec_pretty(&summary)?)?;
-        println!("-> {}", path.display());
+        outln!("-> {}", path.display());
     }
     Ok(())
 }

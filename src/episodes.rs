@@ -4,8 +4,8 @@
 
 use std::cell::RefCell;
 use std::collections::BTreeMap;
-use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, Result, bail};
@@ -191,7 +191,7 @@ pub fn generate(
     }
     dataset.episodes.truncate(total);
     let path = dataset.write(&out, split.name())?;
-    println!(
+    outln!(
         "{} episodes, {} goals over {} houses ({sealed_points} view points on sealed floor \
          dropped, {sealed_goals} goals dropped for having no other) in {:.1} s -> {}",
         dataset.episodes.len(),
@@ -326,8 +326,7 @@ pub fn run_batch(
 ) -> Result<BatchOutcome> {
     let _release = ReleaseRenderers(None);
     let scenes = opts.scenes.as_deref();
-    let checks = Checks::new().with_scene_resolver(|id: &str| scene_path(id, scenes).exists());
-    let dataset = EpisodeDataset::read_with(episodes_path, &checks)?;
+    let dataset = crate::bench::runner::read_dataset(episodes_path, scenes)?;
     // Object ids and categories against the scenes' annotations (our `.glb` + annotation files).
     let mut annotations = Vec::new();
     for id in dataset
@@ -395,10 +394,15 @@ pub fn run_batch(
         }
     }
     let log_path = out.join("episodes.jsonl");
+    claim_folder(agent, out, &log_path)?;
+    // Errored episodes are retried.
     let done = read_done(&log_path)?;
     let todo: Vec<&Episode> = episodes
         .iter()
-        .filter(|e| !done.contains_key(&(e.scene_id.clone(), e.episode_id.clone())))
+        .filter(|e| {
+            done.get(&(e.scene_id.clone(), e.episode_id.clone()))
+                .is_none_or(|r| r.error.is_some())
+        })
         .collect();
     if opts.progress {
         eprintln!(
@@ -409,16 +413,10 @@ pub fn run_batch(
             log_path.display()
         );
     }
-    let mut file = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&log_path)
-        .with_context(|| format!("opening {}", log_path.display()))?;
-    // An interrupted write may have left a torn last line: start on a fresh one.
-    if std::fs::read(&log_path).is_ok_and(|b| b.last().is_some_and(|&c| c != b'\n')) {
-        writeln!(file).with_context(|| format!("writing {}", log_path.display()))?;
-    }
-    let log = Mutex::new(file);
+    let log = Mutex::new(crate::jsonl::open_append(&log_path)?);
+    // The first failed write; after it no further episode starts.
+    let write_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let failed = AtomicBool::new(false);
     let spec = EnvSpec::default();
     let mut by_scene: BTreeMap<PathBuf, Vec<&Episode>> = BTreeMap::new();
     for e in &todo {
@@ -436,7 +434,13 @@ pub fn run_batch(
         let world = ieve_scenes::load_scene(&path)
             .map_err(anyhow::Error::from)
             .and_then(|s| World::new(s, &spec).map_err(anyhow::Error::from));
-        eps.par_iter().for_each(|e| {
+        if failed.load(Ordering::SeqCst) {
+            break;
+        }
+        let _ = eps.par_iter().try_for_each(|e| {
+            if failed.load(Ordering::SeqCst) {
+                return Err(());
+            }
             let errored = |msg: String| EpisodeResult::errored(&e.episode_id, &e.scene_id, msg);
             let r = match (&world, dataset.goal(e)) {
                 (Err(err), _) => errored(format!("{err:#}")),
@@ -509,15 +513,21 @@ pub fn run_batch(
                     }
                 }
             };
-            if let Ok(mut f) = log.lock() {
-                let line = serde_json::to_string(&r).unwrap_or_default();
-                let _ = writeln!(f, "{line}");
-                let _ = f.flush();
+            if let Err(err) = crate::jsonl::append(&log, &log_path, &r) {
+                failed.store(true, Ordering::SeqCst);
+                if let Ok(mut slot) = write_error.lock() {
+                    slot.get_or_insert(err);
+                }
+                return Err(());
             }
             progress.inc(r.success > 0.0, r.error.is_some());
+            Ok(())
         });
     }
     progress.finish();
+    if let Some(err) = write_error.into_inner().ok().flatten() {
+        return Err(err);
+    }
     let all = read_done(&log_path)?;
     let mut results: Vec<EpisodeResult> = episodes
         .iter()
@@ -720,13 +730,20 @@ pub fn run(agent: &AgentChoice, episodes_path: &Path, out: &Path, opts: &RunOpti
             r.error.as_deref().unwrap_or_default()
         );
     }
-    println!("{}", serde_json::to_string_pretty(&outcome.summary)?);
+    outln!("{}", serde_json::to_string_pretty(&outcome.summary)?);
     if let Some(s) = &outcome.agent_summary {
         let mut v = serde_json::to_value(s)?;
         if let Some(o) = v.as_object_mut() {
             o.remove("config");
         }
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
+    }
+    let failed = outcome.results.iter().filter(|r| r.error.is_some()).count();
+    if failed > 0 && failed == outcome.results.len() {
+        bail!(
+            "all {failed} episodes failed (their errors are above and in {})",
+            out.join("episodes.jsonl").display()
+        );
     }
     Ok(())
 }
@@ -737,18 +754,80 @@ fn seed_of(e: &Episode) -> u64 {
     })
 }
 
-/// Results already in an `episodes.jsonl`, keyed (scene_id, episode_id); a torn last line (an
-/// interrupted write) is ignored.
+/// Results in an `episodes.jsonl`, keyed (scene_id, episode_id), the newest of an episode
+/// winning ([`crate::jsonl::read`]).
 fn read_done(path: &Path) -> Result<BTreeMap<(String, String), EpisodeResult>> {
-    let mut out = BTreeMap::new();
-    let Ok(f) = std::fs::File::open(path) else {
-        return Ok(out);
+    Ok(crate::jsonl::read::<EpisodeResult>(path)?
+        .into_iter()
+        .map(|r| ((r.scene_id.clone(), r.episode_id.clone()), r))
+        .collect())
+}
+
+/// `<out>/run.json`: the agent and configuration whose results a folder holds.
+const RUN_FORMAT: &str = "ieve-run/1";
+
+/// Records `agent` in `out/run.json`, or checks that the folder holds its results: another
+/// agent or configuration (or results of an unrecorded one) is refused.
+fn claim_folder(agent: &AgentChoice, out: &Path, log_path: &Path) -> Result<()> {
+    let spec = match agent {
+        AgentChoice::Baseline(BaselineKind::ShortestPath) => AgentSpec::ShortestPath,
+        AgentChoice::Baseline(BaselineKind::Random) => AgentSpec::Random,
+        AgentChoice::Ieve(c) => AgentSpec::Ieve {
+            config: (**c).clone(),
+        },
+        AgentChoice::ModIin(c) => AgentSpec::ModIin {
+            config: (**c).clone(),
+        },
     };
-    for line in std::io::BufReader::new(f).lines() {
-        let line = line.with_context(|| format!("reading {}", path.display()))?;
-        if let Ok(r) = serde_json::from_str::<EpisodeResult>(&line) {
-            out.insert((r.scene_id.clone(), r.episode_id.clone()), r);
+    let mine = serde_json::json!({ "format": RUN_FORMAT, "agent": spec });
+    let path = out.join("run.json");
+    let fresh = "use a new --out or delete the folder";
+    match std::fs::read(&path) {
+        Ok(bytes) => {
+            let theirs: serde_json::Value = serde_json::from_slice(&bytes)
+                .with_context(|| format!("{}: not a run record", path.display()))?;
+            if let Some(field) = first_difference(&theirs, &mine, String::new()) {
+                bail!(
+                    "{}: holds the results of another agent or configuration ({} differs: \
+                     {}, now {}); {fresh}",
+                    path.display(),
+                    field.0,
+                    field.1,
+                    field.2
+                );
+            }
+            Ok(())
         }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            if std::fs::metadata(log_path).is_ok_and(|m| m.len() > 0) {
+                bail!(
+                    "{}: holds results of an unrecorded agent (no {}); {fresh}",
+                    log_path.display(),
+                    path.display()
+                );
+            }
+            write_atomic(&path, &serde_json::to_vec_pretty(&mine)?)
+        }
+        Err(e) => Err(e).with_context(|| format!("reading {}", path.display())),
     }
-    Ok(out)
+}
+
+/// The first field (a dotted path) where `a` and `b` differ, with both values.
+fn first_difference(
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    at: String,
+) -> Option<(String, String, String)> {
+    use serde_json::Value;
+    if let (Value::Object(x), Value::Object(y)) = (a, b) {
+        let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+        return keys.into_iter().find_map(|k| {
+            let (null, path) = (
+                Value::Null,
+                format!("{at}{}{k}", if at.is_empty() { "" } else { "." }),
+            );
+            first_difference(x.get(k).unwrap_or(&null), y.get(k).unwrap_or(&null), path)
+        });
+    }
+    (a != b).then(|| (at, a.to_string(), b.to_string()))
 }

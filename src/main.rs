@@ -5,10 +5,23 @@
 //! progress display ([`progress`]); log records (`tracing`, and `log` through its bridge) go to
 //! stderr, filtered by `RUST_LOG` (default `warn`).
 
+/// `println!` that fails (naming stdout) instead of panicking when the write does (a closed
+/// pipe, a full disk); for functions returning `anyhow::Result`.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        ::anyhow::Context::context(
+            writeln!(std::io::stdout().lock(), $($arg)*),
+            "writing to stdout",
+        )?
+    }};
+}
+
 mod bench;
 mod check_episodes;
 mod episodes;
 mod images;
+mod jsonl;
 mod matching;
 mod progress;
 mod reid;
@@ -288,6 +301,13 @@ fn mod_iin_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
     let mut config = match &a.config {
         Some(p) => {
             let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
+            // serde reads a struct from an array too: `[]` would be the defaults.
+            if !bytes.trim_ascii_start().starts_with(b"{") {
+                bail!(
+                    "{}: not a JSON object (a Mod-IIN configuration is one)",
+                    p.display()
+                );
+            }
             serde_json::from_slice::<ieve_agent::mod_iin::ModIinConfig>(&bytes)
                 .with_context(|| format!("{}: not a Mod-IIN configuration", p.display()))?
         }
@@ -548,8 +568,8 @@ fn generate(split: Split, out: Option<PathBuf>, limit: Option<u32>) -> Result<()
         let name = split.house_name(i);
         let w = ieve_scenes::splits::write_house(&dir, &name, split.seed(i), &spec)
             .with_context(|| format!("house {name}"))?;
-        display.suspend(|| {
-            println!(
+        display.suspend(|| -> Result<()> {
+            outln!(
                 "{}: seed {}, {} rooms, {} instances, {} triangles, {:.2} MB -> {}",
                 w.name,
                 w.seed,
@@ -558,12 +578,13 @@ fn generate(split: Split, out: Option<PathBuf>, limit: Option<u32>) -> Result<()
                 w.triangles,
                 w.glb_bytes as f64 / 1e6,
                 w.glb.display()
-            )
-        });
+            );
+            Ok(())
+        })?;
         display.inc(false, false);
     }
     display.finish();
-    println!(
+    outln!(
         "{count} houses of split {} in {:.1} s -> {}",
         split.name(),
         started.elapsed().as_secs_f64(),
@@ -585,20 +606,23 @@ fn render(a: RenderArgs) -> Result<()> {
         depth_max_m: a.depth_max,
     };
     camera.validate()?;
-    let (position, yaw_rad) = match (a.position, scene.annotation.default_view()) {
-        (Some(p), _) => (p, a.yaw.unwrap_or(0.0).to_radians()),
-        (None, Some((p, yaw))) => (
-            Vec3::new(p.x, CAMERA_HEIGHT_M, p.y),
-            a.yaw.map(f32::to_radians).unwrap_or(yaw),
-        ),
-        (None, None) => {
-            let b = scene.bounds();
-            let c = b.center();
-            (
-                Vec3::new(c.x, b.min.y + CAMERA_HEIGHT_M, c.z),
-                a.yaw.unwrap_or(0.0).to_radians(),
-            )
-        }
+    // The default view is searched for only when no position is given.
+    let (position, yaw_rad) = match a.position {
+        Some(p) => (p, a.yaw.unwrap_or(0.0).to_radians()),
+        None => match scene.annotation.default_view() {
+            Some((p, yaw)) => (
+                Vec3::new(p.x, CAMERA_HEIGHT_M, p.y),
+                a.yaw.map(f32::to_radians).unwrap_or(yaw),
+            ),
+            None => {
+                let b = scene.bounds();
+                let c = b.center();
+                (
+                    Vec3::new(c.x, b.min.y + CAMERA_HEIGHT_M, c.z),
+                    a.yaw.unwrap_or(0.0).to_radians(),
+                )
+            }
+        },
     };
     let mut renderer = Renderer::new(&RendererOptions::default())?;
     let gpu = renderer.upload(&scene)?;
@@ -627,7 +651,7 @@ fn render(a: RenderArgs) -> Result<()> {
         "visible_instances": names,
         "out": a.out,
     });
-    println!("{}", serde_json::to_string_pretty(&summary)?);
+    outln!("{}", serde_json::to_string_pretty(&summary)?);
     Ok(())
 }
 
@@ -643,35 +667,41 @@ fn bench_render(scene_path: &Path, out: Option<&Path>, repeats: usize) -> Result
     let poses = bench_poses(&scene);
     let report = ieve_sim::render::bench(&scene, &poses, &options)?;
     let a = &report.adapter;
-    println!(
+    outln!(
         "scene: {} ({} triangles, {} poses)",
-        report.scene, report.total_triangles, report.poses
+        report.scene,
+        report.total_triangles,
+        report.poses
     );
-    println!(
+    outln!(
         "adapter: {} ({}, {}, {})",
-        a.name, a.backend, a.device_type, a.driver_info
+        a.name,
+        a.backend,
+        a.device_type,
+        a.driver_info
     );
-    println!(
+    outln!(
         "drawn triangles per agent frame: mean {:.0}, max {}",
-        report.agent_drawn_triangles_mean, report.agent_drawn_triangles_max
+        report.agent_drawn_triangles_mean,
+        report.agent_drawn_triangles_max
     );
-    println!(
+    outln!(
         "agent camera (per process): {:.1} fps",
         report.agent_rgbd_fps_process
     );
-    println!(
+    outln!(
         "agent camera (per machine): {:.1} fps",
         report.agent_rgbd_fps_machine
     );
-    println!(
+    outln!(
         "depth+ids (per process): {:.1} fps",
         report.agent_depth_fps_process
     );
-    println!(
+    outln!(
         "depth+ids (per machine): {:.1} fps",
         report.agent_depth_fps_machine
     );
-    println!(
+    outln!(
         "goal camera (per process): {:.1} fps",
         report.goal_rgbd_fps_process
     );
@@ -703,7 +733,7 @@ fn bench_sim(episodes: &Path, steps: u32, out: Option<&Path>) -> Result<()> {
         } else {
             format!("{threads} envs (one per core)")
         };
-        println!("sim steps, {label}: {:.1} steps/s", b.steps_per_s);
+        outln!("sim steps, {label}: {:.1} steps/s", b.steps_per_s);
         figures.push(b);
     }
     if let Some(out) = out {

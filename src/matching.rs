@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use ieve_agent::matching::{Features, Matcher, MatcherKind, MatcherSpec, Matches};
 use image::{Rgb, RgbImage};
@@ -89,10 +89,23 @@ fn spec_for(kind: MatcherKind, max_keypoints: Option<u32>, input_scale: f32) -> 
     spec
 }
 
+/// Smallest image side the matchers take, pixels (their keypoint selection needs that many
+/// positions).
+pub const MIN_IMAGE_SIDE_PX: u32 = 64;
+
 fn load_rgb(path: &Path) -> Result<RgbImage> {
-    Ok(image::open(path)
+    let img = image::open(path)
         .with_context(|| format!("reading image {}", path.display()))?
-        .to_rgb8())
+        .to_rgb8();
+    if img.width().min(img.height()) < MIN_IMAGE_SIDE_PX {
+        bail!(
+            "{}: {}×{} pixels, smaller than the matchers' minimum of {MIN_IMAGE_SIDE_PX} a side",
+            path.display(),
+            img.width(),
+            img.height()
+        );
+    }
+    Ok(img)
 }
 
 fn ms(t: Instant) -> f64 {
@@ -128,7 +141,7 @@ pub fn run_match(args: MatchArgs) -> Result<()> {
         "mean_score": if m.is_empty() { 0.0 } else { m.scores.iter().sum::<f32>() / m.len() as f32 },
         "ms": {"load_models": load_ms, "extract_a": extract_a, "extract_b": extract_b, "match": match_ms},
     });
-    println!("{}", serde_json::to_string_pretty(&json)?);
+    outln!("{}", serde_json::to_string_pretty(&json)?);
     Ok(())
 }
 
@@ -217,7 +230,7 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
     let repeats = args.repeats.max(1);
     let mut rows = Vec::new();
     let mut lines = Vec::new();
-    println!(
+    outln!(
         "matcher            keypoints scale  extract   match+   match-  decision  matches+/-  within 3px  layers+/-  GFLOP+  GFLOP/s+"
     );
     for (agent_default, spec) in args.specs() {
@@ -248,7 +261,7 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
         let within = within_3px(&h, &goal_f, &fp, &p);
         let (e, m1, m2, d) = (median(ext), median(mp), median(mn), median(dec));
         let gflop = matcher.matmul_gflop(&p);
-        println!(
+        outln!(
             "{:<18} {kp:>9} {scale:>5.2} {e:>8.1} {m1:>8.1} {m2:>8.1} {d:>9.1} {:>6}/{:<5} {:>9.1}% {:>5}/{:<3} {gflop:>7.1} {:>9.0}",
             kind.name(),
             p.len(),
@@ -274,7 +287,7 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
         }));
     }
     for l in &lines {
-        println!("{l}");
+        outln!("{l}");
     }
     match &args.out {
         Some(out) => write_json(out, &serde_json::json!({ "matchers": rows })),
@@ -318,12 +331,12 @@ fn bench_views(args: &BenchMatchArgs, data: &Path) -> Result<()> {
             Ok((field("anchor")?, data.join(field("image")?)))
         })
         .collect::<Result<_>>()?;
-    println!(
+    outln!(
         "{} views of {}: decision = view extraction + match, ms",
         picked.len(),
         data.display()
     );
-    println!("matcher            keypoints scale   median      p10      p90  layers mean/max");
+    outln!("matcher            keypoints scale   median      p10      p90  layers mean/max");
     let mut rows = Vec::new();
     for (_, spec) in args.specs() {
         let (kind, kp, scale) = (spec.kind, spec.max_keypoints, spec.input_scale);
@@ -356,7 +369,7 @@ fn bench_views(args: &BenchMatchArgs, data: &Path) -> Result<()> {
         let med = median(times.clone());
         let mean_layers = layers.iter().sum::<u32>() as f64 / n as f64;
         let max_layers = layers.iter().copied().max().unwrap_or(0);
-        println!(
+        outln!(
             "{:<18} {kp:>9} {scale:>5.2} {med:>8.1} {p10:>8.1} {p90:>8.1}  {mean_layers:>6.1}/{max_layers}",
             kind.name()
         );

@@ -213,8 +213,8 @@ pub fn run(command: ReidCommand) -> Result<()> {
             });
             progress.finish();
             let summary = summary?;
-            println!("{}", serde_json::to_string_pretty(&summary)?);
-            println!("-> {}", out.display());
+            outln!("{}", serde_json::to_string_pretty(&summary)?);
+            outln!("-> {}", out.display());
             Ok(())
         }
         ReidCommand::Evaluate {
@@ -261,7 +261,7 @@ pub fn run(command: ReidCommand) -> Result<()> {
                 d.finish();
             }
             let info = info?;
-            println!(
+            outln!(
                 "{} pairs of {} anchors ({:.1} s, {:.0} ms per pair this run) -> {}",
                 info.pairs,
                 info.anchors,
@@ -293,7 +293,7 @@ pub fn run(command: ReidCommand) -> Result<()> {
                 ..CalibrateOptions::default()
             };
             let done = ieve_reid::calibrate(&train, &val, &out, &options)?;
-            print_summary(&done.report, &out);
+            print_summary(&done.report, &out)?;
             Ok(())
         }
         ReidCommand::Compare {
@@ -313,20 +313,20 @@ pub fn run(command: ReidCommand) -> Result<()> {
             if let Some(out) = out {
                 ieve_reid::record::write_atomic(&out, md.as_bytes())?;
                 ieve_reid::record::write_json(&out.with_extension("json"), &c)?;
-                println!("-> {}", out.display());
+                outln!("-> {}", out.display());
             }
             Ok(())
         }
     }
 }
 
-fn print_summary(r: &ieve_reid::CalibrationReport, out: &Path) {
+fn print_summary(r: &ieve_reid::CalibrationReport, out: &Path) -> Result<()> {
     for (level, t) in &r.upper_per_level {
-        println!("upper threshold {level}: {t}");
+        outln!("upper threshold {level}: {t}");
     }
-    println!("lower threshold: {}", r.lower_matches);
+    outln!("lower threshold: {}", r.lower_matches);
     for row in r.rates.iter().filter(|x| x.split == "val") {
-        println!(
+        outln!(
             "val {:>6} {:<16} TP {:.3} TN {:.3} FN {:.3} FP {:.3} ({} pos, {} neg)",
             row.level.map_or("all", |l| l.name()),
             row.rule,
@@ -338,5 +338,6 @@ fn print_summary(r: &ieve_reid::CalibrationReport, out: &Path) {
             row.rates.negatives
         );
     }
-    println!("-> {}", out.display());
+    outln!("-> {}", out.display());
+    Ok(())
 }

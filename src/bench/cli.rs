@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::sync::OnceLock;
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 
 use super::report;
 use super::runner::{self, Progress, RunOptions};
@@ -71,7 +71,19 @@ pub fn run(
         outcome.threads
     );
     report::write_report(&out)?;
-    println!("{}", out.join("report.md").display());
+    outln!("{}", out.join("report.md").display());
+    // Everything is written; a variant none of whose episodes ran is still a failure.
+    for (name, records) in runner::collect(&out, &outcome.plan)? {
+        let first = records.values().find_map(|r| r.result.error.as_deref());
+        if let Some(first) = first
+            && records.values().all(|r| r.result.error.is_some())
+        {
+            bail!(
+                "variant {name}: all {} episodes failed (the first: {first})",
+                records.len()
+            );
+        }
+    }
     Ok(())
 }
 
@@ -85,6 +97,6 @@ pub fn merge(out: PathBuf, shards: &[PathBuf]) -> Result<()> {
         plan.suite.variants.len(),
         plan.episode_keys.len()
     );
-    println!("{}", out.join("report.md").display());
+    outln!("{}", out.join("report.md").display());
     Ok(())
 }

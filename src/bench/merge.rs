@@ -82,22 +82,39 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<RunPlan> {
         episode_keys: keys,
         ..first.clone()
     };
+    // Every shard's records, all of them there, before anything is written.
+    let mut merged_records = Vec::new();
+    for v in &merged.suite.variants {
+        let mut all: BTreeMap<EpisodeKey, EpisodeRecord> = BTreeMap::new();
+        for (dir, p) in shards.iter().zip(&plans) {
+            let mine: BTreeSet<&EpisodeKey> = p.episode_keys.iter().collect();
+            let mut recs = record::read_records(&episodes_file(dir, &v.name))?;
+            recs.retain(|k, _| mine.contains(k));
+            if recs.len() < mine.len() {
+                bail!(
+                    "{}: shard {} is incomplete: variant {} lacks {} of its {} episodes \
+                     (finish it with `ieve bench run` on the same --out)",
+                    dir.display(),
+                    p.shard,
+                    v.name,
+                    mine.len() - recs.len(),
+                    mine.len()
+                );
+            }
+            all.extend(recs);
+        }
+        merged_records.push((&v.name, all));
+    }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let plan_path = out.join("plan.json");
     if plan_path.exists() {
         RunPlan::read(&plan_path)?.check_same(&merged, &plan_path)?;
     }
     crate::write_atomic(&plan_path, &serde_json::to_vec_pretty(&merged)?)?;
-    for v in &merged.suite.variants {
-        let mut all: BTreeMap<EpisodeKey, EpisodeRecord> = BTreeMap::new();
-        for (dir, p) in shards.iter().zip(&plans) {
-            let mine: BTreeSet<&EpisodeKey> = p.episode_keys.iter().collect();
-            let recs = record::read_records(&episodes_file(dir, &v.name))?;
-            all.extend(recs.into_iter().filter(|(k, _)| mine.contains(k)));
-        }
-        std::fs::create_dir_all(variant_dir(out, &v.name))
-            .with_context(|| format!("creating {}", variant_dir(out, &v.name).display()))?;
-        record::write_records(&episodes_file(out, &v.name), &all)?;
+    for (name, all) in &merged_records {
+        std::fs::create_dir_all(variant_dir(out, name))
+            .with_context(|| format!("creating {}", variant_dir(out, name).display()))?;
+        record::write_records(&episodes_file(out, name), all)?;
     }
     let mut sessions_bytes = Vec::new();
     for dir in shards {

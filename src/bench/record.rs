@@ -4,7 +4,6 @@
 //! invocation: threads, wall time — the only wall-clock data besides each record's `cost`).
 
 use std::collections::BTreeMap;
-use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -270,34 +269,19 @@ pub fn thin_trajectory(points: &[[f32; 2]], max: usize) -> Vec<[f32; 2]> {
     out
 }
 
-/// The records of a variant's `episodes.jsonl`, keyed by episode; lines that do not parse (a
-/// torn last line after an interruption) are skipped. A missing file is empty.
+/// The records of a variant's `episodes.jsonl`, keyed by episode, the newest of an episode
+/// winning ([`crate::jsonl::read`]: a torn last line is ignored, other bad lines are skipped
+/// with a warning). A missing file is empty.
 pub fn read_records(path: &Path) -> Result<BTreeMap<EpisodeKey, EpisodeRecord>> {
-    let mut out = BTreeMap::new();
-    let Ok(f) = std::fs::File::open(path) else {
-        return Ok(out);
-    };
-    for line in std::io::BufReader::new(f).lines() {
-        let line = line.with_context(|| format!("reading {}", path.display()))?;
-        if let Ok(r) = serde_json::from_str::<EpisodeRecord>(&line) {
-            out.insert(r.key(), r);
-        }
-    }
-    Ok(out)
+    Ok(crate::jsonl::read::<EpisodeRecord>(path)?
+        .into_iter()
+        .map(|r| (r.key(), r))
+        .collect())
 }
 
-/// Opens `path` for appending, starting on a fresh line if the last one was torn.
+/// Opens `path` for appending ([`crate::jsonl::open_append`]).
 pub fn open_append(path: &Path) -> Result<std::fs::File> {
-    let torn = std::fs::read(path).is_ok_and(|b| b.last().is_some_and(|&c| c != b'\n'));
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .with_context(|| format!("opening {}", path.display()))?;
-    if torn {
-        writeln!(f).with_context(|| format!("writing {}", path.display()))?;
-    }
-    Ok(f)
+    crate::jsonl::open_append(path)
 }
 
 /// Writes records as JSON lines, atomically (sorted by key: what `merge` writes).
@@ -323,23 +307,11 @@ pub struct Session {
 }
 
 pub fn read_sessions(path: &Path) -> Result<Vec<Session>> {
-    let Ok(f) = std::fs::File::open(path) else {
-        return Ok(Vec::new());
-    };
-    let mut out = Vec::new();
-    for line in std::io::BufReader::new(f).lines() {
-        let line = line.with_context(|| format!("reading {}", path.display()))?;
-        if let Ok(s) = serde_json::from_str::<Session>(&line) {
-            out.push(s);
-        }
-    }
-    Ok(out)
+    crate::jsonl::read(path)
 }
 
 pub fn append_session(path: &Path, s: &Session) -> Result<()> {
-    let mut f = open_append(path)?;
-    writeln!(f, "{}", serde_json::to_string(s)?)
-        .with_context(|| format!("writing {}", path.display()))
+    crate::jsonl::append(&std::sync::Mutex::new(open_append(path)?), path, s)
 }
 
 #[cfg(test)]

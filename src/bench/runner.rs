@@ -7,10 +7,9 @@
 //! agent is seeded from its (scene_id, episode_id) and reports sort by that key.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
@@ -27,6 +26,9 @@ use super::record::{
 use super::shard::Shard;
 use super::suite::{Suite, Variant};
 use crate::episodes::with_renderer;
+
+/// Most worker threads a run takes (`--threads`).
+pub const MAX_THREADS: usize = 1024;
 
 /// What `bench run` was asked to do.
 #[derive(Clone, Debug)]
@@ -91,6 +93,9 @@ pub fn select_episodes(dataset: &EpisodeDataset, limit: Option<usize>) -> Vec<Ep
 
 /// Reads the plan's dataset.
 pub fn read_dataset(episodes: &Path, scenes: Option<&Path>) -> Result<EpisodeDataset> {
+    if let Some(dir) = scenes.filter(|d| !d.is_dir()) {
+        bail!("--scenes {}: no such folder", dir.display());
+    }
     let checks = Checks::new().with_scene_resolver(|id: &str| scene_path(id, scenes).exists());
     EpisodeDataset::read_with(episodes, &checks)
         .with_context(|| format!("reading episodes {}", episodes.display()))
@@ -112,6 +117,12 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
     let started_unix_secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
+    let threads = opts.threads.unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_THREADS))
+    });
+    if !(1..=MAX_THREADS).contains(&threads) {
+        bail!("--threads {threads}: must be between 1 and {MAX_THREADS}");
+    }
     let episodes_path = opts
         .episodes
         .clone()
@@ -162,9 +173,11 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
         let dir = variant_dir(&opts.out, &v.name);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let path = episodes_file(&opts.out, &v.name);
+        // Errored records are retried.
         let done = record::read_records(&path)?;
         for e in &mine {
-            if done.contains_key(&(e.scene_id.clone(), e.episode_id.clone())) {
+            let key = (e.scene_id.clone(), e.episode_id.clone());
+            if done.get(&key).is_some_and(|r| r.result.error.is_none()) {
                 resumed += 1;
             } else {
                 todo.entry(scene_path(&e.scene_id, opts.scenes.as_deref()))
@@ -175,12 +188,6 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
         logs.push(Mutex::new(record::open_append(&path)?));
     }
     let total: usize = todo.values().map(Vec::len).sum();
-    let threads = opts
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if threads == 0 {
-        bail!("--threads 0: need at least one worker thread");
-    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -192,6 +199,7 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
         AtomicUsize::new(0),
     ];
     let write_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let failed = AtomicBool::new(false);
     let env_spec = &plan.suite.env;
     // Shared per variant (the matcher), loaded only for variants with work left.
     let needed: BTreeSet<usize> = todo.values().flatten().map(|(vi, _)| *vi).collect();
@@ -211,24 +219,20 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
     pool.install(|| {
         for (path, units) in &todo {
             let world = load_world(path, env_spec);
-            units.par_iter().for_each(|&(vi, e)| {
+            // After a failed write no further episode starts (its record could not be kept).
+            let _ = units.par_iter().try_for_each(|&(vi, e)| {
+                if failed.load(Ordering::SeqCst) {
+                    return Err(());
+                }
                 let variant = &plan.suite.variants[vi];
                 let rec = run_one(&world, env_spec, &dataset, e, variant, &prepared[vi]);
-                let line = serde_json::to_string(&rec);
-                let written = match (line, logs[vi].lock()) {
-                    (Ok(line), Ok(mut f)) => writeln!(f, "{line}")
-                        .and_then(|_| f.flush())
-                        .map_err(anyhow::Error::from),
-                    (Err(e), _) => Err(e.into()),
-                    (_, Err(_)) => Err(anyhow::anyhow!("log lock poisoned")),
-                };
-                if let Err(err) = written
-                    && let Ok(mut slot) = write_error.lock()
-                {
-                    slot.get_or_insert(err.context(format!(
-                        "writing {}",
-                        episodes_file(&opts.out, &variant.name).display()
-                    )));
+                let path = episodes_file(&opts.out, &variant.name);
+                if let Err(err) = crate::jsonl::append(&logs[vi], &path, &rec) {
+                    failed.store(true, Ordering::SeqCst);
+                    if let Ok(mut slot) = write_error.lock() {
+                        slot.get_or_insert(err);
+                    }
+                    return Err(());
                 }
                 let done = counters[0].fetch_add(1, Ordering::SeqCst) + 1;
                 let successes = counters[1]
@@ -243,7 +247,11 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
                     successes,
                     errors,
                 });
+                Ok(())
             });
+            if failed.load(Ordering::SeqCst) {
+                break;
+            }
         }
     });
     if let Some(err) = write_error.into_inner().ok().flatten() {
