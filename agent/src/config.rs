@@ -141,12 +141,8 @@ impl Default for IeveConfig {
 /// A configuration that cannot be used; names the source and the field.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error("{path}: {error}")]
+    Io { path: String, error: std::io::Error },
     #[error("{path}: {message}")]
     Invalid { path: String, message: String },
 }
@@ -198,6 +194,9 @@ impl IeveConfig {
         self.map
             .validate()
             .map_err(|m| bad(format!("field map: {m}")))?;
+        self.matcher
+            .validate()
+            .map_err(|m| bad(format!("field matcher.{m}")))?;
         self.planner
             .validate()
             .map_err(|m| bad(format!("field planner: {m}")))?;
@@ -208,12 +207,19 @@ impl IeveConfig {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
             path: name.clone(),
-            source,
+            error: source,
         })?;
-        let c: IeveConfig = serde_json::from_str(&text).map_err(|e| ConfigError::Invalid {
+        let invalid = |message: String| ConfigError::Invalid {
             path: name.clone(),
-            message: e.to_string(),
-        })?;
+            message,
+        };
+        // serde reads a struct from an array too: `[]` would be the defaults.
+        if !text.trim_start().starts_with('{') {
+            return Err(invalid(
+                "not a JSON object (an IEVE configuration is one)".into(),
+            ));
+        }
+        let c: IeveConfig = serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
         c.validate(&name)?;
         Ok(c)
     }

@@ -105,6 +105,9 @@ impl ModIinConfig {
             return Err("match_every_steps = 0: must be ≥ 1".into());
         }
         self.map.validate().map_err(|m| format!("map: {m}"))?;
+        self.matcher
+            .validate()
+            .map_err(|m| format!("matcher.{m}"))?;
         self.planner
             .validate()
             .map_err(|m| format!("planner: {m}"))?;

@@ -44,12 +44,8 @@ impl Default for SwitchThresholds {
 /// A thresholds file that cannot be used; names the file and the field.
 #[derive(Debug, thiserror::Error)]
 pub enum ThresholdsError {
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error("{path}: {error}")]
+    Io { path: String, error: std::io::Error },
     #[error("{path}: {message}")]
     Invalid { path: String, message: String },
 }
@@ -120,7 +116,7 @@ impl SwitchThresholds {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|source| ThresholdsError::Io {
             path: name.clone(),
-            source,
+            error: source,
         })?;
         let t: SwitchThresholds =
             serde_json::from_str(&text).map_err(|e| ThresholdsError::Invalid {
@@ -136,7 +132,7 @@ impl SwitchThresholds {
         let name = path.display().to_string();
         let io = |source| ThresholdsError::Io {
             path: name.clone(),
-            source,
+            error: source,
         };
         let text = serde_json::to_string_pretty(self).expect("thresholds serialise");
         let tmp = path.with_extension("json.tmp");

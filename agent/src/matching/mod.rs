@@ -88,6 +88,26 @@ impl Default for MatcherSpec {
 }
 
 impl MatcherSpec {
+    /// Checks the settings; messages name the field.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.input_scale.is_finite() && self.input_scale > 0.0) {
+            return Err(format!(
+                "input_scale = {}: must be finite and > 0",
+                self.input_scale
+            ));
+        }
+        if self.max_keypoints == 0 {
+            return Err("max_keypoints = 0: must be ≥ 1".into());
+        }
+        if !self.filter_threshold.is_finite() {
+            return Err(format!(
+                "filter_threshold = {}: must be finite",
+                self.filter_threshold
+            ));
+        }
+        Ok(())
+    }
+
     /// The defaults of each matcher: the paper's for DISK + LightGlue.
     pub fn for_kind(kind: MatcherKind) -> MatcherSpec {
         match kind {
