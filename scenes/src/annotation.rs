@@ -309,7 +309,66 @@ impl Annotation {
     }
 }
 
+/// Largest coordinate magnitude an annotation may hold, metres.
+pub const MAX_COORD_M: f32 = 10_000.0;
+
 impl Annotation {
+    /// Checks the geometry: room polygons of at least 3 points, coordinates finite and within
+    /// [`MAX_COORD_M`], half extents ≥ 0, rotations of non-zero length. The message names the
+    /// field.
+    pub fn check_geometry(&self) -> Result<(), String> {
+        let ok = |v: f32| v.is_finite() && v.abs() <= MAX_COORD_M;
+        let coords = |field: String, vs: &[f32]| {
+            if vs.iter().all(|&v| ok(v)) {
+                Ok(())
+            } else {
+                Err(format!(
+                    "{field} = {vs:?}: must be finite and within ±{MAX_COORD_M} m"
+                ))
+            }
+        };
+        for (i, r) in self.rooms.iter().enumerate() {
+            let at = format!("rooms[{i}] (id {})", r.id);
+            if r.polygon.len() < 3 {
+                return Err(format!(
+                    "{at}.polygon: {} points, needs at least 3",
+                    r.polygon.len()
+                ));
+            }
+            for (k, p) in r.polygon.iter().enumerate() {
+                coords(format!("{at}.polygon[{k}]"), &p.to_array())?;
+            }
+            coords(format!("{at}.floor_y_m"), &[r.floor_y_m])?;
+            coords(format!("{at}.ceiling_y_m"), &[r.ceiling_y_m])?;
+        }
+        for inst in &self.instances {
+            let at = format!("instance {:?}", inst.name);
+            let obb = &inst.obb;
+            coords(format!("{at}: obb.center"), &obb.center.to_array())?;
+            coords(
+                format!("{at}: obb.half_extents"),
+                &obb.half_extents.to_array(),
+            )?;
+            if obb.half_extents.min_element() < 0.0 {
+                return Err(format!(
+                    "{at}: obb.half_extents = {:?}: must be ≥ 0",
+                    obb.half_extents.to_array()
+                ));
+            }
+            let q = obb.rotation.to_array();
+            if !(q.iter().all(|v| v.is_finite()) && obb.rotation.length() > 1e-3) {
+                return Err(format!(
+                    "{at}: obb.rotation = {q:?}: not a rotation (needs a finite, non-zero \
+                     quaternion)"
+                ));
+            }
+        }
+        for (i, d) in self.doorways.iter().enumerate() {
+            coords(format!("doorways[{i}].center"), &d.center.to_array())?;
+        }
+        Ok(())
+    }
+
     /// A standing spot for a default view: the [`Annotation::standing_spot`] of the largest room.
     /// `None` without rooms.
     pub fn default_view(&self) -> Option<(Vec2, f32)> {
@@ -320,7 +379,8 @@ impl Annotation {
         Some(self.standing_spot(room))
     }
 
-    /// In `room`, the floor point (on a 10 cm grid) farthest from every instance and wall, and
+    /// In `room`, the floor point (on a 10 cm grid, coarser in rooms over 40 m so that at most
+    /// 401 × 401 points are tried) farthest from every instance and wall, and
     /// the yaw (radians, 0 = facing −z, positive turns left) that looks along the room's longer
     /// side towards its farther end.
     pub fn standing_spot(&self, room: &Room) -> (Vec2, f32) {
@@ -331,10 +391,11 @@ impl Annotation {
                 (lo.min(*p), hi.max(*p))
             });
         let mut best = (f32::MIN, (lo + hi) * 0.5);
-        let steps = ((hi - lo) / 0.1).ceil();
+        let cell = ((hi - lo).max_element() / 400.0).max(0.1);
+        let steps = ((hi - lo) / cell).ceil().min(Vec2::splat(400.0));
         for i in 0..=steps.x as i32 {
             for j in 0..=steps.y as i32 {
-                let p = lo + Vec2::new(i as f32, j as f32) * 0.1;
+                let p = lo + Vec2::new(i as f32, j as f32) * cell;
                 if !room.contains_xz(p) {
                     continue;
                 }

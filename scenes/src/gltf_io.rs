@@ -231,6 +231,8 @@ pub fn read_annotation(path: &Path) -> Result<Annotation> {
             ),
         ));
     }
+    a.check_geometry()
+        .map_err(|m| SceneError::invalid(path, m))?;
     let mut seen = std::collections::BTreeSet::new();
     for inst in &a.instances {
         if inst.id == 0 || !seen.insert(inst.id) {
@@ -311,7 +313,7 @@ pub fn read_gltf(path: &Path) -> Result<GltfData> {
     let bytes = read(path)?;
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(|source| SceneError::Gltf {
         path: path.to_path_buf(),
-        source,
+        error: source,
     })?;
     let blob = gltf.blob.clone().unwrap_or_default();
     let document = gltf.document;
