@@ -61,12 +61,8 @@ pub enum EnvError {
     World { scene: String, message: String },
     #[error("episode {episode}: {message}")]
     Episode { episode: String, message: String },
-    #[error("episode {episode}: rendering failed: {source}")]
-    Render {
-        episode: String,
-        #[source]
-        source: RenderError,
-    },
+    #[error("episode {episode}: rendering failed: {error}")]
+    Render { episode: String, error: RenderError },
 }
 
 /// A scene with its collision world and navigation grid, shared by its episodes.
@@ -154,6 +150,9 @@ pub struct Env<'w> {
     timings: std::cell::Cell<EnvTimings>,
 }
 
+/// How far (metres, across and up) an episode's start may be from the navigable floor.
+pub const START_SLACK_M: f32 = 0.5;
+
 impl<'w> Env<'w> {
     /// Starts `episode` (its goal resolved by the caller): places the robot and renders the
     /// first observation and the goal image (RGB, `goal_image_px`², the image goal's pose and
@@ -186,6 +185,17 @@ impl<'w> Env<'w> {
         if start.position.to_array().iter().any(|v| !v.is_finite()) {
             return Err(bad("start_position is not finite".into()));
         }
+        let near = world
+            .nav
+            .snap_within(start.position, START_SLACK_M)
+            .filter(|p| (p.y - start.position.y).abs() <= START_SLACK_M);
+        if near.is_none() {
+            return Err(bad(format!(
+                "start_position {:?} is not on the navigable floor of {} (none within {START_SLACK_M} m)",
+                start.position.to_array(),
+                world.scene.name
+            )));
+        }
         let points: Vec<Vec3> = goal.view_point_positions().collect();
         if points.is_empty() {
             return Err(bad(format!("goal {} has no view points", goal.object_name)));
@@ -204,7 +214,7 @@ impl<'w> Env<'w> {
         );
         let render_err = |source| EnvError::Render {
             episode: episode.episode_id.clone(),
-            source,
+            error: source,
         };
         let render_started = Instant::now();
         let goal_image = renderer
@@ -286,7 +296,7 @@ impl<'w> Env<'w> {
             )
             .map_err(|source| EnvError::Render {
                 episode: self.episode_id.clone(),
-                source,
+                error: source,
             })?;
         let mut t = self.timings.get();
         t.render_secs += render_started.elapsed().as_secs_f64();
@@ -385,7 +395,7 @@ pub fn bench_steps(
                 s.spawn(move || -> Result<f64, EnvError> {
                     let render_err = |source| EnvError::Render {
                         episode: episode.episode_id.clone(),
-                        source,
+                        error: source,
                     };
                     let setup = Renderer::new(&crate::render::RendererOptions::default())
                         .and_then(|r| r.upload(&world.scene).map(|g| (r, g)));

@@ -368,7 +368,8 @@ pub struct Summary {
 impl Summary {
     /// Summarises `results` (see [`Summary`] for how errors count).
     pub fn from_results(results: &[EpisodeResult]) -> Self {
-        let mean = |sum: f64, n: usize| if n == 0 { 0.0 } else { sum / n as f64 };
+        // `+ 0.0`: an empty float sum is −0.0, which would print as `-0.0`.
+        let mean = |sum: f64, n: usize| if n == 0 { 0.0 } else { sum / n as f64 + 0.0 };
         let n = results.len();
         let ok: Vec<&EpisodeResult> = results.iter().filter(|r| r.error.is_none()).collect();
         let rate = |f: fn(&EpisodeResult) -> f32| mean(ok.iter().map(|r| f64::from(f(r))).sum(), n);
