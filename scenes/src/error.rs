@@ -4,18 +4,13 @@ use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
-    #[error("{path}: not a valid glTF 2.0 binary: {source}")]
-    Gltf {
-        path: PathBuf,
-        #[source]
-        source: gltf::Error,
-    },
+    #[error("{path}: not a valid glTF 2.0 binary: {error}")]
+    Gltf { path: PathBuf, error: gltf::Error },
     #[error("{path}: {message}")]
     Invalid { path: PathBuf, message: String },
 }
@@ -24,7 +19,7 @@ impl SceneError {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         SceneError::Io {
             path: path.into(),
-            source,
+            error: source,
         }
     }
 

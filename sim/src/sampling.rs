@@ -159,12 +159,8 @@ impl SamplingSpec {
 pub enum SamplingError {
     #[error("{0}")]
     Spec(String),
-    #[error("scene {scene}: rendering failed: {source}")]
-    Render {
-        scene: String,
-        #[source]
-        source: RenderError,
-    },
+    #[error("scene {scene}: rendering failed: {error}")]
+    Render { scene: String, error: RenderError },
 }
 
 /// What sampling a scene gave.
@@ -249,7 +245,7 @@ impl Sampler<'_> {
             .map(|f| f.instance)
             .map_err(|source| SamplingError::Render {
                 scene: self.scene.name.clone(),
-                source,
+                error: source,
             })
     }
 
@@ -347,7 +343,7 @@ impl Sampler<'_> {
             .upload(&alone_scene(self.scene, inst.id))
             .map_err(|source| SamplingError::Render {
                 scene: self.scene.name.clone(),
-                source,
+                error: source,
             })?;
         let floor = self.nav.floor_y_m();
         let min_frame = s.frame_coverage_slope * inst.surface_area_m2 + s.frame_coverage_offset;
@@ -447,7 +443,7 @@ pub fn sample_scene(
         .upload(scene)
         .map_err(|source| SamplingError::Render {
             scene: scene.name.clone(),
-            source,
+            error: source,
         })?;
     let mut sampler = Sampler {
         scene,

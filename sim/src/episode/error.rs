@@ -128,12 +128,8 @@ impl fmt::Display for Problem {
 #[derive(Debug, thiserror::Error)]
 pub enum EpisodeError {
     /// The file could not be read, written or decompressed.
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: io::Error,
-    },
+    #[error("{}: {error}", path.display())]
+    Io { path: PathBuf, error: io::Error },
     /// The JSON is malformed or a field has the wrong type.
     #[error(transparent)]
     Json(Box<JsonError>),

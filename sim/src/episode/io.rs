@@ -119,7 +119,7 @@ impl EpisodeDataset {
         }
         fs::create_dir_all(&content_dir).map_err(|source| EpisodeError::Io {
             path: content_dir.clone(),
-            source,
+            error: source,
         })?;
         let mut written = BTreeSet::new();
         for (scene, content) in &scenes {
@@ -131,7 +131,7 @@ impl EpisodeDataset {
             if !written.contains(&stale) {
                 fs::remove_file(&stale).map_err(|source| EpisodeError::Io {
                     path: stale.clone(),
-                    source,
+                    error: source,
                 })?;
             }
         }
@@ -280,7 +280,7 @@ fn split_file_of(path: &Path) -> Result<PathBuf, EpisodeError> {
 fn list_content(dir: &Path) -> Result<Vec<PathBuf>, EpisodeError> {
     let io_err = |source| EpisodeError::Io {
         path: dir.to_path_buf(),
-        source,
+        error: source,
     };
     let mut files = Vec::new();
     for entry in fs::read_dir(dir).map_err(io_err)? {
@@ -301,7 +301,7 @@ fn list_content(dir: &Path) -> Result<Vec<PathBuf>, EpisodeError> {
 fn read_text(path: &Path) -> Result<String, EpisodeError> {
     let io_err = |source| EpisodeError::Io {
         path: path.to_path_buf(),
-        source,
+        error: source,
     };
     let bytes = fs::read(path).map_err(io_err)?;
     if bytes.starts_with(&[0x1f, 0x8b]) {
@@ -321,7 +321,7 @@ fn read_text(path: &Path) -> Result<String, EpisodeError> {
 fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), EpisodeError> {
     let io_err = |source| EpisodeError::Io {
         path: path.to_path_buf(),
-        source,
+        error: source,
     };
     let json = serde_json::to_vec(value).map_err(|e| io_err(std::io::Error::other(e)))?;
     let name = path

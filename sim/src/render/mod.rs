@@ -50,11 +50,10 @@ pub enum RenderError {
          `{SOFTWARE_RENDERER_HINT}`"
     )]
     NoAdapter { tried: String },
-    #[error("requesting a device from adapter {adapter:?} failed: {source}")]
+    #[error("requesting a device from adapter {adapter:?} failed: {error}")]
     RequestDevice {
         adapter: String,
-        #[source]
-        source: wgpu::RequestDeviceError,
+        error: wgpu::RequestDeviceError,
     },
     #[error("invalid camera: {0}")]
     InvalidCamera(String),

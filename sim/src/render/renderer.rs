@@ -386,7 +386,7 @@ impl Renderer {
         }))
         .map_err(|source| RenderError::RequestDevice {
             adapter: format!("{} ({:?})", info.name, info.backend),
-            source,
+            error: source,
         })?;
 
         let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
