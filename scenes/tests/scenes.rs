@@ -469,3 +469,68 @@ fn floor_plan_shows_every_goal_category_present() {
         );
     }
 }
+
+#[test]
+fn annotations_with_bad_geometry_are_refused_naming_the_field() {
+    let dir = tmp_dir("bad-geometry");
+    let w = ieve_scenes::splits::write_house(&dir, "h", 5, &HouseSpec::smoke()).unwrap();
+    let good: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&w.annotation).unwrap()).unwrap();
+    let room_id = good["rooms"][0]["id"].clone();
+    let name = good["instances"][0]["name"].as_str().unwrap().to_string();
+    let cases: [(&str, serde_json::Value, String); 4] = [
+        (
+            "/rooms/0/polygon",
+            serde_json::json!([]),
+            format!("rooms[0] (id {room_id}).polygon: 0 points, needs at least 3"),
+        ),
+        (
+            "/rooms/0/polygon/0",
+            serde_json::json!([1e30, 0.0]),
+            format!("rooms[0] (id {room_id}).polygon[0] = [1e30, 0.0]: must be finite"),
+        ),
+        (
+            "/instances/0/obb/half_extents",
+            serde_json::json!([-1.0, 0.5, 0.5]),
+            format!("instance {name:?}: obb.half_extents = [-1.0, 0.5, 0.5]: must be ≥ 0"),
+        ),
+        (
+            "/instances/0/obb/rotation",
+            serde_json::json!([0.0, 0.0, 0.0, 0.0]),
+            format!("instance {name:?}: obb.rotation = [0.0, 0.0, 0.0, 0.0]: not a rotation"),
+        ),
+    ];
+    for (pointer, value, expected) in cases {
+        let mut a = good.clone();
+        *a.pointer_mut(pointer).unwrap() = value;
+        std::fs::write(&w.annotation, serde_json::to_vec(&a).unwrap()).unwrap();
+        let e = load_scene(&w.glb).unwrap_err().to_string();
+        assert!(
+            e.contains("h.annotation.json") && e.contains(&expected),
+            "{pointer}: {e}"
+        );
+    }
+}
+
+#[test]
+fn standing_spot_of_a_huge_room_is_bounded() {
+    // A 10 km square room: 10^10 points on the 10 cm grid; the search stays at 401 × 401.
+    let mut a = ieve_scenes::Annotation::empty("huge");
+    let side = ieve_scenes::annotation::MAX_COORD_M;
+    a.rooms.push(ieve_scenes::Room {
+        id: 0,
+        room_type: RoomType::Other,
+        polygon: vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(side, 0.0),
+            Vec2::new(side, side),
+            Vec2::new(0.0, side),
+        ],
+        floor_y_m: 0.0,
+        ceiling_y_m: 3.0,
+    });
+    let started = std::time::Instant::now();
+    let (p, _) = a.default_view().unwrap();
+    assert!(started.elapsed().as_secs_f32() < 30.0);
+    assert!((p - Vec2::splat(side / 2.0)).length() < side / 100.0, "{p}");
+}
