@@ -159,3 +159,364 @@ fn rust_log_info_shows_the_adapter_and_the_default_shows_no_info() {
     let default = render(None, "default");
     assert!(!default.contains("adapter: "), "{default}");
 }
+
+// Issue 19: reliability.
+
+const SMOKE: &str = "scenes/smoke/episodes/smoke";
+
+fn run_cmd(agent: &str, limit: usize, out: &Path) -> Command {
+    let mut cmd = ieve();
+    cmd.args(["run", "--agent", agent, "--episodes", SMOKE, "--limit"])
+        .arg(limit.to_string())
+        .arg("--out")
+        .arg(out);
+    cmd
+}
+
+/// Runs `cmd`, returning (exit code, stdout, stderr).
+fn output(mut cmd: Command) -> (Option<i32>, String, String) {
+    let out = cmd.output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// `cmd` with files limited to `bytes` (writes past it fail with EFBIG instead of a signal).
+fn with_file_size_limit(cmd: &mut Command, bytes: u64) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        cmd.pre_exec(move || {
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            let lim = libc::rlimit {
+                rlim_cur: bytes,
+                rlim_max: bytes,
+            };
+            if libc::setrlimit(libc::RLIMIT_FSIZE, &lim) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+}
+
+fn lines(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect()
+}
+
+#[test]
+fn run_refuses_another_agent() {
+    let dir = tmp_dir("another-agent");
+    let out = dir.join("out");
+    let (code, _, stderr) = output(run_cmd("shortest-path", 1, &out));
+    assert_eq!(code, Some(0), "{stderr}");
+    let (code, stdout, stderr) = output(run_cmd("random", 1, &out));
+    assert_eq!(code, Some(1), "{stdout}{stderr}");
+    assert!(
+        stderr.contains("run.json: holds the results of another agent")
+            && stderr.contains("agent.kind differs")
+            && stderr.contains("use a new --out"),
+        "{stderr}"
+    );
+    assert_eq!(lines(&out.join("episodes.jsonl")).len(), 1);
+    // The same agent resumes.
+    let (code, _, stderr) = output(run_cmd("shortest-path", 2, &out));
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stderr.contains("1 already done"), "{stderr}");
+}
+
+#[test]
+fn run_stops_at_the_first_failed_write() {
+    let dir = tmp_dir("failed-write");
+    let out = dir.join("out");
+    let log = out.join("episodes.jsonl");
+    let (code, _, stderr) = output(run_cmd("shortest-path", 1, &out));
+    assert_eq!(code, Some(0), "{stderr}");
+    let before = lines(&log);
+    // Room for a few more bytes of episodes.jsonl only (the other files are smaller).
+    let size = std::fs::metadata(&log).unwrap().len();
+    let mut cmd = run_cmd("shortest-path", 6, &out);
+    cmd.env("RAYON_NUM_THREADS", "1");
+    with_file_size_limit(&mut cmd, size + 10);
+    let (code, _, stderr) = output(cmd);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains(&format!("error: writing {}: ", log.display())),
+        "{stderr}"
+    );
+    // It stopped there: no episode after the failed one was run.
+    assert!(stderr.contains("done, 0/5 episodes"), "{stderr}");
+    // Nothing written before was lost; the torn bytes are cut off on resume.
+    assert!(lines(&log).starts_with(&before));
+    let (code, _, stderr) = output(run_cmd("shortest-path", 2, &out));
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stderr.contains("1 already done"), "{stderr}");
+    let now = lines(&log);
+    assert_eq!(now.len(), 2);
+    assert_eq!(now[0], before[0]);
+}
+
+/// A one-variant suite file running `agent` (JSON) over the smoke episodes, 100 steps.
+fn suite_file(dir: &Path, agent: serde_json::Value) -> PathBuf {
+    let suite = dir.join("suite.json");
+    let json = serde_json::json!({
+        "format": "ieve-bench-suite/1",
+        "name": "cli-test",
+        "description": "One variant.",
+        "default_episodes": SMOKE,
+        "env": { "max_steps": 100 },
+        "variants": [{ "name": "v", "label": "V", "agent": agent }]
+    });
+    std::fs::write(&suite, serde_json::to_vec_pretty(&json).unwrap()).unwrap();
+    suite
+}
+
+fn bench_cmd(suite: &Path, limit: usize, out: &Path) -> Command {
+    let mut cmd = ieve();
+    cmd.args(["bench", "run", "--threads", "1", "--limit"])
+        .arg(limit.to_string())
+        .arg("--suite")
+        .arg(suite)
+        .arg("--out")
+        .arg(out);
+    cmd
+}
+
+#[test]
+fn bench_run_stops_at_the_first_failed_write() {
+    let dir = tmp_dir("bench-failed-write");
+    let suite = suite_file(&dir, serde_json::json!({ "kind": "shortest-path" }));
+    let out = dir.join("out");
+    let log = out.join("v/episodes.jsonl");
+    let (code, _, stderr) = output(bench_cmd(&suite, 4, &out));
+    assert_eq!(code, Some(0), "{stderr}");
+    // "Interrupted" after the first record; then the disk fills up.
+    let first = lines(&log)[0].clone();
+    std::fs::write(&log, format!("{first}\n")).unwrap();
+    let mut cmd = bench_cmd(&suite, 4, &out);
+    with_file_size_limit(&mut cmd, first.len() as u64 + 10);
+    let (code, _, stderr) = output(cmd);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains(&format!("error: writing {}: ", log.display())),
+        "{stderr}"
+    );
+    assert!(
+        !stderr.contains("2/3") && !stderr.contains("3/3"),
+        "episodes ran after the failed write: {stderr}"
+    );
+    assert_eq!(lines(&log)[0], first);
+}
+
+#[test]
+fn bench_run_fails_a_variant_whose_every_episode_failed() {
+    let dir = tmp_dir("bench-all-failed");
+    let models = dir.join("no-models");
+    std::fs::create_dir_all(&models).unwrap();
+    let suite = suite_file(
+        &dir,
+        serde_json::json!({ "kind": "mod-iin", "config": { "matcher": { "kind": "xfeat-lighterglue" } } }),
+    );
+    let out = dir.join("out");
+    let mut cmd = bench_cmd(&suite, 2, &out);
+    cmd.env("IEVE_MODELS_DIR", &models);
+    let (code, _, stderr) = output(cmd);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("variant v: all 2 episodes failed"),
+        "{stderr}"
+    );
+    // Everything was written first.
+    assert!(out.join("report.md").exists());
+    assert_eq!(lines(&out.join("v/episodes.jsonl")).len(), 2);
+}
+
+#[test]
+fn bench_run_refuses_an_invalid_matcher_setting_at_plan_time() {
+    let dir = tmp_dir("bench-input-scale");
+    let suite = suite_file(
+        &dir,
+        serde_json::json!({ "kind": "mod-iin", "config": { "matcher": { "input_scale": -1.0 } } }),
+    );
+    let out = dir.join("out");
+    let (code, _, stderr) = output(bench_cmd(&suite, 1, &out));
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("variants[0] (v).agent: config: matcher.input_scale = -1"),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "refused before the run folder was made");
+}
+
+#[test]
+fn bench_run_refuses_too_many_threads() {
+    let dir = tmp_dir("threads");
+    let mut cmd = ieve();
+    cmd.args(["bench", "run", "--suite", "smoke", "--threads", "100000"])
+        .arg("--out")
+        .arg(dir.join("out"));
+    let (code, _, stderr) = output(cmd);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("--threads 100000: must be between 1 and 1024"),
+        "{stderr}"
+    );
+}
+
+/// The smoke scenes copied to `dir/scenes`, with `smoke-000.glb` corrupt.
+fn scenes_with_a_broken_house(dir: &Path) -> PathBuf {
+    let scenes = dir.join("scenes");
+    std::fs::create_dir_all(&scenes).unwrap();
+    for entry in std::fs::read_dir(repo().join("scenes/smoke")).unwrap() {
+        let p = entry.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, scenes.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    std::fs::write(scenes.join("smoke-000.glb"), b"not a glb").unwrap();
+    scenes
+}
+
+#[test]
+fn run_retries_errored_episodes_and_fails_when_every_episode_failed() {
+    let dir = tmp_dir("retry");
+    let scenes = scenes_with_a_broken_house(&dir);
+    // The first 4 episodes of the file are smoke-000's: all of them fail.
+    let out = dir.join("out");
+    let mut cmd = run_cmd("shortest-path", 4, &out);
+    cmd.arg("--scenes").arg(&scenes);
+    let (code, stdout, stderr) = output(cmd);
+    assert_eq!(code, Some(1), "{stdout}{stderr}");
+    assert!(stderr.contains("all 4 episodes failed"), "{stderr}");
+    assert!(stdout.contains("\"success\": 0.0"), "{stdout}");
+    assert!(!stdout.contains("-0.0"), "{stdout}");
+    // The house repaired, the errored episodes run again and their new records win.
+    std::fs::copy(
+        repo().join("scenes/smoke/smoke-000.glb"),
+        scenes.join("smoke-000.glb"),
+    )
+    .unwrap();
+    let mut cmd = run_cmd("shortest-path", 4, &out);
+    cmd.arg("--scenes").arg(&scenes);
+    let (code, stdout, stderr) = output(cmd);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stderr.contains("0 already done"), "{stderr}");
+    assert!(stdout.contains("\"success\": 1.0"), "{stdout}");
+    assert!(stdout.contains("\"errors\": 0"), "{stdout}");
+}
+
+#[test]
+fn run_refuses_an_episodes_log_that_is_not_a_regular_file() {
+    let dir = tmp_dir("dev-full");
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::os::unix::fs::symlink("/dev/full", out.join("episodes.jsonl")).unwrap();
+    let (code, _, stderr) = output(run_cmd("shortest-path", 1, &out));
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("episodes.jsonl: not a regular file"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn run_warns_of_a_corrupt_line_naming_file_and_line() {
+    let dir = tmp_dir("corrupt-line");
+    let out = dir.join("out");
+    let log = out.join("episodes.jsonl");
+    let (code, _, stderr) = output(run_cmd("shortest-path", 2, &out));
+    assert_eq!(code, Some(0), "{stderr}");
+    let l = lines(&log);
+    std::fs::write(&log, format!("{}\n{{\"garbage\n{}\n", l[0], l[1])).unwrap();
+    let (code, _, stderr) = output(run_cmd("shortest-path", 2, &out));
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(
+        stderr.contains(&format!("{}: line 2 skipped", log.display())),
+        "{stderr}"
+    );
+    assert!(stderr.contains("2 already done"), "{stderr}");
+}
+
+#[test]
+fn render_to_a_full_stdout_is_an_error_not_a_panic() {
+    let dir = tmp_dir("stdout-full");
+    let mut cmd = ieve();
+    cmd.args(["render", "--scene", "scenes/smoke/smoke-000.glb", "--out"])
+        .arg(dir.join("out"))
+        .stdout(std::fs::File::create("/dev/full").unwrap());
+    let out = cmd.stderr(Stdio::piped()).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("error: writing to stdout: "), "{stderr}");
+}
+
+#[test]
+fn match_refuses_images_under_the_minimum_size() {
+    let dir = tmp_dir("tiny-image");
+    let tiny = dir.join("tiny.png");
+    image::RgbImage::new(4, 4).save(&tiny).unwrap();
+    let mut cmd = ieve();
+    cmd.arg("match")
+        .arg(&tiny)
+        .arg("agent/tests/fixtures/matching/a.png");
+    let (code, _, stderr) = output(cmd);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains(&format!("{}: 4×4 pixels, smaller than", tiny.display()))
+            && stderr.contains("minimum of 64"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn run_refuses_a_config_that_is_not_an_object() {
+    let dir = tmp_dir("array-config");
+    let config = dir.join("config.json");
+    std::fs::write(&config, "[]").unwrap();
+    for agent in ["ieve", "mod-iin"] {
+        let mut cmd = run_cmd(agent, 1, &dir.join("out"));
+        cmd.arg("--config").arg(&config);
+        let (code, _, stderr) = output(cmd);
+        assert_eq!(code, Some(1), "{agent}: {stderr}");
+        assert!(
+            stderr.contains(&format!("{}: not a JSON object", config.display())),
+            "{agent}: {stderr}"
+        );
+    }
+}
+
+#[test]
+fn run_names_a_missing_scenes_folder() {
+    let dir = tmp_dir("no-scenes");
+    let mut cmd = run_cmd("shortest-path", 1, &dir.join("out"));
+    cmd.arg("--scenes").arg(dir.join("nowhere"));
+    let (code, _, stderr) = output(cmd);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "--scenes {}: no such folder",
+            dir.join("nowhere").display()
+        )),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn io_errors_print_their_cause_once() {
+    let dir = tmp_dir("io-cause");
+    let mut cmd = run_cmd("ieve", 1, &dir.join("out"));
+    cmd.arg("--config").arg(dir.join("missing.json"));
+    let (code, _, stderr) = output(cmd);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert_eq!(
+        stderr.matches("No such file or directory").count(),
+        1,
+        "{stderr}"
+    );
+}
