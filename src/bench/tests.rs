@@ -283,3 +283,100 @@ fn a_house_that_fails_to_load_is_recorded_and_the_batch_goes_on() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The quick suite's shortest-path variant alone.
+fn shortest_path_suite() -> Suite {
+    let mut s = quick_suite();
+    s.variants.retain(|v| v.name == "shortest-path");
+    s.orderings.clear();
+    s
+}
+
+#[test]
+fn errored_episodes_are_retried_on_resume() {
+    // smoke-001 corrupt: its 4 episodes are recorded as errored; repaired, a resumed run
+    // runs them again and their new records win.
+    let dir = scratch("retry");
+    let scenes = dir.join("scenes");
+    std::fs::create_dir_all(&scenes).unwrap();
+    for entry in std::fs::read_dir("scenes/smoke").unwrap() {
+        let p = entry.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, scenes.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    std::fs::write(scenes.join("smoke-001.glb"), b"not a glb").unwrap();
+    let mut opts = options(shortest_path_suite(), None, Shard::ALL, 2, &dir.join("run"));
+    opts.scenes = Some(scenes.clone());
+    let first = runner::run(&opts, &|_| {}).unwrap();
+    assert_eq!((first.ran, first.errors), (12, 4));
+    std::fs::copy("scenes/smoke/smoke-001.glb", scenes.join("smoke-001.glb")).unwrap();
+    let again = runner::run(&opts, &|_| {}).unwrap();
+    assert_eq!((again.ran, again.resumed, again.errors), (4, 8, 0));
+    let recs = record::read_records(&episodes_file(&opts.out, "shortest-path")).unwrap();
+    assert_eq!(recs.len(), 12);
+    assert!(
+        recs.values().all(|r| r.result.error.is_none()),
+        "an errored record won"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_start_off_the_navigable_floor_is_refused_in_its_record() {
+    let dir = scratch("off-floor");
+    let mut dataset = runner::read_dataset(Path::new("scenes/smoke/episodes/smoke"), None).unwrap();
+    dataset
+        .episodes
+        .retain(|e| e.scene_id.ends_with("smoke-000.glb"));
+    dataset.episodes[0].start_position[0] += 100.0;
+    let moved = dataset.episodes[0].episode_id.clone();
+    let path = dataset.write(&dir, "moved").unwrap();
+    let mut opts = options(shortest_path_suite(), None, Shard::ALL, 2, &dir.join("run"));
+    opts.episodes = Some(path);
+    let outcome = runner::run(&opts, &|_| {}).unwrap();
+    assert_eq!((outcome.ran, outcome.errors), (4, 1));
+    let recs = record::read_records(&episodes_file(&opts.out, "shortest-path")).unwrap();
+    for r in recs.values() {
+        if r.result.episode_id == moved {
+            let e = r.result.error.as_deref().unwrap_or_default();
+            assert!(e.contains("is not on the navigable floor"), "{e}");
+            assert_eq!(r.result.steps, 0);
+        } else {
+            assert!(r.result.error.is_none(), "{:?}", r.result.error);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn merge_refuses_an_incomplete_shard() {
+    let shards: Vec<PathBuf> = (0..2)
+        .map(|i| {
+            let out = scratch(&format!("incomplete-shard-{i}"));
+            let shard = Shard { index: i, count: 2 };
+            runner::run(
+                &options(shortest_path_suite(), QUICK_LIMIT, shard, 1, &out),
+                &|_| {},
+            )
+            .unwrap();
+            out
+        })
+        .collect();
+    // Shard 1 lost its last record.
+    let log = episodes_file(&shards[1], "shortest-path");
+    let text = std::fs::read_to_string(&log).unwrap();
+    let kept: Vec<&str> = text.lines().collect();
+    std::fs::write(&log, format!("{}\n", kept[..kept.len() - 1].join("\n"))).unwrap();
+    let merged = scratch("incomplete-merged");
+    let e = format!("{:#}", super::merge::merge(&merged, &shards).unwrap_err());
+    assert!(
+        e.contains(&format!("{}: shard 1/2 is incomplete", shards[1].display()))
+            && e.contains("lacks 1 of its 2 episodes"),
+        "{e}"
+    );
+    assert!(!merged.exists(), "nothing is written");
+    for d in &shards {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
