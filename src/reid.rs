@@ -115,6 +115,24 @@ pub enum ReidCommand {
         #[arg(long, default_value_t = 1.0)]
         reject_distance_m: f32,
     },
+    /// ω of an evaluation folder by level (positives; negatives facing a look-alike), for the
+    /// synthetic-ω experiment (`"omega": {"synthetic": {"distributions": FILE}}` in an IEVE
+    /// config).
+    #[command(
+        after_help = "Example:\n  ieve reid omega --eval runs/reid/val/eval-xfeat-lighterglue \
+                            --out runs/reid/val/omega-xfeat-lighterglue.json"
+    )]
+    Omega {
+        /// Evaluation folder (`ieve reid evaluate --out`).
+        #[arg(long = "eval")]
+        eval: PathBuf,
+        /// Which ω.
+        #[arg(long, value_enum, default_value = "whole")]
+        omega: OmegaArg,
+        /// Output file (JSON).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Compare matcher settings on the same pairs: AUC of ω per level, and each setting's
     /// difference from the first with a paired bootstrap interval over anchors.
     #[command(
@@ -294,6 +312,20 @@ pub fn run(command: ReidCommand) -> Result<()> {
             };
             let done = ieve_reid::calibrate(&train, &val, &out, &options)?;
             print_summary(&done.report, &out)?;
+            Ok(())
+        }
+        ReidCommand::Omega { eval, omega, out } => {
+            let set = ieve_reid::calibrate::PairSet::read(&eval)?;
+            let d = ieve_reid::calibrate::omega_distributions(&set, omega.into())?;
+            ieve_reid::record::write_json(&out, &d)?;
+            let n = |v: &[Vec<u32>; 3]| v.iter().map(|x| x.len().to_string()).collect::<Vec<_>>();
+            outln!(
+                "{}: positives {:?}, look-alike negatives {:?} (easy, medium, hard) -> {}",
+                d.source,
+                n(&d.positives),
+                n(&d.negatives),
+                out.display()
+            );
             Ok(())
         }
         ReidCommand::Compare {

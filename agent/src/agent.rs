@@ -11,13 +11,14 @@ use ieve_sim::physics::VelocityAction;
 use serde::{Deserialize, Serialize};
 
 use crate::classify::{GoalClass, classify_goal};
-use crate::config::{ExploreKind, IeveConfig, SwitchKind};
+use crate::config::{ExploreKind, IeveConfig, OmegaSource, SwitchKind};
 use crate::mapping::{Pose, SemanticMap};
 use crate::matching::{Features, Matcher};
 use crate::motion::{self, Motion};
 use crate::perception::{Perception, PerceptionKind};
 use crate::planner::{self, Plan, Window};
 use crate::segmenter::Segmenter;
+use crate::synthetic::OmegaDistributions;
 use crate::switch::{
     CandidateEvidence, Decision, Mode, StepDecision, SwitchInput, SwitchPolicy, TempGoalEvidence,
     f_switch,
@@ -77,6 +78,11 @@ struct Episode {
     unstuck: Option<(usize, u32)>,
     confirmed: Option<Vec<u32>>,
     temp_goal: Option<Vec<u32>>,
+    /// Synthetic ω only (privileged): the goal instance, whether the temporary goal was made
+    /// from it, and the seed of the draws.
+    goal_id: Option<u32>,
+    temp_goal_is_goal: bool,
+    omega_seed: u64,
     rejected: Vec<bool>,
     random_goal: Option<(usize, u32)>,
     want_rgb: bool,
@@ -104,6 +110,8 @@ pub struct AgentCost {
 pub struct IeveAgent {
     config: IeveConfig,
     matcher: Option<Arc<Matcher>>,
+    /// The distributions of synthetic ω, when the config asks for them.
+    omega: Option<Arc<OmegaDistributions>>,
     segmenter: Option<Arc<Segmenter>>,
     ep: Option<Box<Episode>>,
 }
@@ -130,9 +138,17 @@ impl IeveAgent {
                 "perception onnx needs the segmentation model, which is not loaded".into(),
             ));
         }
+        let omega = match &config.omega {
+            OmegaSource::Matcher => None,
+            OmegaSource::Synthetic { distributions } => Some(Arc::new(
+                OmegaDistributions::read(distributions)
+                    .map_err(|m| AgentError(format!("synthetic ω: {m}")))?,
+            )),
+        };
         Ok(IeveAgent {
             config,
             matcher,
+            omega,
             segmenter,
             ep: None,
         })
@@ -256,7 +272,11 @@ impl IeveAgent {
                 };
                 (size, std::cmp::Reverse(*i))
             })
-            .map(|(i, _)| cells[i].clone());
+            .map(|(i, s)| (cells[i].clone(), ep.goal_id.is_some() && s.truth_id == ep.goal_id));
+        let (candidate, candidate_is_goal) = match candidate {
+            Some((c, g)) => (Some(c), g),
+            None => (None, false),
+        };
         // The object a detection's decision is about: the temporary goal while one is set
         // (the release: `if self.temp_goal is not None: goal_map = ...(self.temp_goal ...)`),
         // else the detection.
@@ -323,12 +343,23 @@ impl IeveAgent {
         };
 
         // ω: whole view against the whole goal image, when a candidate or a temporary goal is
-        // in play and colour was rendered.
+        // in play and colour was rendered (or a synthetic draw for the object judged).
         let mut matches = None;
         let mut matching_s = 0.0;
-        if !oracle
+        let in_play = !oracle
             && ep.confirmed.is_none()
-            && (candidate.is_some() || ep.temp_goal.is_some())
+            && (candidate.is_some() || ep.temp_goal.is_some());
+        if in_play && let Some(dist) = &self.omega {
+            let (is_goal, d) = if candidate.is_some() && !keep_temp {
+                (candidate_is_goal, cand_d.flatten())
+            } else {
+                (ep.temp_goal_is_goal, temp_d.flatten())
+            };
+            let mut rng = SplitMix64::new(
+                ep.omega_seed ^ (ep.step as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            );
+            matches = Some(dist.draw(is_goal, d, &mut rng));
+        } else if in_play
             && let (Some(rgb), Some(goal), Some(m)) = (
                 obs.rgb.as_deref(),
                 ep.goal_features.as_ref(),
@@ -470,13 +501,17 @@ impl IeveAgent {
                     let mut c = candidate.clone().unwrap_or_default();
                     c.retain(|&k| !ep.rejected[k as usize]);
                     ep.temp_goal = (!c.is_empty()).then_some(c);
+                    ep.temp_goal_is_goal = candidate_is_goal;
                 }
             }
             Decision::VerifyCandidate => {
                 let c = candidate.clone().unwrap_or_default();
                 match ep.temp_goal.as_mut() {
                     Some(t) if near(&c, t, size, 10) => merge(t, &c),
-                    _ => ep.temp_goal = Some(c),
+                    _ => {
+                        ep.temp_goal = Some(c);
+                        ep.temp_goal_is_goal = candidate_is_goal;
+                    }
                 }
             }
             Decision::KeepVerifying | Decision::Explore => {}
@@ -604,6 +639,7 @@ impl IeveAgent {
         // The ground-truth backends want colour only for the matcher; `onnx` segments it.
         ep.want_rgb = !cfg.perception.reads_ground_truth()
             || (!oracle
+                && self.omega.is_none()
                 && ep.confirmed.is_none()
                 && (candidate.is_some() || ep.temp_goal.is_some()));
         let total_s = started.elapsed().as_secs_f64();
@@ -710,7 +746,8 @@ impl Agent for IeveAgent {
         Privileges {
             ground_truth_instances: truth,
             category_table: truth,
-            goal_object_id: self.config.perception == PerceptionKind::Oracle,
+            goal_object_id: self.config.perception == PerceptionKind::Oracle
+                || self.omega.is_some(),
         }
     }
 
@@ -774,6 +811,9 @@ impl Agent for IeveAgent {
             unstuck: None,
             confirmed: None,
             temp_goal: None,
+            goal_id: start.goal_object_id.filter(|_| self.omega.is_some()),
+            temp_goal_is_goal: false,
+            omega_seed: seed ^ 0x0E6A_5EED,
             rejected: vec![false; n],
             random_goal: None,
             want_rgb: false,

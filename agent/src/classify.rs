@@ -64,6 +64,7 @@ mod tests {
             bbox_px,
             mean_depth_m: 1.0,
             is_goal: false,
+            truth_id: None,
         }
     }
 

@@ -140,6 +140,18 @@ impl EveDeviations {
     };
 }
 
+/// Where ω comes from.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub enum OmegaSource {
+    /// The matcher, on the view and the goal image.
+    #[default]
+    Matcher,
+    /// Draws from a re-ID split's distributions ([`crate::synthetic`]; a file written by
+    /// `ieve reid omega`); needs a ground-truth perception backend.
+    Synthetic { distributions: std::path::PathBuf },
+}
+
 /// The whole agent.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -157,6 +169,8 @@ pub struct IeveConfig {
     pub thresholds: SwitchThresholds,
     /// Departures of `eve` from the release (all off: the release).
     pub deviations: EveDeviations,
+    /// Where ω comes from (default: the matcher).
+    pub omega: OmegaSource,
     /// The single threshold of `ee`: exploit when ω exceeds it, matches (the release's
     /// `instance_discriminator_v1`: `if match_points > 100`, DISK at 2,048 keypoints).
     pub ee_threshold_matches: f32,
@@ -181,6 +195,7 @@ impl Default for IeveConfig {
             switch: SwitchKind::Eve,
             thresholds: SwitchThresholds::default(),
             deviations: EveDeviations::default(),
+            omega: OmegaSource::Matcher,
             ee_threshold_matches: 100.0,
             explore: ExploreKind::Frontier,
             random_goal_every_steps: 10,
@@ -203,9 +218,10 @@ pub enum ConfigError {
 }
 
 impl IeveConfig {
-    /// Whether this configuration runs the matcher (the oracle knows the goal instance).
+    /// Whether this configuration runs the matcher (the oracle knows the goal instance;
+    /// synthetic ω is drawn).
     pub fn uses_matcher(&self) -> bool {
-        self.perception != PerceptionKind::Oracle
+        self.perception != PerceptionKind::Oracle && self.omega == OmegaSource::Matcher
     }
 
     /// Checks every field; `source` names the file (or "defaults") in messages.
@@ -227,6 +243,13 @@ impl IeveConfig {
             return Err(bad(format!(
                 "field ee_threshold_matches: {} must be finite and ≥ 0",
                 self.ee_threshold_matches
+            )));
+        }
+        if matches!(self.omega, OmegaSource::Synthetic { .. }) && !self.perception.reads_ground_truth()
+        {
+            return Err(bad(format!(
+                "field omega: synthetic ω needs a ground-truth perception backend, not {}",
+                self.perception
             )));
         }
         if self.random_goal_every_steps == 0 {

@@ -10,6 +10,8 @@
 //!   [`classify`]: the goal image's category (most central large segment).
 //! - [`mapping`]: the online semantic map (eq. 1–2): depth → points → 5 cm cells, max-merged.
 //! - [`switch`]: f_switch (eq. 3) as a pure function over explore / verify / exploit, and `ee`.
+//! - [`synthetic`]: ω drawn from a re-ID split's distributions instead of matched (the
+//!   experiment that separates the switch from the world's views).
 //! - [`planner`]: traversible map, FMM distance field, short-term goal on a ring, frontier.
 //! - [`mod_iin`]: [`mod_iin::ModIinAgent`], the Mod-IIN baseline on the same map, planner and
 //!   matcher (frontier every step, summed match confidences, keypoint goal map).
@@ -33,6 +35,7 @@ pub mod perception;
 pub mod planner;
 pub mod segmenter;
 pub mod switch;
+pub mod synthetic;
 pub mod thresholds;
 pub mod viz;
 

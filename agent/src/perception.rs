@@ -119,6 +119,9 @@ pub struct Segment {
     pub mean_depth_m: f32,
     /// Only the oracle sets this: the segment is the goal instance.
     pub is_goal: bool,
+    /// The simulator's instance id (ground-truth backends only). The agent's decisions never
+    /// read it; only the privileged synthetic-ω experiment does.
+    pub truth_id: Option<u32>,
 }
 
 impl Segment {
@@ -325,6 +328,7 @@ impl Perception {
                 bbox_px: a.bbox,
                 mean_depth_m,
                 is_goal: self.goal_id == Some(id as u32),
+                truth_id: self.segmenter.is_none().then_some(id as u32),
             });
             seg_of[id] = segments.len() as u16;
         }
@@ -343,6 +347,7 @@ impl Perception {
                     bbox_px: a.bbox,
                     mean_depth_m: *d,
                     is_goal: false,
+                    truth_id: Some(*id as u32),
                 });
                 seg_of[*id] = segments.len() as u16;
             }

@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use crate::ReidError;
 use crate::evaluate::{EvalInfo, PairScore, read_eval};
 use crate::record::{write_atomic, write_json};
-use crate::spec::{Label, Level, LevelBand};
+use crate::spec::{Label, Level, LevelBand, NegativeKind};
 
 /// Which ω a calibration reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -666,6 +666,56 @@ pub fn report_markdown(r: &CalibrationReport, train: &PairSet, val: &PairSet) ->
 pub struct CalibrateOutput {
     pub report: CalibrationReport,
     pub files: Vec<PathBuf>,
+}
+
+/// `ieve reid omega`: the ω (`omega`) of a pairs folder by level — positives, and the
+/// negatives facing a same-category look-alike — for the synthetic-ω experiment
+/// ([`ieve_agent::synthetic`]).
+pub fn omega_distributions(
+    set: &PairSet,
+    omega: Omega,
+) -> Result<ieve_agent::synthetic::OmegaDistributions, ReidError> {
+    let band = |l: Level| {
+        set.info
+            .levels
+            .iter()
+            .find(|b| b.level == l)
+            .map(|b| b.max_m)
+            .ok_or_else(|| {
+                ReidError::Spec(format!(
+                    "{}: no {} band in the evaluation's levels",
+                    set.dir.display(),
+                    l.name()
+                ))
+            })
+    };
+    let mut positives: [Vec<u32>; 3] = Default::default();
+    let mut negatives: [Vec<u32>; 3] = Default::default();
+    for p in &set.pairs {
+        let Some(w) = omega.of(p) else { continue };
+        let l = Level::ALL.iter().position(|&l| l == p.level).unwrap_or(2);
+        match (p.label, p.negative_kind) {
+            (Label::Positive, _) => positives[l].push(w),
+            (Label::Negative, Some(NegativeKind::Lookalike)) => negatives[l].push(w),
+            _ => {}
+        }
+    }
+    let d = ieve_agent::synthetic::OmegaDistributions {
+        format: ieve_agent::synthetic::OMEGA_FORMAT.into(),
+        source: format!(
+            "{} ({}, ω {}, {} pairs)",
+            set.dir.display(),
+            set.info.matcher,
+            omega.name(),
+            set.pairs.len()
+        ),
+        band_edges_m: [band(Level::Easy)?, band(Level::Medium)?],
+        positives,
+        negatives,
+    };
+    d.validate()
+        .map_err(|m| ReidError::Spec(format!("{}: {m}", set.dir.display())))?;
+    Ok(d)
 }
 
 /// `ieve reid calibrate`: fits on `train`, scores `val`, writes `thresholds.json`,
