@@ -396,7 +396,7 @@ enum BenchCommand {
                             bench run --suite table1 --shard 0/4 --out runs/table1-0"
     )]
     Run {
-        /// smoke, table1, table2 (built in), or a suite FILE.json.
+        /// smoke, table1, table2, eve (built in), or a suite FILE.json.
         #[arg(long)]
         suite: bench::suite::SuiteRef,
         /// A split folder or its `<split>.json.gz` (default: the suite's).
@@ -415,6 +415,10 @@ enum BenchCommand {
         /// Worker threads (default: one per core).
         #[arg(long)]
         threads: Option<usize>,
+        /// Run only these variants of the suite (comma-separated names; the plan is the suite
+        /// cut down to them, and its orderings between them).
+        #[arg(long, value_delimiter = ',')]
+        variants: Vec<String>,
         /// Run folder: plan.json, <variant>/episodes.jsonl, report.md; a folder with results
         /// of the same plan already in it is resumed.
         #[arg(long)]
@@ -543,9 +547,12 @@ fn run(cli: Cli) -> Result<()> {
                     limit,
                     shard,
                     threads,
+                    variants,
                     out,
                 },
-        } => bench::cli::run(&suite, episodes, scenes, limit, shard, threads, out),
+        } => bench::cli::run(
+            &suite, episodes, scenes, limit, shard, threads, &variants, out,
+        ),
         Command::Bench {
             command: BenchCommand::Merge { out, shards },
         } => bench::cli::merge(out, &shards),

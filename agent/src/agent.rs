@@ -18,11 +18,11 @@ use crate::motion::{self, Motion};
 use crate::perception::{Perception, PerceptionKind};
 use crate::planner::{self, Plan, Window};
 use crate::segmenter::Segmenter;
-use crate::synthetic::OmegaDistributions;
 use crate::switch::{
     CandidateEvidence, Decision, Mode, StepDecision, SwitchInput, SwitchPolicy, TempGoalEvidence,
     f_switch,
 };
+use crate::synthetic::OmegaDistributions;
 
 /// One step of the trace.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -272,7 +272,12 @@ impl IeveAgent {
                 };
                 (size, std::cmp::Reverse(*i))
             })
-            .map(|(i, s)| (cells[i].clone(), ep.goal_id.is_some() && s.truth_id == ep.goal_id));
+            .map(|(i, s)| {
+                (
+                    cells[i].clone(),
+                    ep.goal_id.is_some() && s.truth_id == ep.goal_id,
+                )
+            });
         let (candidate, candidate_is_goal) = match candidate {
             Some((c, g)) => (Some(c), g),
             None => (None, false),
@@ -346,9 +351,15 @@ impl IeveAgent {
         // in play and colour was rendered (or a synthetic draw for the object judged).
         let mut matches = None;
         let mut matching_s = 0.0;
-        let in_play = !oracle
-            && ep.confirmed.is_none()
-            && (candidate.is_some() || ep.temp_goal.is_some());
+        // Only where f_switch reads it (as the release matches): not when stuck, and with no
+        // detection in view only at a temporary goal within the reject distance.
+        let stuck = ep.motion.stuck || ep.unstuck.is_some();
+        let near_temp = cfg.switch == SwitchKind::Eve
+            && temp_d
+                .flatten()
+                .is_some_and(|d| d < cfg.thresholds.reject_distance_m);
+        let in_play =
+            !oracle && ep.confirmed.is_none() && !stuck && (candidate.is_some() || near_temp);
         if in_play && let Some(dist) = &self.omega {
             let (is_goal, d) = if candidate.is_some() && !keep_temp {
                 (candidate_is_goal, cand_d.flatten())
@@ -390,7 +401,7 @@ impl IeveAgent {
         };
         let input = SwitchInput {
             confirmed: ep.confirmed.is_some(),
-            stuck: ep.motion.stuck || ep.unstuck.is_some(),
+            stuck,
             candidate: cand_evidence,
             temp_goal: ep.temp_goal.as_ref().map(|_| TempGoalEvidence {
                 d_m: temp_d.flatten(),

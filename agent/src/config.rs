@@ -245,7 +245,8 @@ impl IeveConfig {
                 self.ee_threshold_matches
             )));
         }
-        if matches!(self.omega, OmegaSource::Synthetic { .. }) && !self.perception.reads_ground_truth()
+        if matches!(self.omega, OmegaSource::Synthetic { .. })
+            && !self.perception.reads_ground_truth()
         {
             return Err(bad(format!(
                 "field omega: synthetic ω needs a ground-truth perception backend, not {}",
@@ -325,6 +326,20 @@ mod tests {
             "{e}"
         );
         assert!(serde_json::from_str::<IeveConfig>(r#"{"perceptoin":"oracle"}"#).is_err());
+        // Synthetic ω reads the goal's identity from the ground truth: not with `onnx`.
+        let syn: IeveConfig = serde_json::from_str(
+            r#"{"omega": {"synthetic": {"distributions": "d.json"}}, "perception": "onnx",
+                "onnx": {"model": "m.onnx", "class_map": "c.json"}}"#,
+        )
+        .unwrap();
+        assert!(!syn.uses_matcher());
+        let e = syn.validate("s.json").unwrap_err().to_string();
+        assert!(e.contains("field omega") && e.contains("onnx"), "{e}");
+        // All deviations off is the release; the config names each one.
+        assert_eq!(c.deviations, EveDeviations::default());
+        let legacy: IeveConfig =
+            serde_json::from_str(r#"{"deviations": {"retarget_temp_goal": true}}"#).unwrap();
+        assert!(legacy.deviations.retarget_temp_goal && !legacy.deviations.candidate_by_area);
         assert_eq!("ee".parse::<SwitchKind>().unwrap(), SwitchKind::Ee);
         assert!(
             "rl".parse::<ExploreKind>()

@@ -47,9 +47,14 @@ impl OmegaDistributions {
         }
         let [a, b] = self.band_edges_m;
         if !(a.is_finite() && b.is_finite() && 0.0 < a && a < b) {
-            return Err(format!("field band_edges_m: {a}, {b}: need 0 < easy < medium"));
+            return Err(format!(
+                "field band_edges_m: {a}, {b}: need 0 < easy < medium"
+            ));
         }
-        for (field, sets) in [("positives", &self.positives), ("negatives", &self.negatives)] {
+        for (field, sets) in [
+            ("positives", &self.positives),
+            ("negatives", &self.negatives),
+        ] {
             if let Some(l) = sets.iter().position(Vec::is_empty) {
                 return Err(format!("field {field}[{l}]: empty"));
             }

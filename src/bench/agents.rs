@@ -82,6 +82,12 @@ impl AgentSpec {
             }
             None => None,
         };
+        if let AgentSpec::Ieve { config } = self
+            && let ieve_agent::config::OmegaSource::Synthetic { distributions } = &config.omega
+        {
+            ieve_agent::synthetic::OmegaDistributions::read(distributions)
+                .map_err(|e| format!("synthetic ω: {e}"))?;
+        }
         let segmenter = match self {
             AgentSpec::Ieve { config } => Segmenter::for_config(config)
                 .map_err(|e| format!("loading the onnx perception's segmentation model: {e}"))?,

@@ -21,9 +21,13 @@ pub fn run(
     limit: Option<usize>,
     shard: Shard,
     threads: Option<usize>,
+    variants: &[String],
     out: PathBuf,
 ) -> Result<()> {
-    let suite = suite.load()?;
+    let mut suite = suite.load()?;
+    if !variants.is_empty() {
+        suite = suite.only(variants)?;
+    }
     let opts = RunOptions {
         suite,
         episodes,

@@ -119,19 +119,39 @@ pub struct OrderingClaim {
     pub metric: Metric,
 }
 
+impl Suite {
+    /// The suite cut down to `names` (in the suite's order), with the orderings between them.
+    pub fn only(mut self, names: &[String]) -> Result<Suite> {
+        if let Some(n) = names.iter().find(|n| self.variant(n).is_none()) {
+            let all: Vec<&str> = self.variants.iter().map(|v| v.name.as_str()).collect();
+            bail!(
+                "--variants: suite {} has no variant {n:?} (it has: {})",
+                self.name,
+                all.join(", ")
+            );
+        }
+        self.variants.retain(|v| names.contains(&v.name));
+        self.orderings
+            .retain(|o| names.contains(&o.better) && names.contains(&o.worse));
+        Ok(self)
+    }
+}
+
 /// The suites built in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BuiltinSuite {
     Smoke,
     Table1,
     Table2,
+    Eve,
 }
 
 impl BuiltinSuite {
-    pub const ALL: [BuiltinSuite; 3] = [
+    pub const ALL: [BuiltinSuite; 4] = [
         BuiltinSuite::Smoke,
         BuiltinSuite::Table1,
         BuiltinSuite::Table2,
+        BuiltinSuite::Eve,
     ];
 
     pub fn name(self) -> &'static str {
@@ -139,6 +159,7 @@ impl BuiltinSuite {
             BuiltinSuite::Smoke => "smoke",
             BuiltinSuite::Table1 => "table1",
             BuiltinSuite::Table2 => "table2",
+            BuiltinSuite::Eve => "eve",
         }
     }
 
@@ -147,6 +168,7 @@ impl BuiltinSuite {
             BuiltinSuite::Smoke => include_str!("suites/smoke.json"),
             BuiltinSuite::Table1 => include_str!("suites/table1.json"),
             BuiltinSuite::Table2 => include_str!("suites/table2.json"),
+            BuiltinSuite::Eve => include_str!("suites/eve.json"),
         }
     }
 
@@ -173,7 +195,7 @@ impl std::str::FromStr for SuiteRef {
             return Ok(SuiteRef::File(PathBuf::from(s)));
         }
         Err(format!(
-            "unknown suite {s:?} (expected smoke, table1, table2 or a FILE.json)"
+            "unknown suite {s:?} (expected smoke, table1, table2, eve or a FILE.json)"
         ))
     }
 }
@@ -279,6 +301,27 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn only_cuts_the_suite_down_to_the_named_variants_and_their_orderings() {
+        let s = BuiltinSuite::Eve.suite().unwrap();
+        let names = |s: &Suite| {
+            s.variants
+                .iter()
+                .map(|v| v.name.clone())
+                .collect::<Vec<_>>()
+        };
+        let cut = s
+            .clone()
+            .only(&["ee".into(), "eve".into(), "eve-before".into()])
+            .unwrap();
+        assert_eq!(names(&cut), ["eve", "eve-before", "ee"]);
+        let claims: Vec<&str> = cut.orderings.iter().map(|o| o.claim.as_str()).collect();
+        assert_eq!(claims, ["EVE > EE", "the release > our earlier EVE"]);
+        cut.validate().unwrap();
+        let e = format!("{:#}", s.only(&["nope".into()]).unwrap_err());
+        assert!(e.contains("\"nope\"") && e.contains("eve-synthetic"), "{e}");
     }
 
     #[test]
