@@ -550,9 +550,13 @@ fn run(cli: Cli) -> Result<()> {
                     variants,
                     out,
                 },
-        } => bench::cli::run(
-            &suite, episodes, scenes, limit, shard, threads, &variants, out,
-        ),
+        } => {
+            let mut suite = suite.load()?;
+            if !variants.is_empty() {
+                suite = suite.only(&variants)?;
+            }
+            bench::cli::run(suite, episodes, scenes, limit, shard, threads, out)
+        }
         Command::Bench {
             command: BenchCommand::Merge { out, shards },
         } => bench::cli::merge(out, &shards),

@@ -114,6 +114,13 @@ pub enum ReidCommand {
         /// The lower threshold applies to views closer to the goal than this, metres.
         #[arg(long, default_value_t = 1.0)]
         reject_distance_m: f32,
+        /// Fit the upper thresholds on the negatives facing a same-category look-alike only
+        /// (the views f_switch judges) instead of on every negative.
+        #[arg(long)]
+        lookalike_negatives: bool,
+        /// Make the upper threshold non-decreasing with distance.
+        #[arg(long)]
+        monotone: bool,
     },
     /// ω of an evaluation folder by level (positives; negatives facing a look-alike), for the
     /// synthetic-ω experiment (`"omega": {"synthetic": {"distributions": FILE}}` in an IEVE
@@ -297,6 +304,8 @@ pub fn run(command: ReidCommand) -> Result<()> {
             fp_target,
             fn_target,
             reject_distance_m,
+            lookalike_negatives,
+            monotone,
         } => {
             for (name, v) in [("--fp-target", fp_target), ("--fn-target", fn_target)] {
                 if !(0.0..=1.0).contains(&v) {
@@ -308,6 +317,8 @@ pub fn run(command: ReidCommand) -> Result<()> {
                 fp_target,
                 fn_target,
                 reject_distance_m,
+                lookalike_negatives,
+                monotone,
                 ..CalibrateOptions::default()
             };
             let done = ieve_reid::calibrate(&train, &val, &out, &options)?;

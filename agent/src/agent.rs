@@ -328,16 +328,13 @@ impl IeveAgent {
                 let max = 2.0 * far_cells + 2.0 * reach as f32;
                 march_grid_within(win.w, win.h, &passable, &[(agent_l, 0.0)], max)
             });
-            let (geo, euclid) = planner::distance_to_cells(
-                f,
-                &win,
-                size,
-                agent_cell,
-                cells,
-                reach,
-                cell_m,
-                dev.distance_to_object,
-            );
+            let reach = if dev.distance_to_object {
+                planner::Reach::Hop(reach)
+            } else {
+                planner::Reach::Disk(reach)
+            };
+            let (geo, euclid) =
+                planner::distance_to_cells(f, &win, size, agent_cell, cells, reach, cell_m);
             geo.filter(|&g| g < 2.0 * euclid.max(cell_m))
         };
         let temp_d = ep.temp_goal.as_deref().map(&mut distance);

@@ -443,20 +443,32 @@ pub fn frontier(map: &SemanticMap, win: &Window, erosion_cells: usize) -> Vec<us
     out
 }
 
+/// How [`distance_to_cells`] reaches a set of cells from the passable cells near it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reach {
+    /// From passable cells within this many cells (a square), plus the straight hop: the
+    /// distance to the cells themselves.
+    Hop(usize),
+    /// The distance to the set dilated by a disk of this radius (the release's d).
+    Disk(usize),
+}
+
 /// Geodesic distance from the agent to a set of (possibly blocked) cells, metres, and the
-/// straight-line distance: the field from the agent read on passable cells within
-/// `reach_cells` of the set — plus the straight hop to the set with `to_cells`, or without it,
-/// the distance to the set dilated by a disk of `reach_cells` (the release's d).
+/// straight-line distance: the field from the agent read on passable cells near the set (see
+/// [`Reach`]).
 pub fn distance_to_cells(
     from_agent: &GridMarch,
     win: &Window,
     size: usize,
     agent_cell: usize,
     cells: &[u32],
-    reach_cells: usize,
+    reach: Reach,
     cell_m: f32,
-    to_cells: bool,
 ) -> (Option<f32>, f32) {
+    let (reach_cells, to_cells) = match reach {
+        Reach::Hop(r) => (r, true),
+        Reach::Disk(r) => (r, false),
+    };
     let (ax, ay) = ((agent_cell % size) as f32, (agent_cell / size) as f32);
     let mut euclid = f32::INFINITY;
     let mut geo = f32::INFINITY;

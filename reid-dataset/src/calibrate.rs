@@ -84,6 +84,14 @@ pub struct CalibrateOptions {
     pub decide_distance_m: Option<f32>,
     /// Thresholds 0..=this are tabulated and plotted.
     pub max_threshold: u32,
+    /// Fit the upper thresholds on the negatives facing a same-category look-alike only (the
+    /// views f_switch is asked about: it runs only with a goal-class detection in view)
+    /// instead of on every negative.
+    pub lookalike_negatives: bool,
+    /// Make the upper threshold non-decreasing with distance (each band's at least the
+    /// closer bands'): the paper's f_switch, whose upper threshold falls as the agent closes
+    /// in, never confirms on fewer matches from farther away.
+    pub monotone: bool,
 }
 
 impl Default for CalibrateOptions {
@@ -95,6 +103,8 @@ impl Default for CalibrateOptions {
             reject_distance_m: 1.0,
             decide_distance_m: None,
             max_threshold: 300,
+            lookalike_negatives: false,
+            monotone: false,
         }
     }
 }
@@ -405,9 +415,10 @@ pub fn fit(
             train.dir.display()
         )));
     }
-    let samples = train.samples(omega, false);
+    let samples = train.samples(omega, options.lookalike_negatives);
     let mut upper_per_level = BTreeMap::new();
     let mut upper = Vec::new();
+    let mut floor = 0;
     for b in &levels {
         let s = samples.get(&Some(b.level)).cloned().unwrap_or_default();
         if s.negative.is_empty() {
@@ -417,7 +428,11 @@ pub fn fit(
                 b.level
             )));
         }
-        let t = fit_upper(&s.negative, options.fp_target);
+        let mut t = fit_upper(&s.negative, options.fp_target);
+        if options.monotone {
+            t = t.max(floor);
+            floor = t;
+        }
         upper_per_level.insert(b.level, t);
         upper.push([b.min_m, t as f32]);
         upper.push([b.max_m, t as f32]);
@@ -438,12 +453,19 @@ pub fn fit(
         lower_matches: lower as f32,
         reject_distance_m: options.reject_distance_m,
         source: format!(
-            "ieve reid calibrate: train {} ({}, omega {}, FP ≤ {}, close FN ≤ {})",
+            "ieve reid calibrate: train {} ({}, omega {}, FP ≤ {} of {} negatives, close FN ≤ \
+             {}{})",
             train.dir.display(),
             train.info.matcher,
             omega.name(),
             options.fp_target,
-            options.fn_target
+            if options.lookalike_negatives {
+                "look-alike"
+            } else {
+                "all"
+            },
+            options.fn_target,
+            if options.monotone { ", monotone" } else { "" }
         ),
         ..SwitchThresholds::default()
     };
@@ -583,10 +605,20 @@ pub fn report_markdown(r: &CalibrationReport, train: &PairSet, val: &PairSet) ->
         );
     }
     s += &format!(
-        "\nUpper: smallest threshold with train FP ≤ {}. Lower: {} (rejects at most {} of the {} \
-         train positives closer than {} m). Decide distance {} m. Released rule: 60 below 1.5 m, \
-         100 beyond; lower 60 within 1.0 m.\n\n",
+        "\nUpper: smallest threshold with train FP ≤ {} ({}{}). Lower: {} (rejects at most {} of \
+         the {} train positives closer than {} m). Decide distance {} m. Released rule: 60 below \
+         1.5 m, 100 beyond; lower 60 within 1.0 m.\n\n",
         r.options.fp_target,
+        if r.options.lookalike_negatives {
+            "negatives facing a look-alike"
+        } else {
+            "all negatives"
+        },
+        if r.options.monotone {
+            "; non-decreasing with distance"
+        } else {
+            ""
+        },
         r.lower_matches,
         r.options.fn_target,
         r.close_positives_train,

@@ -449,6 +449,58 @@ fn calibration_recovers_known_thresholds() {
 }
 
 #[test]
+fn monotone_fit_never_confirms_on_fewer_matches_farther_out_and_lookalikes_can_be_fitted_alone() {
+    // Far negatives match less than mid ones (the shape that gave 51 / 57 / 34).
+    let table = [
+        (Level::Easy, 80, 90),
+        (Level::Medium, 120, 130),
+        (Level::Hard, 60, 160),
+    ];
+    let mut train_pairs = synthetic(&table, "train-000");
+    // Random-heading negatives with few matches at the hard level: they dilute an FP rate
+    // measured over every negative.
+    let n = train_pairs.len();
+    for k in 0..300 {
+        let mut p = train_pairs[n - 1].clone();
+        p.label = Label::Negative;
+        p.level = Level::Hard;
+        p.distance_m = 4.0;
+        p.negative_kind = Some(NegativeKind::Random);
+        p.candidate_id = None;
+        p.omega_whole = 1;
+        p.image = format!("random-{k}");
+        train_pairs.push(p);
+    }
+    let train = pair_set(train_pairs, "train");
+    let val = pair_set(synthetic(&table, "val-000"), "val");
+    let base = CalibrateOptions {
+        fp_target: 0.05,
+        ..CalibrateOptions::default()
+    };
+    let fit_with = |monotone, lookalike_negatives| {
+        fit(
+            &train,
+            &val,
+            &CalibrateOptions {
+                monotone,
+                lookalike_negatives,
+                ..base.clone()
+            },
+        )
+        .unwrap()
+        .upper_per_level
+    };
+    // Per view over all negatives: the 300 random ones dilute the rate, 5 % of 361 → 42.
+    assert_eq!(fit_with(false, false)[&Level::Hard], 42);
+    // Over look-alike negatives only: 5 % of 61 → 3 above → 57.
+    assert_eq!(fit_with(false, true)[&Level::Hard], 57);
+    // Monotone: the hard band keeps at least the medium band's threshold.
+    let m = fit_with(true, true);
+    assert!(m[&Level::Easy] <= m[&Level::Medium] && m[&Level::Medium] <= m[&Level::Hard]);
+    assert_eq!((m[&Level::Medium], m[&Level::Hard]), (114, 114));
+}
+
+#[test]
 fn calibrate_writes_the_agent_thresholds_file() {
     let dir = tmp("calib");
     let table = [

@@ -10,24 +10,19 @@ use anyhow::{Result, bail};
 use super::report;
 use super::runner::{self, Progress, RunOptions};
 use super::shard::Shard;
-use super::suite::SuiteRef;
+use super::suite::Suite;
 use crate::progress;
 
 /// `ieve bench run`.
 pub fn run(
-    suite: &SuiteRef,
+    suite: Suite,
     episodes: Option<PathBuf>,
     scenes: Option<PathBuf>,
     limit: Option<usize>,
     shard: Shard,
     threads: Option<usize>,
-    variants: &[String],
     out: PathBuf,
 ) -> Result<()> {
-    let mut suite = suite.load()?;
-    if !variants.is_empty() {
-        suite = suite.only(variants)?;
-    }
     let opts = RunOptions {
         suite,
         episodes,
