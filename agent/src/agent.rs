@@ -419,15 +419,14 @@ impl IeveAgent {
             Decision::VerifyCandidate
             | Decision::RejectUnreachable
             | Decision::RejectClose
-            | Decision::ExploitCandidate
-                if keep_temp =>
-            {
-                (ep.temp_goal.as_deref(), cand_d.flatten())
+            | Decision::ExploitCandidate => {
+                let object = if keep_temp {
+                    ep.temp_goal.as_deref()
+                } else {
+                    candidate.as_deref()
+                };
+                (object, cand_d.flatten())
             }
-            Decision::VerifyCandidate
-            | Decision::RejectUnreachable
-            | Decision::RejectClose
-            | Decision::ExploitCandidate => (candidate.as_deref(), cand_d.flatten()),
             Decision::KeepVerifying | Decision::RejectTempGoal | Decision::ExploitTempGoal => {
                 (ep.temp_goal.as_deref(), temp_d.flatten())
             }
