@@ -49,6 +49,12 @@ pub enum ReidCommand {
         /// Positives and negatives per level (default: the spec's, 10 each).
         #[arg(long)]
         per_level: Option<usize>,
+        /// Approach sequences instead of per-level samples: per anchor, a view every 0.25 m
+        /// along a navigable path from 5 m to 0.5 m towards the target and towards up to 3
+        /// same-category look-alikes (the spec's `sequences`, default settings unless the spec
+        /// gives them).
+        #[arg(long)]
+        sequences: bool,
         /// Dataset folder (spec.json, anchors/, index.jsonl); a folder of the same settings
         /// is resumed.
         #[arg(long)]
@@ -121,6 +127,16 @@ pub enum ReidCommand {
         /// Make the upper threshold non-decreasing with distance.
         #[arg(long)]
         monotone: bool,
+        /// Evaluation folder of train approach sequences (`ieve reid generate --sequences`):
+        /// also fit the upper threshold for whole approaches (thresholds-approach.json).
+        #[arg(long, requires = "val_sequences")]
+        train_sequences: Option<PathBuf>,
+        /// Evaluation folder of val approach sequences, scored with every rule.
+        #[arg(long, requires = "train_sequences")]
+        val_sequences: Option<PathBuf>,
+        /// Most share of train look-alike approaches the approach fit may end confirmed.
+        #[arg(long, default_value_t = 0.05)]
+        max_lookalike_approaches: f32,
     },
     /// ω of an evaluation folder by level (positives; negatives facing a look-alike), for the
     /// synthetic-ω experiment (`"omega": {"synthetic": {"distributions": FILE}}` in an IEVE
@@ -185,6 +201,7 @@ pub fn run(command: ReidCommand) -> Result<()> {
             seed,
             spec,
             per_level,
+            sequences,
             out,
         } => {
             let split = Split::from(split);
@@ -210,6 +227,9 @@ pub fn run(command: ReidCommand) -> Result<()> {
             if let Some(n) = per_level {
                 spec.positives_per_level = n;
                 spec.negatives_per_level = n;
+            }
+            if sequences && spec.sequences.is_none() {
+                spec.sequences = Some(ieve_reid::SequenceSpec::default());
             }
             let req = GenerateRequest {
                 split,
@@ -306,8 +326,15 @@ pub fn run(command: ReidCommand) -> Result<()> {
             reject_distance_m,
             lookalike_negatives,
             monotone,
+            train_sequences,
+            val_sequences,
+            max_lookalike_approaches,
         } => {
-            for (name, v) in [("--fp-target", fp_target), ("--fn-target", fn_target)] {
+            for (name, v) in [
+                ("--fp-target", fp_target),
+                ("--fn-target", fn_target),
+                ("--max-lookalike-approaches", max_lookalike_approaches),
+            ] {
                 if !(0.0..=1.0).contains(&v) {
                     bail!("{name} {v} must lie in [0, 1]");
                 }
@@ -319,9 +346,11 @@ pub fn run(command: ReidCommand) -> Result<()> {
                 reject_distance_m,
                 lookalike_negatives,
                 monotone,
+                max_lookalike_approaches_confirmed: max_lookalike_approaches,
                 ..CalibrateOptions::default()
             };
-            let done = ieve_reid::calibrate(&train, &val, &out, &options)?;
+            let sequences = train_sequences.as_deref().zip(val_sequences.as_deref());
+            let done = ieve_reid::calibrate(&train, &val, sequences, &out, &options)?;
             print_summary(&done.report, &out)?;
             Ok(())
         }
@@ -368,6 +397,25 @@ fn print_summary(r: &ieve_reid::CalibrationReport, out: &Path) -> Result<()> {
         outln!("upper threshold {level}: {t}");
     }
     outln!("lower threshold: {}", r.lower_matches);
+    if let Some(a) = &r.approach {
+        for (level, t) in &a.fit.upper_per_level {
+            outln!("approach-fit upper threshold {level}: {t}");
+        }
+        outln!("approach-fit EE threshold: {}", a.ee_threshold);
+        for row in a.rows.iter().filter(|x| x.split == "val") {
+            outln!(
+                "val approaches {:<16} goal confirmed {:.3} ({} of {}), look-alike confirmed \
+                 {:.3} ({} of {})",
+                row.rule,
+                row.goal.confirmed_share(),
+                row.goal.confirmed,
+                row.goal.approaches,
+                row.lookalike.confirmed_share(),
+                row.lookalike.confirmed,
+                row.lookalike.approaches
+            );
+        }
+    }
     for row in r.rates.iter().filter(|x| x.split == "val") {
         outln!(
             "val {:>6} {:<16} TP {:.3} TN {:.3} FN {:.3} FP {:.3} ({} pos, {} neg)",

@@ -92,6 +92,12 @@ pub struct CalibrateOptions {
     /// closer bands'): the paper's f_switch, whose upper threshold falls as the agent closes
     /// in, never confirms on fewer matches from farther away.
     pub monotone: bool,
+    /// With approach sequences: most share of train look-alike approaches the approach fit
+    /// may end confirmed ([`crate::approach`]).
+    pub max_lookalike_approaches_confirmed: f32,
+    /// With approach sequences: the agent's d is the views' footprint distance less this, m
+    /// (the release measures d to the goal dilated by `disk(10)`: 0.5 m).
+    pub agent_reach_m: f32,
 }
 
 impl Default for CalibrateOptions {
@@ -105,6 +111,8 @@ impl Default for CalibrateOptions {
             max_threshold: 300,
             lookalike_negatives: false,
             monotone: false,
+            max_lookalike_approaches_confirmed: 0.05,
+            agent_reach_m: 0.5,
         }
     }
 }
@@ -288,6 +296,9 @@ pub struct CalibrationReport {
     /// negatives, and from the negatives with a candidate in view (the fair comparison: the
     /// restricted ω are 0 on views without one).
     pub auc: Vec<(String, Omega, Option<Level>, f32, f32)>,
+    /// With approach sequences: the approach fit and every rule's approach outcomes.
+    #[serde(default)]
+    pub approach: Option<crate::approach::ApproachReport>,
 }
 
 /// Over the pairs that have an ω: (positives, negatives, positives with `hit`, negatives with
@@ -541,6 +552,7 @@ pub fn fit(
         decisions: decisions_rows,
         lower_rule,
         auc,
+        approach: None,
     })
 }
 
@@ -690,6 +702,10 @@ pub fn report_markdown(r: &CalibrationReport, train: &PairSet, val: &PairSet) ->
     s += &curve_table(val, r.options.omega, &ticks);
     s += "\n## Fig. 6 table (train)\n\n";
     s += &curve_table(train, r.options.omega, &ticks);
+    if let Some(a) = &r.approach {
+        s += "\n";
+        s += &crate::approach::markdown(a);
+    }
     s
 }
 
@@ -751,16 +767,29 @@ pub fn omega_distributions(
 }
 
 /// `ieve reid calibrate`: fits on `train`, scores `val`, writes `thresholds.json`,
-/// `report.md`, `report.json` and the Fig. 6 plots into `out`.
+/// `report.md`, `report.json` and the Fig. 6 plots into `out`. With `sequences` (evaluated
+/// approach sequences of train and val) also the approach fit, `thresholds-approach.json`.
 pub fn calibrate(
     train_dir: &Path,
     val_dir: &Path,
+    sequences: Option<(&Path, &Path)>,
     out: &Path,
     options: &CalibrateOptions,
 ) -> Result<CalibrateOutput, ReidError> {
     let train = PairSet::read(train_dir)?;
     let val = PairSet::read(val_dir)?;
-    let report = fit(&train, &val, options)?;
+    let mut report = fit(&train, &val, options)?;
+    if let Some((st, sv)) = sequences {
+        let (st, sv) = (PairSet::read(st)?, PairSet::read(sv)?);
+        report.approach = Some(crate::approach::calibrate_approaches(
+            &st,
+            &sv,
+            options.omega,
+            options.agent_reach_m,
+            &report.thresholds,
+            options.max_lookalike_approaches_confirmed,
+        )?);
+    }
     std::fs::create_dir_all(out).map_err(|e| crate::record::io_err(out, e))?;
     let mut files = Vec::new();
     let t_path = out.join("thresholds.json");
@@ -769,6 +798,13 @@ pub fn calibrate(
         .write(&t_path)
         .map_err(|e| ReidError::Other(e.to_string()))?;
     files.push(t_path);
+    if let Some(a) = &report.approach {
+        let p = out.join("thresholds-approach.json");
+        a.thresholds
+            .write(&p)
+            .map_err(|e| ReidError::Other(e.to_string()))?;
+        files.push(p);
+    }
     for (split, set) in [("train", &train), ("val", &val)] {
         for o in Omega::ALL {
             if set.pairs.iter().any(|p| o.of(p).is_none()) {

@@ -127,6 +127,11 @@ pub struct PairScore {
     pub anchor_keypoints: u32,
     pub view_keypoints: u32,
     pub box_keypoints: Option<u32>,
+    /// The view's approach sequence and step ([`IndexRow::sequence`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sequence: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step: Option<u32>,
 }
 
 /// The keypoints of `f` inside `[x0, y0, x1, y1)` (pixels), as a new feature set.
@@ -356,6 +361,8 @@ fn score_pair(
         anchor_keypoints: anchor.len() as u32,
         view_keypoints: fv.len() as u32,
         box_keypoints,
+        sequence: row.sequence.clone(),
+        step: row.step,
     })
 }
 

@@ -24,7 +24,7 @@ use crate::record::{
     AnchorInfo, AnchorRecord, GenerateConfig, GenerateSummary, IndexRow, RECORD_FORMAT, Shortfall,
     fnv1a, read_json, write_json, write_jsonl, write_mask_png, write_rgb_png,
 };
-use crate::spec::{Label, Level, LevelBand, NegativeKind, ReidSpec};
+use crate::spec::{Label, Level, LevelBand, NegativeKind, ReidSpec, SequenceSpec};
 
 /// What to generate and where.
 #[derive(Clone, Debug)]
@@ -632,7 +632,14 @@ impl AnchorGen<'_> {
         };
         let mut rows = Vec::new();
         let mut shortfalls = Vec::new();
-        let bands = self.spec.levels.clone();
+        let bands = match &self.spec.sequences {
+            Some(q) => {
+                let q = q.clone();
+                self.approaches(&info, &target, &lookalikes, &q, &mut rows, &mut shortfalls)?;
+                Vec::new()
+            }
+            None => self.spec.levels.clone(),
+        };
         for band in &bands {
             let mut short = Shortfall {
                 level: Some(band.level),
@@ -646,7 +653,7 @@ impl AnchorGen<'_> {
                         band.level,
                         Label::Positive,
                         None,
-                        k,
+                        format!("{}_pos_{k:02}", band.level.name()),
                         found,
                     )?),
                     None => short.positives += 1,
@@ -681,7 +688,7 @@ impl AnchorGen<'_> {
                         band.level,
                         Label::Negative,
                         Some(kind),
-                        k,
+                        format!("{}_neg_{k:02}", band.level.name()),
                         f,
                     )?),
                     None => short.negatives += 1,
@@ -703,6 +710,173 @@ impl AnchorGen<'_> {
         })
     }
 
+    /// The approach sequences of one anchor (see [`SequenceSpec`]): towards the target, then
+    /// towards each of the first `max_lookalikes` look-alikes. An approach without a start
+    /// point or a path is a shortfall (positives: the target's; negatives: look-alikes').
+    fn approaches(
+        &mut self,
+        info: &AnchorInfo,
+        target: &Instance,
+        lookalikes: &[u32],
+        q: &SequenceSpec,
+        rows: &mut Vec<IndexRow>,
+        shortfalls: &mut Vec<Shortfall>,
+    ) -> Result<(), ReidError> {
+        let mut short = Shortfall::default();
+        let judged =
+            std::iter::once(target.id).chain(lookalikes.iter().copied().take(q.max_lookalikes));
+        for id in judged.collect::<Vec<_>>() {
+            let obb = self.instance(id)?.obb;
+            let is_target = id == target.id;
+            let name = if is_target {
+                "goal".to_string()
+            } else {
+                format!("lookalike-{id}")
+            };
+            let Some(path) = self.approach_path(&obb, q) else {
+                if is_target {
+                    short.positives += 1;
+                } else {
+                    short.negatives += 1;
+                }
+                continue;
+            };
+            let want = if is_target {
+                Want::Positive
+            } else {
+                Want::Lookalike(id)
+            };
+            let screen = self.spec.screen_camera();
+            for (step, p) in path.into_iter().enumerate() {
+                let d = footprint_distance_m(&obb, p);
+                let Some(level) = self.spec.level_of(d) else {
+                    continue;
+                };
+                if d >= q.start_m {
+                    continue;
+                }
+                let view = self.facing(p, &obb);
+                let pose = self.pose(&view);
+                self.screen_renders += 1;
+                let ids = self
+                    .renderer
+                    .render(self.gpu, &screen, pose, false)?
+                    .instance;
+                if !self.accepts(&ids, want, target.id) {
+                    continue;
+                }
+                let frame = self
+                    .renderer
+                    .render(self.gpu, &self.spec.camera, pose, true)?;
+                if !self.accepts(&frame.instance, want, target.id) {
+                    continue;
+                }
+                let found = Found {
+                    view,
+                    frame,
+                    distance_m: d,
+                    faced: (!is_target).then_some(id),
+                };
+                let (label, kind) = if is_target {
+                    (Label::Positive, None)
+                } else {
+                    (Label::Negative, Some(NegativeKind::Lookalike))
+                };
+                let stem = format!("seq_{name}_{step:03}");
+                let mut row = self.write_view(info, target, level, label, kind, stem, found)?;
+                row.sequence = Some(format!("{}/{name}", info.anchor));
+                row.step = Some(step as u32);
+                rows.push(row);
+            }
+        }
+        if short.positives + short.negatives > 0 {
+            shortfalls.push(short);
+        }
+        Ok(())
+    }
+
+    /// Points every `step_m` along the shortest navigable path from a start in the start band
+    /// to the cells within `end_m` of `obb`, up to the first one closer than `end_m`.
+    fn approach_path(&mut self, obb: &Obb, q: &SequenceSpec) -> Option<Vec<Vec3>> {
+        let goals = self.cells_within(obb, q.end_m);
+        if goals.is_empty() {
+            return None;
+        }
+        let field = self.nav.distance_field(&goals);
+        let band = LevelBand {
+            level: Level::Hard,
+            min_m: q.start_m - q.start_band_m,
+            max_m: q.start_m,
+        };
+        for _ in 0..q.start_tries {
+            self.tries += 1;
+            let Some((start, _)) = self.position_near(obb, &band) else {
+                continue;
+            };
+            let Some(polyline) = field.path_from(start) else {
+                continue;
+            };
+            let mut out = Vec::new();
+            let mut along = 0.0f32;
+            let mut next = 0.0f32;
+            for w in polyline.windows(2) {
+                let seg = w[1] - w[0];
+                let len = Vec2::new(seg.x, seg.z).length();
+                while next <= along + len {
+                    let t = if len > 0.0 { (next - along) / len } else { 0.0 };
+                    let p = w[0] + seg * t;
+                    if footprint_distance_m(obb, p) < q.end_m {
+                        return Some(out);
+                    }
+                    out.push(p);
+                    next += q.step_m;
+                }
+                along += len;
+            }
+            return Some(out);
+        }
+        None
+    }
+
+    /// Navigable cell centres whose footprint distance to `obb` is below `max_m`; when there
+    /// are none, those within a cell of the nearest navigable distance under 1.5 m (an object
+    /// against a wall or in a corner).
+    fn cells_within(&self, obb: &Obb, max_m: f32) -> Vec<Vec3> {
+        let reach = obb.half_extents.x.hypot(obb.half_extents.z) + 1.5;
+        let mut near: Vec<(f32, Vec3)> = Vec::new();
+        for j in 0..self.nav.depth() {
+            for i in 0..self.nav.width() {
+                if !self.nav.is_navigable_cell(i, j) {
+                    continue;
+                }
+                let c = self.nav.cell_center(i, j);
+                if (c.x - obb.center.x).abs() > reach || (c.z - obb.center.z).abs() > reach {
+                    continue;
+                }
+                let d = footprint_distance_m(obb, c);
+                if d < 1.5 {
+                    near.push((d, c));
+                }
+            }
+        }
+        let within: Vec<Vec3> = near
+            .iter()
+            .filter(|(d, _)| *d < max_m)
+            .map(|x| x.1)
+            .collect();
+        if !within.is_empty() {
+            return within;
+        }
+        let Some(min) = near.iter().map(|x| x.0).reduce(f32::min) else {
+            return Vec::new();
+        };
+        let cell = self.nav.cell_m();
+        near.into_iter()
+            .filter(|(d, _)| *d <= min + cell)
+            .map(|x| x.1)
+            .collect()
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn write_view(
         &self,
@@ -711,7 +885,7 @@ impl AnchorGen<'_> {
         level: Level,
         label: Label,
         kind: Option<NegativeKind>,
-        k: usize,
+        stem: String,
         found: Found,
     ) -> Result<IndexRow, ReidError> {
         let Found {
@@ -720,11 +894,6 @@ impl AnchorGen<'_> {
             distance_m: d,
             faced,
         } = found;
-        let tag = match label {
-            Label::Positive => "pos",
-            Label::Negative => "neg",
-        };
-        let stem = format!("{}_{tag}_{k:02}", level.name());
         let rgb = frame
             .rgb
             .as_deref()
@@ -772,6 +941,8 @@ impl AnchorGen<'_> {
             position: view.position.to_array(),
             yaw_deg: view.yaw_rad.to_degrees(),
             pitch_deg: view.pitch_rad.to_degrees(),
+            sequence: None,
+            step: None,
         })
     }
 

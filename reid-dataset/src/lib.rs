@@ -8,7 +8,9 @@
 //!    positives (agent-camera views showing the target above a pixel share, checked on the
 //!    full-resolution instance mask) and negatives (no target pixel; part of them facing a
 //!    same-category look-alike) → RGB + 16-bit id-mask PNGs, `index.jsonl`, `spec.json`.
-//!    Settings are a [`ReidSpec`].
+//!    Settings are a [`ReidSpec`]. With [`ReidSpec::sequences`] the generator writes approach
+//!    sequences instead: views every agent step along a navigable path from 5 m to 0.5 m
+//!    towards the target and towards each same-category look-alike, in the same index format.
 //! 2. [`evaluate`]: every anchor/view pair through a [`PairMatcher`] (the agent's
 //!    [`ieve_agent::matching::Matcher`]): ω = matches of the whole images, ω inside the
 //!    candidate's mask, and ω with the view's keypoints restricted to the candidate's box →
@@ -16,11 +18,14 @@
 //! 3. [`calibrate`]: TP/TN/FN/FP rates against the threshold per level (the paper's Fig. 6),
 //!    the fit of the upper threshold per distance band and of the lower rejection threshold on
 //!    train, written as the agent's [`ieve_agent::thresholds::SwitchThresholds`], and the val
-//!    rates at the fitted and the released (100 / 60) thresholds in a report.
+//!    rates at the fitted and the released (100 / 60) thresholds in a report. With evaluated
+//!    approach sequences, [`approach`] fits the upper threshold per band for whole approaches
+//!    (monotone in distance, a bound on look-alike approaches that end confirmed).
 //!
 //! Everything is deterministic from the spec's seed, whatever the thread count; libraries here
 //! never print (progress goes through callbacks).
 
+pub mod approach;
 pub mod calibrate;
 pub mod compare;
 pub mod evaluate;
@@ -36,7 +41,7 @@ pub use compare::{Comparison, compare, comparison_markdown};
 pub use evaluate::{EvaluateOptions, PairMatcher, PairScore, evaluate};
 pub use generate::{GenerateEvent, GenerateRequest, generate};
 pub use record::{AnchorInfo, GenerateConfig, GenerateSummary, IndexRow};
-pub use spec::{Label, Level, LevelBand, NegativeKind, ReidSpec};
+pub use spec::{Label, Level, LevelBand, NegativeKind, ReidSpec, SequenceSpec};
 
 /// Errors of the re-ID pipeline; each names the file, house or field it is about.
 #[derive(Debug, thiserror::Error)]

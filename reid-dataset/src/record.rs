@@ -9,6 +9,7 @@
 //! <data>/goals/<scene>.json         the goals anchors were drawn from (cached for resuming)
 //! <data>/anchors/<anchor>/anchor.png, anchor_mask.png      the goal image and its ids
 //! <data>/anchors/<anchor>/<level>_<pos|neg>_<k>.png, …_mask.png
+//! <data>/anchors/<anchor>/seq_<goal|lookalike-id>_<step>.png, …_mask.png   (--sequences)
 //! <data>/anchors/<anchor>/record.json                      AnchorRecord: written last
 //! ```
 //!
@@ -100,6 +101,12 @@ pub struct IndexRow {
     pub position: [f32; 3],
     pub yaw_deg: f32,
     pub pitch_deg: f32,
+    /// Approach sequences only: `<anchor>/goal` or `<anchor>/lookalike-<id>`, and the view's
+    /// step along the approach (0 at the start; steps whose view misses the object are absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sequence: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step: Option<u32>,
 }
 
 /// Slots of one anchor that could not be filled within the tries.

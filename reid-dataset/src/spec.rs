@@ -116,6 +116,67 @@ pub struct ReidSpec {
     pub nav: NavSpec,
     /// Goal sampling, used when the scenes have no episode file to take goals from.
     pub sampling: SamplingSpec,
+    /// Approach sequences instead of the per-level samples (`ieve reid generate
+    /// --sequences`): per anchor, views every agent step along a navigable path towards the
+    /// target and towards same-category look-alikes. Absent: the per-level samples.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sequences: Option<SequenceSpec>,
+}
+
+/// How approach sequences are drawn (see [`ReidSpec::sequences`]).
+///
+/// An approach starts at a navigable point whose footprint distance to the judged object (the
+/// target, or a look-alike) lies in `[start_m − start_band_m, start_m)`, follows the shortest
+/// navigable path to the cells within `end_m` of the object, and takes a view every `step_m`
+/// along it while the distance lies in `[end_m, start_m)`, facing the object with the spec's
+/// jitter. A view is kept when the object covers the minimum share (and, approaching a
+/// look-alike, no pixel of the target shows): the views f_switch would judge.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SequenceSpec {
+    pub start_m: f32,
+    pub start_band_m: f32,
+    pub end_m: f32,
+    /// Spacing of the views along the path, m (the release's forward step is 0.25 m).
+    pub step_m: f32,
+    /// Look-alikes approached per anchor, at most (the house's first ones by id).
+    pub max_lookalikes: usize,
+    /// Start points tried per approach before it is given up (counted as a shortfall).
+    pub start_tries: u32,
+}
+
+impl Default for SequenceSpec {
+    fn default() -> Self {
+        SequenceSpec {
+            start_m: 5.0,
+            start_band_m: 0.5,
+            end_m: 0.5,
+            step_m: 0.25,
+            max_lookalikes: 3,
+            start_tries: 300,
+        }
+    }
+}
+
+impl SequenceSpec {
+    fn validate(&self) -> Result<(), String> {
+        let ok = |v: f32| v.is_finite() && v > 0.0;
+        if !(ok(self.start_m) && ok(self.start_band_m) && ok(self.end_m) && ok(self.step_m)) {
+            return Err(format!("{self:?}: distances must be finite and > 0"));
+        }
+        if self.end_m >= self.start_m - self.start_band_m {
+            return Err(format!(
+                "end_m {} must lie below the start band [{}, {})",
+                self.end_m,
+                self.start_m - self.start_band_m,
+                self.start_m
+            ));
+        }
+        if self.start_tries == 0 {
+            return Err("start_tries must be ≥ 1".into());
+        }
+        Ok(())
+    }
 }
 
 impl Default for ReidSpec {
@@ -154,6 +215,7 @@ impl Default for ReidSpec {
             max_tries_per_sample: 300,
             nav: NavSpec::default(),
             sampling: SamplingSpec::default(),
+            sequences: None,
         }
     }
 }
@@ -247,6 +309,10 @@ impl ReidSpec {
         self.sampling
             .validate()
             .map_err(|e| ReidError::Spec(format!("sampling: {e}")))?;
+        if let Some(q) = &self.sequences {
+            q.validate()
+                .map_err(|e| ReidError::Spec(format!("sequences: {e}")))?;
+        }
         Ok(())
     }
 
@@ -272,6 +338,23 @@ mod tests {
         assert_eq!(s.level_of(1.5), Some(Level::Medium));
         assert_eq!(s.level_of(4.99), Some(Level::Hard));
         assert_eq!(s.level_of(5.0), None);
+    }
+
+    #[test]
+    fn sequence_settings_are_checked_and_absent_by_default() {
+        let s = ReidSpec::default();
+        // Absent from the file when off, so older spec.json files keep their fingerprint.
+        assert!(!serde_json::to_string(&s).unwrap().contains("sequences"));
+        let mut s = ReidSpec {
+            sequences: Some(SequenceSpec::default()),
+            ..s
+        };
+        s.validate().unwrap();
+        if let Some(q) = s.sequences.as_mut() {
+            q.end_m = 4.6;
+        }
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains("sequences") && e.contains("end_m 4.6"), "{e}");
     }
 
     #[test]

@@ -13,7 +13,7 @@ use ieve_reid::generate::{footprint_distance_m, split_houses};
 use ieve_reid::record::{read_jsonl, read_mask_png};
 use ieve_reid::{
     EvaluateOptions, GenerateRequest, IndexRow, Label, Level, NegativeKind, PairMatcher, PairScore,
-    ReidError, ReidSpec,
+    ReidError, ReidSpec, SequenceSpec,
 };
 use ieve_scenes::Split;
 
@@ -190,6 +190,98 @@ fn generation_is_deterministic_for_any_thread_count_and_resumes() {
 }
 
 #[test]
+fn approach_sequences_follow_a_path_in_and_are_deterministic() {
+    let (a, b) = (tmp("seq-a"), tmp("seq-b"));
+    let seq = |out: &Path| {
+        let mut r = tiny(out);
+        r.spec.sequences = Some(SequenceSpec::default());
+        r
+    };
+    let sa = run_in_pool(1, &seq(&a));
+    let sb = run_in_pool(2, &seq(&b));
+    assert_eq!(sa.images, sb.images);
+    assert_eq!(
+        std::fs::read(a.join("index.jsonl")).unwrap(),
+        std::fs::read(b.join("index.jsonl")).unwrap()
+    );
+    assert_eq!(
+        files_under(&a),
+        files_under(&b),
+        "images differ between 1 and 2 threads"
+    );
+    let q = SequenceSpec::default();
+    let req = seq(&a);
+    let rows: Vec<IndexRow> = read_jsonl(&a.join("index.jsonl")).unwrap();
+    let mut by: std::collections::BTreeMap<String, Vec<&IndexRow>> = Default::default();
+    for r in &rows {
+        by.entry(r.sequence.clone().expect("every view has a sequence"))
+            .or_default()
+            .push(r);
+    }
+    assert!(by.keys().any(|k| k.ends_with("/goal")), "no goal approach");
+    assert!(
+        by.keys().any(|k| k.contains("/lookalike-")),
+        "no look-alike approach"
+    );
+    for (name, views) in &by {
+        let scene =
+            ieve_scenes::load_scene(&req.scenes_dir.join(format!("{}.glb", views[0].scene)))
+                .unwrap();
+        let steps: Vec<u32> = views.iter().map(|r| r.step.unwrap()).collect();
+        assert!(
+            steps.windows(2).all(|w| w[0] < w[1]),
+            "{name}: steps {steps:?}"
+        );
+        // Consecutive steps are step_m apart along the path (never farther in a straight line).
+        for w in views.windows(2) {
+            let (p, n) = (Vec3::from(w[0].position), Vec3::from(w[1].position));
+            let gap = (w[1].step.unwrap() - w[0].step.unwrap()) as f32 * q.step_m;
+            assert!(
+                p.distance(n) <= gap + 1e-3,
+                "{name}: {} m for {gap} m",
+                p.distance(n)
+            );
+        }
+        for r in views {
+            assert!(
+                (q.end_m..q.start_m).contains(&r.distance_m),
+                "{name}: distance {}",
+                r.distance_m
+            );
+            let (_, _, ids) = read_mask_png(&a.join(&r.mask)).unwrap();
+            let n = ids.len() as f32;
+            let judged = r.candidate_id.unwrap();
+            let share = ids.iter().filter(|&&i| i == judged).count() as f32 / n;
+            let target = ids.iter().filter(|&&i| i == r.target_id).count();
+            let obb = scene.annotation.instance(judged).unwrap().obb;
+            assert!(
+                (footprint_distance_m(&obb, Vec3::from(r.position)) - r.distance_m).abs() < 1e-4
+            );
+            if name.ends_with("/goal") {
+                assert_eq!((r.label, judged), (Label::Positive, r.target_id));
+                assert!(
+                    share >= req.spec.min_target_share,
+                    "{}: share {share}",
+                    r.image
+                );
+            } else {
+                assert_eq!(r.label, Label::Negative);
+                assert_eq!(r.negative_kind, Some(NegativeKind::Lookalike));
+                assert_eq!(
+                    target, 0,
+                    "{}: a look-alike approach view shows the target",
+                    r.image
+                );
+                assert!(share >= req.spec.min_lookalike_share);
+                assert!(name.ends_with(&format!("lookalike-{judged}")));
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
+#[test]
 fn train_and_val_houses_are_disjoint() {
     let train = split_houses(Split::Train, u32::MAX);
     let val = split_houses(Split::Val, u32::MAX);
@@ -338,6 +430,8 @@ fn synthetic(levels: &[(Level, u32, u32)], scene: &str) -> Vec<PairScore> {
                 anchor_keypoints: 2048,
                 view_keypoints: 2048,
                 box_keypoints: None,
+                sequence: None,
+                step: None,
             })
         };
         for (k, w) in (0..=n_neg).enumerate() {
@@ -524,7 +618,8 @@ fn calibrate_writes_the_agent_thresholds_file() {
         fp_target: 0.0,
         ..CalibrateOptions::default()
     };
-    let done = ieve_reid::calibrate(&dir.join("train"), &dir.join("val"), &out, &options).unwrap();
+    let done =
+        ieve_reid::calibrate(&dir.join("train"), &dir.join("val"), None, &out, &options).unwrap();
     let t = ieve_agent::thresholds::SwitchThresholds::read(&out.join("thresholds.json")).unwrap();
     assert_eq!(t, done.report.thresholds);
     assert_eq!(
@@ -536,6 +631,99 @@ fn calibrate_writes_the_agent_thresholds_file() {
     assert!(md.contains("| easy | [0, 1.5) | 40 |"), "{md}");
     let svg = std::fs::read_to_string(out.join("fig6-val-whole.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() == 12);
+
+    // With approach sequences: 20 look-alike approaches whose one far view reaches 30 + k
+    // (close view 10), 10 goal approaches confirmed only up close (80).
+    for (name, scene) in [("train-seq", "train-000"), ("val-seq", "val-000")] {
+        let mut pairs = Vec::new();
+        let mut push = |seq: String, label: Label, omega: &[u32]| {
+            for (k, &w) in omega.iter().enumerate() {
+                let d = 4.5 - 0.5 * k as f32;
+                let level = ReidSpec::default().level_of(d).unwrap();
+                let mut p = synthetic(&[(level, 0, 0)], scene).remove(0);
+                p.image = format!("{seq}_{k}");
+                p.label = label;
+                p.distance_m = d;
+                p.omega_whole = w;
+                p.sequence = Some(seq.clone());
+                p.step = Some(k as u32);
+                pairs.push(p);
+            }
+        };
+        for k in 0..20 {
+            push(
+                format!("{scene}_1_0/lookalike-{k}"),
+                Label::Negative,
+                &[30 + k, 0, 0, 0, 0, 0, 0, 10],
+            );
+        }
+        for k in 0..10 {
+            push(
+                format!("{scene}_2_{k}/goal"),
+                Label::Positive,
+                &[20, 0, 0, 0, 0, 0, 0, 80],
+            );
+        }
+        let set = pair_set(pairs, name);
+        let d = dir.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        ieve_reid::record::write_json(
+            &d.join("eval.json"),
+            &EvalInfo {
+                data: d.clone(),
+                ..set.info.clone()
+            },
+        )
+        .unwrap();
+        ieve_reid::record::write_jsonl(&d.join("pairs.jsonl"), &set.pairs).unwrap();
+    }
+    let seqs = (dir.join("train-seq"), dir.join("val-seq"));
+    // Distances as given (no goal dilation), so the close view at 1.0 m decides.
+    let options = CalibrateOptions {
+        agent_reach_m: 0.0,
+        ..options
+    };
+    let done = ieve_reid::calibrate(
+        &dir.join("train"),
+        &dir.join("val"),
+        Some((&seqs.0, &seqs.1)),
+        &out,
+        &options,
+    )
+    .unwrap();
+    let a = done.report.approach.as_ref().unwrap();
+    let ta = ieve_agent::thresholds::SwitchThresholds::read(&out.join("thresholds-approach.json"))
+        .unwrap();
+    assert_eq!(ta, a.thresholds);
+    assert!(
+        ta.upper_at(1.0) >= 10.0 && ta.upper_at(1.0) < 80.0,
+        "{ta:?}"
+    );
+    assert!(ta.upper_at(4.5) >= 49.0, "{ta:?}");
+    assert_eq!(ta.lower_matches, t.lower_matches);
+    let row = |rule: &str| {
+        a.rows
+            .iter()
+            .find(|r| r.split == "val" && r.rule == rule)
+            .unwrap()
+    };
+    assert_eq!(row("approach fit").goal.confirmed, 10);
+    assert_eq!(row("approach fit").lookalike.confirmed, 0);
+    // EE's fixed 100 never confirms these goals (their ω never exceeds 80).
+    assert_eq!(row("EE fixed 100").goal.confirmed, 0);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("## Whole approaches"), "{md}");
+    // A per-view folder given as sequences is refused, naming the view.
+    let e = ieve_reid::calibrate(
+        &dir.join("train"),
+        &dir.join("val"),
+        Some((&dir.join("train"), &seqs.1)),
+        &out,
+        &options,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("--sequences"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
