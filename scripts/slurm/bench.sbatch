@@ -16,22 +16,25 @@
 #   SUITE=table1      smoke, table1, table2 or a suite FILE.json
 #   SHARDS=16         tasks of the array
 #   EPISODES=         episodes file or split folder (empty: the suite's default_episodes)
+#   LIMIT=            that many episodes, evenly spread (`--limit`; empty: all)
+#   VARIANTS=         only these variants, comma-separated (`--variants`; empty: all)
 #   OUT=runs/$SUITE   the merged run folder (shards beside it, in $OUT-shards/)
 #   BIN=target/release/ieve
 #   CPUS=8            --cpus-per-task of each shard (its --threads); at most a node's CPUs
 #   MEM=16G           --mem of each shard
 #   TIME=08:00:00     --time of each shard
 #   SBATCH_ARGS=      more sbatch options for both jobs (e.g. "--partition=cpu --account=x")
-# The environment (IEVE_MODELS_DIR, ORT_DYLIB_PATH, RUST_LOG, ...) goes with the jobs. On
-# nodes with Vulkan, WGPU_BACKEND=vulkan avoids the crash at exit of issue 19 (1), which fails
-# a task (and so cancels the merge) after its work is done; running this script again finishes
-# the run (the shards resume: what they recorded is not run again).
+# The environment (IEVE_MODELS_DIR, ORT_DYLIB_PATH, RUST_LOG, ...) goes with the jobs. A task
+# that fails (and so cancels the merge) is finished by running this script again: the shards
+# resume, and what they recorded is not run again.
 # Checked on a one-node cluster by scripts/slurm/test-cluster.sh.
 #SBATCH --job-name=ieve-bench
 set -euo pipefail
 SUITE=${SUITE:-table1}
 SHARDS=${SHARDS:-16}
 EPISODES=${EPISODES:-}
+LIMIT=${LIMIT:-}
+VARIANTS=${VARIANTS:-}
 OUT=${OUT:-runs/$SUITE}
 BIN=${BIN:-target/release/ieve}
 if [[ -z "${SLURM_JOB_ID:-}" ]]; then
@@ -45,6 +48,8 @@ if [[ -z "${SLURM_JOB_ID:-}" ]]; then
     echo "warning: CPUS=${CPUS:-8} but the largest node has $biggest: the shards would pend" \
       "for ever (Reason=PartitionConfig); set CPUS=$biggest or less" >&2
   fi
+  # VARIANTS holds commas, which --export=NAME=VALUE would split: these go through ALL.
+  export LIMIT VARIANTS
   # shellcheck disable=SC2206  # SBATCH_ARGS: options split on spaces
   extra=(${SBATCH_ARGS:-})
   array=$(sbatch --parsable --chdir="$PWD" --array=0-$((SHARDS - 1)) \
@@ -64,6 +69,8 @@ if [[ -z "${SLURM_JOB_ID:-}" ]]; then
 fi
 episodes=()
 [[ -z "$EPISODES" ]] || episodes=(--episodes "$EPISODES")
+[[ -z "$LIMIT" ]] || episodes+=(--limit "$LIMIT")
+[[ -z "$VARIANTS" ]] || episodes+=(--variants "$VARIANTS")
 exec "$BIN" bench run --suite "$SUITE" "${episodes[@]}" \
   --shard "$SLURM_ARRAY_TASK_ID/$SHARDS" --threads "${SLURM_CPUS_PER_TASK:-1}" \
   --out "$OUT-shards/$SLURM_ARRAY_TASK_ID"

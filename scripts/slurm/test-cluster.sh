@@ -127,17 +127,18 @@ done
 
 # --- the sharded run -----------------------------------------------------------------------
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp}
-# Vulkan only, until issue 19 (1) is fixed: with the GL backend also up, `ieve bench run` now
-# and then crashes at exit (SIGSEGV, after writing everything: wgpu's EGL instance dropped by a
-# worker thread while the main thread runs the exit handlers). Under Slurm that is a failed
-# task, and the merge is cancelled. WGPU_BACKEND=gl,vulkan here shows it again.
+# Vulkan only: the GL backend is not needed where Vulkan is (the crash at exit it once took
+# part in, issue 19 (1), is fixed by freeing every worker's renderer before returning).
 export WGPU_BACKEND=${WGPU_BACKEND:-vulkan}
+# A cut-down plan, so that LIMIT and VARIANTS are passed through to the shards too.
+LIMIT=9
+VARIANTS=shortest-path,ieve-oracle,ieve-gt-semantic-xfeat,mod-iin
 cpus=$(sinfo -h -n "$node" -o %c)
 per_shard=$(( cpus / SHARDS > 0 ? cpus / SHARDS : 1 ))
 say "submitting the smoke suite: $SHARDS shards of $per_shard CPU(s), then the merge"
 sharded_started=$(date +%s)
-line=$(SUITE=smoke SHARDS=$SHARDS OUT="$W/sharded" BIN="$BIN" CPUS=$per_shard MEM=1G TIME=01:00:00 \
-  scripts/slurm/bench.sbatch)
+line=$(SUITE=smoke SHARDS=$SHARDS LIMIT=$LIMIT VARIANTS=$VARIANTS OUT="$W/sharded" BIN="$BIN" \
+  CPUS=$per_shard MEM=1G TIME=01:00:00 scripts/slurm/bench.sbatch)
 echo "$line" >&2
 read -r array merge < <(sed -E 's/^submitted array ([0-9]+) .* its merge ([0-9]+):.*/\1 \2/' <<< "$line")
 jobs=("$array" "$merge")
@@ -168,7 +169,8 @@ say "sharded run and merge done in ${sharded_secs}s"
 
 # --- the single-machine run, and the comparison --------------------------------------------
 single_started=$(date +%s)
-"$BIN" bench run --suite smoke --out "$W/single" > "$W/single.out" 2> "$W/single.err" ||
+"$BIN" bench run --suite smoke --limit "$LIMIT" --variants "$VARIANTS" --out "$W/single" \
+  > "$W/single.out" 2> "$W/single.err" ||
   { tail -n 20 "$W/single.err" >&2; exit 1; }
 single_secs=$(( $(date +%s) - single_started ))
 say "single-machine run done in ${single_secs}s"
