@@ -31,6 +31,7 @@ pub mod matching;
 pub mod mod_iin;
 mod motion;
 pub mod onnx;
+pub mod openvino;
 pub mod perception;
 pub mod planner;
 pub mod segmenter;

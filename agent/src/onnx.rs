@@ -1,6 +1,8 @@
-//! The one entry point to ONNX Runtime, for the matcher and the `onnx` perception backend:
-//! finding and loading the runtime library (`ort` with `load-dynamic`, from `ORT_DYLIB_PATH` or
-//! the models folder) and the model files, with errors that name the file and the setup step.
+//! The one entry point to the inference runtimes, for the matcher and the `onnx` perception
+//! backend: finding and loading the runtime library (ONNX Runtime through `ort` with
+//! `load-dynamic`, from `ORT_DYLIB_PATH` or the models folder; OpenVINO through
+//! [`crate::openvino`]) and the model files, with errors that name the file and the setup step.
+//! [`Engine`] says which runtime and precision run a model; [`Model`] hides which one it is.
 
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
@@ -8,6 +10,7 @@ use std::sync::{Mutex, OnceLock};
 use ort::session::Session;
 use ort::session::builder::GraphOptimizationLevel;
 use ort::value::TensorElementType;
+use serde::{Deserialize, Serialize};
 
 /// The command that exports the models and installs the runtime library.
 pub const SETUP_COMMAND: &str = "./scripts/setup-models.sh";
@@ -23,6 +26,12 @@ pub enum OnnxError {
     MissingRuntime { path: String },
     #[error("ONNX Runtime library {path} could not be loaded: {message}")]
     Runtime { path: String, message: String },
+    #[error("OpenVINO library not found at {path} (set IEVE_OPENVINO_LIB, or run {SETUP_COMMAND})")]
+    MissingOpenvino { path: String },
+    #[error("OpenVINO: {message}")]
+    OpenvinoRuntime { message: String },
+    #[error("{0}")]
+    BadEngine(String),
     #[error("model file {path} not found (run {SETUP_COMMAND})")]
     MissingModel { path: String },
     #[error("model {model}: {message}")]
@@ -38,6 +47,107 @@ pub enum OnnxError {
     File { path: String, message: String },
     #[error("bad input: {0}")]
     BadInput(String),
+}
+
+/// Closed set of inference runtimes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Runtime {
+    /// ONNX Runtime's CPU provider (f32 only).
+    #[default]
+    Onnxruntime,
+    /// OpenVINO's CPU plugin (f32, or bf16 on AMX).
+    Openvino,
+}
+
+impl Runtime {
+    pub const ALL: [Runtime; 2] = [Runtime::Onnxruntime, Runtime::Openvino];
+    pub fn name(self) -> &'static str {
+        match self {
+            Runtime::Onnxruntime => "onnxruntime",
+            Runtime::Openvino => "openvino",
+        }
+    }
+}
+
+/// Closed set of arithmetic precisions of a runtime's kernels (inputs and outputs stay f32).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Precision {
+    #[default]
+    F32,
+    /// bfloat16 (8-bit mantissa) matrix products and convolutions, f32 accumulation: AMX or
+    /// AVX512-BF16; OpenVINO only.
+    Bf16,
+}
+
+impl Precision {
+    pub const ALL: [Precision; 2] = [Precision::F32, Precision::Bf16];
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::Bf16 => "bf16",
+        }
+    }
+}
+
+impl std::fmt::Display for Runtime {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::fmt::Display for Precision {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Which runtime runs a model, at which precision, on how many threads (plain data).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Engine {
+    pub runtime: Runtime,
+    pub precision: Precision,
+    /// Intra-op threads per call.
+    pub threads: usize,
+}
+
+impl Engine {
+    /// ONNX Runtime, f32.
+    pub fn onnxruntime(threads: usize) -> Engine {
+        Engine {
+            runtime: Runtime::Onnxruntime,
+            precision: Precision::F32,
+            threads,
+        }
+    }
+
+    /// The engine this CPU runs: bf16 needs AMX or AVX512-BF16 (without them OpenVINO would run
+    /// f32 under the bf16 hint, slower than ONNX Runtime's f32), so it falls back to ONNX
+    /// Runtime f32 there. The reason is returned when it fell back.
+    pub fn for_this_cpu(self) -> (Engine, Option<String>) {
+        match self.precision {
+            Precision::Bf16 if !crate::openvino::cpu_has_bf16() => (
+                Engine::onnxruntime(self.threads),
+                Some(format!(
+                    "{} {} asked for, but this CPU has neither AMX nor AVX512-BF16",
+                    self.runtime, self.precision
+                )),
+            ),
+            _ => (self, None),
+        }
+    }
+
+    /// Checks that the runtime has the precision.
+    pub fn validate(&self) -> Result<(), String> {
+        match (self.runtime, self.precision) {
+            (Runtime::Onnxruntime, Precision::Bf16) => Err(format!(
+                "precision = {}: runtime {} runs f32 only (use runtime = openvino)",
+                self.precision, self.runtime
+            )),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// Where the ONNX files are: `explicit`, else `IEVE_MODELS_DIR`, else the repository's
@@ -98,12 +208,72 @@ pub(crate) type Output = (Vec<usize>, Vec<f32>);
 /// One ONNX model, run by one caller at a time.
 pub(crate) struct Model {
     pub name: String,
-    session: Mutex<Session>,
+    session: Backend,
+}
+
+enum Backend {
+    Ort(Mutex<Session>),
+    Openvino(Mutex<crate::openvino::Session>),
+}
+
+/// Loads the models of one [`Engine`] (for OpenVINO, they share one core).
+pub(crate) struct Loader {
+    runtime_dir: PathBuf,
+    engine: Engine,
+    openvino: Option<crate::openvino::Loader>,
+}
+
+impl Loader {
+    /// Loads the engine's runtime library from `runtime_dir` (unless `ORT_DYLIB_PATH` or
+    /// `IEVE_OPENVINO_LIB` names it).
+    pub fn new(runtime_dir: &Path, engine: Engine) -> Result<Loader, OnnxError> {
+        engine.validate().map_err(OnnxError::BadEngine)?;
+        let openvino = match engine.runtime {
+            Runtime::Onnxruntime => {
+                ensure_runtime(runtime_dir)?;
+                None
+            }
+            Runtime::Openvino => Some(crate::openvino::Loader::new(
+                runtime_dir,
+                engine.precision,
+                engine.threads,
+            )?),
+        };
+        Ok(Loader {
+            runtime_dir: runtime_dir.to_path_buf(),
+            engine,
+            openvino,
+        })
+    }
+
+    /// Loads the model at `path`.
+    pub fn load(&mut self, path: &Path) -> Result<Model, OnnxError> {
+        if !path.is_file() {
+            return Err(OnnxError::MissingModel {
+                path: path.display().to_string(),
+            });
+        }
+        match &mut self.openvino {
+            None => Model::load(&self.runtime_dir, path, self.engine.threads),
+            Some(ov) => Ok(Model {
+                name: file_name(path),
+                session: Backend::Openvino(Mutex::new(ov.load(path)?)),
+            }),
+        }
+    }
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name().map_or_else(
+        || path.display().to_string(),
+        |f| f.to_string_lossy().into_owned(),
+    )
 }
 
 impl Model {
-    /// Loads the model at `path`, the runtime library from `runtime_dir` (unless
-    /// `ORT_DYLIB_PATH` names it). Load errors name the path, later ones the file name.
+    /// Loads the model at `path` into ONNX Runtime (f32), the runtime library from
+    /// `runtime_dir` (unless `ORT_DYLIB_PATH` names it). Load errors name the path, later ones
+    /// the file name.
     pub fn load(runtime_dir: &Path, path: &Path, threads: usize) -> Result<Model, OnnxError> {
         let env = ensure_runtime(runtime_dir)?;
         if !path.is_file() {
@@ -111,10 +281,7 @@ impl Model {
                 path: path.display().to_string(),
             });
         }
-        let name = path.file_name().map_or_else(
-            || path.display().to_string(),
-            |f| f.to_string_lossy().into_owned(),
-        );
+        let name = file_name(path);
         let err = |e: &dyn std::fmt::Display| OnnxError::Ort {
             model: path.display().to_string(),
             message: e.to_string(),
@@ -140,18 +307,26 @@ impl Model {
             .map_err(|e| err(&e))?;
         Ok(Model {
             name,
-            session: Mutex::new(session),
+            session: Backend::Ort(Mutex::new(session)),
         })
     }
 
     /// Checks that the model declares these inputs and outputs; the error lists the ones it has.
     pub fn check_names(&self, inputs: &[&str], outputs: &[&str]) -> Result<(), OnnxError> {
-        let session = self.session.lock().unwrap_or_else(|p| p.into_inner());
-        for (kind, want, have) in [
-            ("input", inputs, session.inputs()),
-            ("output", outputs, session.outputs()),
-        ] {
-            let names: Vec<&str> = have.iter().map(|o| o.name()).collect();
+        let (have_in, have_out): (Vec<String>, Vec<String>) = match &self.session {
+            Backend::Ort(s) => {
+                let s = s.lock().unwrap_or_else(|p| p.into_inner());
+                let names =
+                    |v: &[ort::value::Outlet]| v.iter().map(|o| o.name().to_string()).collect();
+                (names(s.inputs()), names(s.outputs()))
+            }
+            Backend::Openvino(s) => {
+                let s = s.lock().unwrap_or_else(|p| p.into_inner());
+                (s.inputs.clone(), s.outputs.clone())
+            }
+        };
+        for (kind, want, have) in [("input", inputs, have_in), ("output", outputs, have_out)] {
+            let names: Vec<&str> = have.iter().map(String::as_str).collect();
             if let Some(missing) = want.iter().find(|w| !names.contains(w)) {
                 return Err(OnnxError::Ort {
                     model: self.name.clone(),
@@ -166,6 +341,13 @@ impl Model {
     /// with its shape, as f32 (int64 outputs, such as class labels, are converted: exact below
     /// 2^24).
     pub fn run(&self, inputs: Vec<Input<'_>>, outputs: &[&str]) -> Result<Vec<Output>, OnnxError> {
+        let session = match &self.session {
+            Backend::Ort(s) => s,
+            Backend::Openvino(s) => {
+                let mut s = s.lock().unwrap_or_else(|p| p.into_inner());
+                return s.run(&self.name, inputs, outputs);
+            }
+        };
         let err = |e: &dyn std::fmt::Display| OnnxError::Ort {
             model: self.name.clone(),
             message: e.to_string(),
@@ -175,7 +357,7 @@ impl Model {
             let t = ort::value::Tensor::from_array((shape, data)).map_err(|e| err(&e))?;
             values.push((name.to_string(), ort::value::DynValue::from(t)));
         }
-        let mut session = self.session.lock().unwrap_or_else(|p| p.into_inner());
+        let mut session = session.lock().unwrap_or_else(|p| p.into_inner());
         // ORT flushes subnormals on its pool threads; the calling thread does its share of the
         // work too, so it gets the same flags for the call.
         let out = {

@@ -4,7 +4,7 @@
 use std::collections::HashSet;
 use std::path::Path;
 
-use ieve_agent::matching::{Features, Matcher, MatcherKind, MatcherSpec};
+use ieve_agent::matching::{Features, Matcher, MatcherKind, MatcherSpec, Precision, Runtime};
 use ieve_agent::onnx::OnnxError;
 
 fn fixtures() -> &'static Path {
@@ -40,15 +40,41 @@ fn rounded(f: &Features) -> Vec<[i64; 2]> {
         .collect()
 }
 
-fn matcher(kind: MatcherKind) -> Matcher {
-    Matcher::new(&MatcherSpec::for_kind(kind)).unwrap_or_else(|e| panic!("{e}"))
+fn spec(kind: MatcherKind, runtime: Runtime, precision: Precision) -> MatcherSpec {
+    MatcherSpec {
+        runtime,
+        precision,
+        ..MatcherSpec::for_kind(kind)
+    }
 }
 
-fn check_against_reference(kind: MatcherKind, min_within_3px: f64) {
+/// What one runtime × precision must reproduce of the PyTorch reference on the fixture pair.
+struct Bounds {
+    /// Share of the reference keypoints found at the same pixel, per image.
+    keypoints: f64,
+    /// Share of the reference matches found as the same pixel pairs.
+    reproduced: f64,
+    /// Share of the matches within 3 px of the homography.
+    within_3px: f64,
+    /// Fewest matches, as a share of the reference's.
+    matches: f64,
+}
+
+/// f32 on either runtime: the reference to float rounding.
+const F32: Bounds = Bounds {
+    keypoints: 0.98,
+    reproduced: 0.98,
+    within_3px: 0.95,
+    matches: 0.98,
+};
+
+fn check_against_reference(spec: MatcherSpec, bounds: Bounds) {
+    let kind = spec.kind;
+    let label = format!("{kind} on {} {}", spec.runtime, spec.precision);
     let r = reference();
     let rv = &r[kind.name()];
     let h: Vec<Vec<f64>> = serde_json::from_value(r["homography_a_to_b"].clone()).unwrap();
-    let m = matcher(kind);
+    let m = Matcher::new(&spec).unwrap_or_else(|e| panic!("{label}: {e}"));
     let (a, w, hh) = load("a.png");
     let (b, _, _) = load("b.png");
     let f0 = m.extract(&a, w, hh).unwrap();
@@ -63,9 +89,10 @@ fn check_against_reference(kind: MatcherKind, min_within_3px: f64) {
         let set: HashSet<_> = mine.iter().copied().collect();
         let shared = theirs.iter().filter(|p| set.contains(*p)).count();
         let share = shared as f64 / theirs.len() as f64;
+        println!("{label}: {:.1}% of the reference keypoints", share * 100.0);
         assert!(
-            share >= 0.98,
-            "{kind}: {:.1}% of the reference keypoints",
+            share >= bounds.keypoints,
+            "{label}: {:.1}% of the reference keypoints",
             share * 100.0
         );
     }
@@ -111,7 +138,7 @@ fn check_against_reference(kind: MatcherKind, min_within_3px: f64) {
         .count() as f64
         / got.len() as f64;
     println!(
-        "{kind}: {} / {} keypoints, {} matches ({} in the reference), {:.1}% of the reference \
+        "{label}: {} / {} keypoints, {} matches ({} in the reference), {:.1}% of the reference \
          reproduced, {:.1}% within 3 px, {} layers",
         f0.len(),
         f1.len(),
@@ -122,27 +149,134 @@ fn check_against_reference(kind: MatcherKind, min_within_3px: f64) {
         got.layers()
     );
     assert!(
-        reproduced >= 0.98,
-        "{kind}: {:.1}% of the reference matches",
+        reproduced >= bounds.reproduced,
+        "{label}: {:.1}% of the reference matches",
         reproduced * 100.0
     );
     assert!(
-        within >= min_within_3px,
-        "{kind}: {:.1}% within 3 px",
+        within >= bounds.within_3px,
+        "{label}: {:.1}% within 3 px",
         within * 100.0
     );
-    assert!(got.len() as f64 <= theirs.len() as f64 * 1.02 + 2.0);
+    let (n, reference_n) = (got.len() as f64, theirs.len() as f64);
+    assert!(
+        n <= reference_n * (2.0 - bounds.matches) + 2.0 && n >= reference_n * bounds.matches,
+        "{label}: {n} matches against the reference's {reference_n}"
+    );
 }
+
+use MatcherKind::{DiskLightglue, XfeatLighterglue};
+use Precision::{Bf16, F32 as F32_};
+use Runtime::{Onnxruntime, Openvino};
+
+/// XFeat's own PyTorch matches on this pair are 94.5% within 3 px (reference.json).
+const XFEAT_F32: Bounds = Bounds {
+    within_3px: 0.93,
+    ..F32
+};
 
 #[test]
 fn disk_lightglue_reproduces_the_pytorch_reference() {
-    check_against_reference(MatcherKind::DiskLightglue, 0.95);
+    check_against_reference(spec(DiskLightglue, Onnxruntime, F32_), F32);
 }
 
 #[test]
 fn xfeat_lighterglue_reproduces_the_pytorch_reference() {
-    // XFeat's own PyTorch matches on this pair are 94.5% within 3 px (reference.json).
-    check_against_reference(MatcherKind::XfeatLighterglue, 0.93);
+    check_against_reference(spec(XfeatLighterglue, Onnxruntime, F32_), XFEAT_F32);
+}
+
+#[test]
+fn disk_lightglue_on_openvino_f32_reproduces_the_pytorch_reference() {
+    check_against_reference(spec(DiskLightglue, Openvino, F32_), F32);
+}
+
+#[test]
+fn xfeat_lighterglue_on_openvino_f32_reproduces_the_pytorch_reference() {
+    check_against_reference(spec(XfeatLighterglue, Openvino, F32_), XFEAT_F32);
+}
+
+#[test]
+fn disk_lightglue_on_openvino_bf16_reproduces_the_pytorch_reference() {
+    check_against_reference(spec(DiskLightglue, Openvino, Bf16), BF16);
+}
+
+#[test]
+fn xfeat_lighterglue_on_openvino_bf16_reproduces_the_pytorch_reference() {
+    check_against_reference(spec(XfeatLighterglue, Openvino, Bf16), XFEAT_BF16);
+}
+
+/// bf16 (on AMX; CPUs without bf16 run f32 under the hint): DISK's heatmap in bf16 moves some
+/// keypoints by a pixel (84% of DISK's, 94% of XFeat's land on the reference's pixel, measured
+/// 2026-12-18), so fewer matches are the very same pixel pairs (76%, 90%); the geometry holds:
+/// 99.6% (DISK) and 94.6% (XFeat) of the matches within 3 px, as many matches within 2%. The
+/// bounds keep that geometry and the match count at f32's, the pixel identity a few points
+/// under what was measured.
+const BF16: Bounds = Bounds {
+    keypoints: 0.80,
+    reproduced: 0.70,
+    within_3px: 0.95,
+    matches: 0.95,
+};
+const XFEAT_BF16: Bounds = Bounds {
+    keypoints: 0.90,
+    reproduced: 0.85,
+    within_3px: 0.93,
+    matches: 0.95,
+};
+
+#[test]
+fn openvino_bf16_gives_the_same_matches_every_time() {
+    let m = Matcher::new(&spec(XfeatLighterglue, Openvino, Bf16)).unwrap_or_else(|e| panic!("{e}"));
+    let (a, w, h) = load("a.png");
+    let (b, _, _) = load("b.png");
+    let run = || {
+        let f0 = m.extract(&a, w, h).unwrap();
+        let f1 = m.extract(&b, w, h).unwrap();
+        (m.match_features(&f0, &f1).unwrap(), f0, f1)
+    };
+    let (m1, a1, b1) = run();
+    let (m2, a2, b2) = run();
+    assert_eq!((a1, b1), (a2, b2));
+    assert_eq!(m1, m2);
+}
+
+#[test]
+fn bf16_on_onnxruntime_is_refused_naming_the_field() {
+    let e = Matcher::new(&spec(XfeatLighterglue, Onnxruntime, Bf16)).unwrap_err();
+    let text = e.to_string();
+    assert!(matches!(e, OnnxError::BadEngine(_)), "{text}");
+    assert!(
+        text.contains("precision = bf16") && text.contains("openvino"),
+        "{text}"
+    );
+    assert!(
+        spec(XfeatLighterglue, Onnxruntime, Bf16)
+            .validate()
+            .is_err()
+    );
+}
+
+#[test]
+fn missing_openvino_names_the_setup_command() {
+    let spec = MatcherSpec {
+        models_dir: Some("/nonexistent/models".into()),
+        ..spec(XfeatLighterglue, Openvino, F32_)
+    };
+    let e = Matcher::new(&spec).unwrap_err();
+    let text = e.to_string();
+    // Either the library (when no test of this binary loaded it yet and IEVE_OPENVINO_LIB is
+    // unset) or the model is reported missing.
+    assert!(
+        matches!(
+            e,
+            OnnxError::MissingOpenvino { .. } | OnnxError::MissingModel { .. }
+        ),
+        "{text}"
+    );
+    assert!(
+        text.contains("setup-models.sh") && text.contains("/nonexistent/models"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use super::{Features, Matches};
-use crate::onnx::{Model, OnnxError};
+use crate::onnx::{Loader, Model, OnnxError};
 
 pub(crate) struct Glue {
     encode: Model,
@@ -80,31 +80,19 @@ fn confidence_threshold(i: usize, n: usize) -> f32 {
 
 impl Glue {
     pub fn load(
+        loader: &mut Loader,
         models: &Path,
         prefix: &str,
         layers: usize,
         dim: usize,
         heads: usize,
-        threads: usize,
     ) -> Result<Glue, OnnxError> {
-        let encode = Model::load(
-            models,
-            &models.join(format!("{prefix}_encode.onnx")),
-            threads,
-        )?;
+        let encode = loader.load(&models.join(format!("{prefix}_encode.onnx")))?;
         let mut l = Vec::new();
         let mut a = Vec::new();
         for i in 0..layers {
-            l.push(Model::load(
-                models,
-                &models.join(format!("{prefix}_layer{i}.onnx")),
-                threads,
-            )?);
-            a.push(Model::load(
-                models,
-                &models.join(format!("{prefix}_assign{i}.onnx")),
-                threads,
-            )?);
+            l.push(loader.load(&models.join(format!("{prefix}_layer{i}.onnx")))?);
+            a.push(loader.load(&models.join(format!("{prefix}_assign{i}.onnx")))?);
         }
         Ok(Glue {
             encode,

@@ -3,7 +3,7 @@
 use super::glue::Glue;
 use super::image_prep::{input_size, to_chw};
 use super::{Features, MatcherKind, MatcherSpec, Matches};
-use crate::onnx::{Model, OnnxError, models_dir};
+use crate::onnx::{Loader, Model, OnnxError, models_dir};
 
 /// Extracts features and matches them (see the module docs). `Send + Sync`: each model runs one
 /// call at a time.
@@ -64,15 +64,40 @@ impl Matcher {
             )));
         }
         let dir = models_dir(spec.models_dir.as_deref());
-        let extractor = Model::load(&dir, &dir.join(v.extractor), spec.threads)?;
-        let glue = Glue::load(&dir, v.glue, v.layers, v.dim, v.heads, spec.threads)?;
+        let (engine, fell_back) = spec.engine().for_this_cpu();
+        match &fell_back {
+            Some(why) => tracing::warn!(
+                "matcher {}: {why}; running {} {}",
+                spec.kind,
+                engine.runtime,
+                engine.precision
+            ),
+            None => tracing::info!(
+                "matcher {}: {} {} ({} threads; CPU with AMX bf16: {})",
+                spec.kind,
+                engine.runtime,
+                engine.precision,
+                engine.threads,
+                crate::openvino::cpu_has_amx_bf16()
+            ),
+        }
+        let mut loader = Loader::new(&dir, engine)?;
+        let extractor = loader.load(&dir.join(v.extractor))?;
+        let glue = Glue::load(&mut loader, &dir, v.glue, v.layers, v.dim, v.heads)?;
         Ok(Matcher {
-            spec: spec.clone(),
+            // the engine that runs, which the spec shows (records name it)
+            spec: MatcherSpec {
+                runtime: engine.runtime,
+                precision: engine.precision,
+                ..spec.clone()
+            },
             extractor,
             glue,
         })
     }
 
+    /// The settings, with the runtime and precision that run (see
+    /// [`crate::onnx::Engine::for_this_cpu`]).
     pub fn spec(&self) -> &MatcherSpec {
         &self.spec
     }
