@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Idempotent model set-up: the ONNX files of the matcher (DISK + LightGlue, XFeat +
-# LighterGlue) and the ONNX Runtime library, in assets/models/. Run by scripts/setup.sh (so by
+# LighterGlue), the ONNX Runtime library and the OpenVINO libraries (openvino/: the C API, the
+# CPU plugin, the ONNX frontend and TBB, from the pinned `openvino` wheel; ~90 MB), in
+# assets/models/. Run by scripts/setup.sh (so by
 # both README commands); safe to run by hand.
 #
 # - Skips when assets/models/ already holds every file of the manifest for the current export
@@ -38,6 +40,9 @@ MODELS=${MODELS:-assets/models}
 
 MANIFEST=assets/models/manifest.json
 REQS=scripts/models/requirements.txt
+# The files of the openvino wheel's libs/ that the CPU path needs.
+OPENVINO_LIBS="libopenvino.so.* libopenvino_c.so.* libopenvino_intel_cpu_plugin.so
+  libopenvino_onnx_frontend.so.* libtbb.so.* libtbbbind_2_5.so.* libtbbmalloc.so.* libhwloc.so.*"
 
 apt_install() {  # apt_install PACKAGE...
   local sudo=""
@@ -60,9 +65,10 @@ key=$(cat scripts/models/export.py "$REQS" "$MANIFEST" | sha256sum | cut -c1-16)
 files=$(python3 -S -c 'import json,sys; print("\n".join(json.load(open(sys.argv[1]))["onnx"]))' \
   "$MANIFEST")
 
-complete() {  # complete DIR: every manifest file, the runtime library and the recipe key
+complete() {  # complete DIR: every manifest file, the runtime libraries and the recipe key
   local dir=$1 f
   [ -f "$dir/libonnxruntime.so" ] && [ "$(cat "$dir/.recipe" 2>/dev/null)" = "$key" ] || return 1
+  compgen -G "$dir/openvino/libopenvino_c.so*" >/dev/null || return 1
   for f in $files; do [ -s "$dir/$f" ] || return 1; done
   if [ -f "$dir/.sha256" ]; then
     (cd "$dir" && sha256sum --quiet --strict -c .sha256 >/dev/null 2>&1) || return 1
@@ -106,6 +112,15 @@ if ! complete "$built"; then
   [ "$status" -eq 0 ] || { say "export failed (exit $status)"; exit 1; }
   lib=$("$python" -c 'import onnxruntime, pathlib; d = pathlib.Path(onnxruntime.__file__).parent / "capi"; print(sorted(d.glob("libonnxruntime.so.*"))[0])')
   cp "$lib" "$tmp/libonnxruntime.so"
+  # OpenVINO: only what the CPU runs ONNX files with (the wheel's libs/ is 160 MB: GPU, NPU and
+  # the other frontends are left out). The libraries find each other through RPATH $ORIGIN.
+  ov=$("$python" -c 'import openvino, pathlib; print(pathlib.Path(openvino.__file__).parent / "libs")') ||
+    { say "the export environment has no openvino package (scripts/models/requirements.txt)"; exit 1; }
+  mkdir -p "$tmp/openvino"
+  for pattern in $OPENVINO_LIBS; do
+    compgen -G "$ov/$pattern" >/dev/null || { say "$ov has no $pattern (openvino wheel)"; exit 1; }
+    cp "$ov"/$pattern "$tmp/openvino/"
+  done
   echo "$key" > "$tmp/.recipe"
   complete "$tmp" || { say "export failed: $tmp is incomplete"; exit 1; }
   rm -rf "$built"
@@ -124,8 +139,9 @@ incoming=$(abs "$MODELS")/.incoming.$$
 trap 'rm -rf "$incoming"' EXIT
 mkdir "$incoming"
 # shellcheck disable=SC2086  # $files: one name a line, none with spaces
-(cd "$built" && cp $files libonnxruntime.so "$incoming/" &&
-  sha256sum $files libonnxruntime.so > "$incoming/.sha256")
+(cd "$built" && cp $files libonnxruntime.so "$incoming/" && cp -r openvino "$incoming/" &&
+  sha256sum $files libonnxruntime.so openvino/* > "$incoming/.sha256")
+rm -rf "$MODELS/openvino"  # (a folder is not replaced by mv; a running ieve keeps its mapping)
 mv -f "$incoming"/* "$incoming/.sha256" "$MODELS/"
 cp "$built/.recipe" "$incoming/.recipe"
 mv -f "$incoming/.recipe" "$MODELS/.recipe"

@@ -8,8 +8,8 @@
 # Nothing is downloaded and nothing of the machine is touched: HOME, the cache and the models
 # folder (IEVE_MODELS_DIR) are temporary folders, the torch export is a stand-in (IEVE_EXPORTER)
 # that writes the manifest's files, the export's Python (IEVE_EXPORT_PYTHON, or a stand-in venv
-# in the cache) has a stand-in onnxruntime package, `python3 -m venv` makes a stand-in venv
-# whose pip "installs" that package, apt-get is a dry run (IEVE_SETUP_DRY_RUN=1), and a real
+# in the cache) has stand-in onnxruntime and openvino packages, `python3 -m venv` makes a
+# stand-in venv whose pip "installs" those packages, apt-get is a dry run (IEVE_SETUP_DRY_RUN=1), and a real
 # pip, should one run, is offline (PIP_NO_INDEX=1).
 #
 #   scripts/tests/setup-paths.sh        prints one line per check, then "N passed, N failed"
@@ -58,10 +58,19 @@ print("wrote", len(names), "ONNX files to", out)
 sys.exit(3 if mode == "fail" else 0)
 EOF
 chmod +x "$S/exporter"
-standin_python() {  # standin_python DIR LIBTEXT: DIR/bin/python, with an onnxruntime package
+# The openvino wheel's libs/ (the set-up copies the CPU's share of it).
+OV_LIBS="libopenvino.so.2641 libopenvino_c.so.2641 libopenvino_intel_cpu_plugin.so"
+OV_LIBS+=" libopenvino_onnx_frontend.so.2641 libtbb.so.12 libtbbbind_2_5.so.3 libtbbmalloc.so.2 libhwloc.so.15"
+standin_openvino() {  # standin_openvino SITE: an openvino package in SITE, its libs/ stand-ins
+  mkdir -p "$1/openvino/libs"
+  : > "$1/openvino/__init__.py"
+  for f in $OV_LIBS libopenvino_intel_gpu_plugin.so; do echo "stand-in $f" > "$1/openvino/libs/$f"; done
+}
+standin_python() {  # standin_python DIR LIBTEXT: DIR/bin/python, with onnxruntime and openvino
   mkdir -p "$1/bin" "$1/site/onnxruntime/capi"
   : > "$1/site/onnxruntime/__init__.py"
   echo "$2" > "$1/site/onnxruntime/capi/libonnxruntime.so.1.32.0"
+  standin_openvino "$1/site"
   printf '#!/bin/sh\nPYTHONPATH="%s/site" exec python3 -S "$@"\n' "$1" > "$1/bin/python"
   chmod +x "$1/bin/python"
 }
@@ -86,6 +95,9 @@ if [ "\${STANDIN_PIP:-ok}" = fail ]; then
 fi
 site=\$(dirname "\$0")/../site/onnxruntime
 mkdir -p "\$site/capi" && : > "\$site/__init__.py" && echo "runtime pip installed" > "\$site/capi/libonnxruntime.so.1.32.0"
+ov=\$(dirname "\$0")/../site/openvino/libs
+mkdir -p "\$ov" && : > "\$ov/../__init__.py"
+for f in $OV_LIBS; do echo "stand-in \$f" > "\$ov/\$f"; done
 PIP
   chmod +x "\$dir/bin/python" "\$dir/bin/pip"
   exit 0
@@ -130,6 +142,10 @@ installed() {  # installed DIR [LIBTEXT]: every manifest file, the runtime, the 
   done
   [ -f "$dir/libonnxruntime.so" ] || { echo "$dir: no libonnxruntime.so" >> "$T/out"; return 1; }
   [ -z "$lib" ] || [ "$(cat "$dir/libonnxruntime.so")" = "$lib" ] || return 1
+  for f in $OV_LIBS; do
+    [ -f "$dir/openvino/$f" ] || { echo "$dir: no openvino/$f" >> "$T/out"; return 1; }
+  done
+  [ ! -e "$dir/openvino/libopenvino_intel_gpu_plugin.so" ] || { echo "$dir: the GPU plugin copied" >> "$T/out"; return 1; }
   [ -z "$(find "$dir" -name '*.tmp*' -o -name '.incoming*')" ] || { echo "$dir: temporaries left" >> "$T/out"; return 1; }
   [ ! -f "$dir/.sha256" ] || (cd "$dir" && sha256sum --quiet -c .sha256 >> "$T/out" 2>&1)
 }
