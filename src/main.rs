@@ -36,7 +36,9 @@ use glam::Vec3;
 use ieve_agent::matching::MatcherSpec;
 use ieve_scenes::Split;
 use ieve_sim::render::{BenchOptions, CameraSpec, Renderer, RendererOptions, camera_pose};
-use values::{ExploreArg, MatcherArg, PerceptionArg, SplitArg, SwitchArg};
+use values::{
+    ExploreArg, MatcherArg, PerceptionArg, PrecisionArg, RuntimeArg, SplitArg, SwitchArg,
+};
 
 #[derive(Parser)]
 #[command(
@@ -204,6 +206,12 @@ struct RunArgs {
     /// config's, disk-lightglue).
     #[arg(long, value_enum)]
     matcher: Option<MatcherArg>,
+    /// IEVE and Mod-IIN: the matcher's inference runtime (default: the config's).
+    #[arg(long, value_enum)]
+    matcher_runtime: Option<RuntimeArg>,
+    /// IEVE and Mod-IIN: the matcher's precision (default: the config's; bf16 needs openvino).
+    #[arg(long, value_enum)]
+    matcher_precision: Option<PrecisionArg>,
     /// IEVE: the switch thresholds file (`ieve reid calibrate`'s output; default: the
     /// config's).
     #[arg(long)]
@@ -233,9 +241,14 @@ fn agent_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
         AgentArg::Ieve | AgentArg::ModIin => None,
     };
     if let Some(kind) = baseline {
-        if ieve_only || a.config.is_some() || a.matcher.is_some() {
+        if ieve_only
+            || a.config.is_some()
+            || a.matcher.is_some()
+            || a.matcher_runtime.is_some()
+            || a.matcher_precision.is_some()
+        {
             bail!(
-                "--config, --perception, --seg-model, --class-map, --switch, --explore, --matcher, --thresholds and --viz apply to --agent ieve only (--config and --matcher to mod-iin too)"
+                "--config, --perception, --seg-model, --class-map, --switch, --explore, --matcher, --matcher-runtime, --matcher-precision, --thresholds and --viz apply to --agent ieve only (--config and --matcher* to mod-iin too)"
             );
         }
         return Ok(episodes::AgentChoice::Baseline(kind));
@@ -280,11 +293,22 @@ fn agent_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
     if let Some(m) = a.matcher {
         config.matcher = matcher_for(m, &config.matcher);
     }
+    apply_engine(a, &mut config.matcher);
     if let Some(t) = &a.thresholds {
         config.thresholds = ieve_agent::thresholds::SwitchThresholds::read(t)?;
     }
     config.validate("ieve config (after flags)")?;
     Ok(episodes::AgentChoice::Ieve(Box::new(config)))
+}
+
+/// `--matcher-runtime` and `--matcher-precision` over `spec`.
+fn apply_engine(a: &RunArgs, spec: &mut MatcherSpec) {
+    if let Some(r) = a.matcher_runtime {
+        spec.runtime = r.into();
+    }
+    if let Some(p) = a.matcher_precision {
+        spec.precision = p.into();
+    }
 }
 
 /// `kind`'s default matcher settings, keeping `old`'s models folder.
@@ -316,6 +340,7 @@ fn mod_iin_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
     if let Some(m) = a.matcher {
         config.matcher = matcher_for(m, &config.matcher);
     }
+    apply_engine(a, &mut config.matcher);
     config
         .validate()
         .map_err(|m| anyhow::anyhow!("mod-iin config (after flags): {m}"))?;

@@ -6,10 +6,12 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use ieve_agent::matching::{Features, Matcher, MatcherKind, MatcherSpec, Matches};
+use ieve_agent::matching::{
+    Engine, Features, Matcher, MatcherKind, MatcherSpec, Matches, Precision, Runtime,
+};
 use image::{Rgb, RgbImage};
 
-use crate::values::MatcherArg;
+use crate::values::{MatcherArg, PrecisionArg, RuntimeArg};
 
 #[derive(Args)]
 pub struct MatchArgs {
@@ -26,6 +28,12 @@ pub struct MatchArgs {
     /// Resize factor of the images before extraction, 1 = native size.
     #[arg(long, default_value_t = 1.0)]
     pub input_scale: f32,
+    /// The inference runtime (default: the matcher's).
+    #[arg(long, value_enum)]
+    pub runtime: Option<RuntimeArg>,
+    /// The runtime's precision (default: the matcher's; bf16 needs openvino).
+    #[arg(long, value_enum)]
+    pub precision: Option<PrecisionArg>,
     /// Draw the matches side by side into this PNG (default: JSON only).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -39,9 +47,19 @@ pub struct BenchMatchArgs {
     /// Only this matcher (default: both).
     #[arg(long, value_enum)]
     pub matcher: Option<MatcherArg>,
-    /// ONNX Runtime intra-op threads (default: the matcher's, 2).
+    /// Intra-op threads (default: the matcher's, 2).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Only this runtime (default: every runtime × precision, side by side).
+    #[arg(long, value_enum)]
+    pub runtime: Option<RuntimeArg>,
+    /// Only this precision (default: every one the runtimes have).
+    #[arg(long, value_enum)]
+    pub precision: Option<PrecisionArg>,
+    /// Only each matcher's default keypoints and input scale (default: the other settings
+    /// too).
+    #[arg(long)]
+    pub default_settings: bool,
     /// Also write the figures as JSON to this file (default: print only).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -56,28 +74,54 @@ pub struct BenchMatchArgs {
 }
 
 impl BenchMatchArgs {
-    /// The matcher specs measured: per matcher, its default first (`true`), then the other
-    /// settings of [`settings`], on `--threads` when given.
+    /// The matcher specs measured: per matcher and runtime × precision (see [`engines`]), its
+    /// default settings first, then the other settings of [`settings`], on `--threads` when
+    /// given. `true` marks the agent's default (settings and engine).
     fn specs(&self) -> Vec<(bool, MatcherSpec)> {
         let kinds = match self.matcher {
             Some(k) => vec![k.into()],
             None => MatcherKind::ALL.to_vec(),
         };
+        let engines = engines(self.runtime.map(Into::into), self.precision.map(Into::into));
         let threads = self.threads;
-        kinds
-            .into_iter()
-            .flat_map(|kind| {
-                settings(kind)
-                    .into_iter()
-                    .enumerate()
-                    .map(move |(i, (kp, scale))| {
-                        let mut spec = spec_for(kind, Some(kp), scale);
-                        spec.threads = threads.unwrap_or(spec.threads);
-                        (i == 0, spec)
-                    })
-            })
-            .collect()
+        let mut out = Vec::new();
+        for kind in kinds {
+            let default = MatcherSpec::for_kind(kind);
+            for &(runtime, precision) in &engines {
+                let all = settings(kind);
+                let n = if self.default_settings { 1 } else { all.len() };
+                for (i, (kp, scale)) in all.into_iter().take(n).enumerate() {
+                    let mut spec = spec_for(kind, Some(kp), scale);
+                    spec.threads = threads.unwrap_or(spec.threads);
+                    spec.runtime = runtime;
+                    spec.precision = precision;
+                    let agent_default =
+                        i == 0 && (runtime, precision) == (default.runtime, default.precision);
+                    out.push((agent_default, spec));
+                }
+            }
+        }
+        out
     }
+}
+
+/// The runtime × precision pairs measured: every valid one, or those `runtime` and `precision`
+/// leave.
+fn engines(runtime: Option<Runtime>, precision: Option<Precision>) -> Vec<(Runtime, Precision)> {
+    Runtime::ALL
+        .into_iter()
+        .flat_map(|r| Precision::ALL.into_iter().map(move |p| (r, p)))
+        .filter(|&(r, p)| {
+            Engine {
+                runtime: r,
+                precision: p,
+                threads: 1,
+            }
+            .validate()
+            .is_ok()
+        })
+        .filter(|&(r, p)| runtime.is_none_or(|x| x == r) && precision.is_none_or(|x| x == p))
+        .collect()
 }
 
 fn spec_for(kind: MatcherKind, max_keypoints: Option<u32>, input_scale: f32) -> MatcherSpec {
@@ -87,6 +131,11 @@ fn spec_for(kind: MatcherKind, max_keypoints: Option<u32>, input_scale: f32) -> 
     }
     spec.input_scale = input_scale;
     spec
+}
+
+/// `matcher on runtime precision`, the label of a spec's row.
+fn engine_label(spec: &MatcherSpec) -> String {
+    format!("{:<8} {:<4}", spec.runtime.name(), spec.precision.name())
 }
 
 /// Smallest image side the matchers take, pixels (their keypoint selection needs that many
@@ -113,7 +162,15 @@ fn ms(t: Instant) -> f64 {
 }
 
 pub fn run_match(args: MatchArgs) -> Result<()> {
-    let spec = spec_for(args.matcher.into(), args.max_keypoints, args.input_scale);
+    let mut spec = spec_for(args.matcher.into(), args.max_keypoints, args.input_scale);
+    if let Some(r) = args.runtime {
+        spec.runtime = r.into();
+    }
+    if let Some(p) = args.precision {
+        spec.precision = p.into();
+    }
+    spec.validate()
+        .map_err(|e| anyhow::anyhow!("--runtime / --precision: {e}"))?;
     let t = Instant::now();
     let matcher = Matcher::new(&spec)?;
     let load_ms = ms(t);
@@ -134,6 +191,8 @@ pub fn run_match(args: MatchArgs) -> Result<()> {
     }
     let json = serde_json::json!({
         "matcher": spec.kind.name(),
+        "runtime": spec.runtime.name(),
+        "precision": spec.precision.name(),
         "matches": m.len(),
         "keypoints": [fa.len(), fb.len()],
         "layers": m.layers(),
@@ -231,7 +290,7 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
     let mut rows = Vec::new();
     let mut lines = Vec::new();
     outln!(
-        "matcher            keypoints scale  extract   match+   match-  decision  matches+/-  within 3px  layers+/-  GFLOP+  GFLOP/s+"
+        "matcher            runtime  prec keypoints scale  extract   match+   match-  decision  matches+/-  within 3px  layers+/-  GFLOP+  GFLOP/s+"
     );
     for (agent_default, spec) in args.specs() {
         let (kind, kp, scale) = (spec.kind, spec.max_keypoints, spec.input_scale);
@@ -262,8 +321,9 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
         let (e, m1, m2, d) = (median(ext), median(mp), median(mn), median(dec));
         let gflop = matcher.matmul_gflop(&p);
         outln!(
-            "{:<18} {kp:>9} {scale:>5.2} {e:>8.1} {m1:>8.1} {m2:>8.1} {d:>9.1} {:>6}/{:<5} {:>9.1}% {:>5}/{:<3} {gflop:>7.1} {:>9.0}",
+            "{:<18} {} {kp:>9} {scale:>5.2} {e:>8.1} {m1:>8.1} {m2:>8.1} {d:>9.1} {:>6}/{:<5} {:>9.1}% {:>5}/{:<3} {gflop:>7.1} {:>9.0}",
             kind.name(),
+            engine_label(&spec),
             p.len(),
             n.len(),
             within * 100.0,
@@ -271,11 +331,10 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
             n.layers(),
             gflop / (m1 / 1e3),
         );
-        if agent_default {
-            lines.push(format!("{kind} decision: {d:.1} ms"));
-        }
+        lines.push(decision_line(agent_default, &spec, d));
         rows.push(serde_json::json!({
-            "matcher": kind.name(), "max_keypoints": kp, "input_scale": scale,
+            "matcher": kind.name(), "runtime": spec.runtime.name(),
+            "precision": spec.precision.name(), "max_keypoints": kp, "input_scale": scale,
             "agent_default": agent_default, "extract_ms": e, "match_positive_ms": m1,
             "match_negative_ms": m2, "decision_ms": d, "matches_positive": p.len(),
             "matches_negative": n.len(), "within_3px": within,
@@ -286,12 +345,29 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
             "goal_keypoints": goal_f.len(), "repeats": repeats, "threads": spec.threads,
         }));
     }
-    for l in &lines {
+    for l in lines.iter().filter(|l| !l.is_empty()) {
         outln!("{l}");
     }
     match &args.out {
         Some(out) => write_json(out, &serde_json::json!({ "matchers": rows })),
         None => Ok(()),
+    }
+}
+
+/// The decision line of a spec at its matcher's default settings: `disk-lightglue decision: N
+/// ms` for the agent's default engine, `disk-lightglue on openvino bf16 decision: N ms` for the
+/// others; empty for the other settings.
+fn decision_line(agent_default: bool, spec: &MatcherSpec, ms: f64) -> String {
+    let d = MatcherSpec::for_kind(spec.kind);
+    if agent_default {
+        format!("{} decision: {ms:.1} ms", spec.kind)
+    } else if (spec.max_keypoints, spec.input_scale) == (d.max_keypoints, d.input_scale) {
+        format!(
+            "{} on {} {} decision: {ms:.1} ms",
+            spec.kind, spec.runtime, spec.precision
+        )
+    } else {
+        String::new()
     }
 }
 
@@ -336,13 +412,16 @@ fn bench_views(args: &BenchMatchArgs, data: &Path) -> Result<()> {
         picked.len(),
         data.display()
     );
-    outln!("matcher            keypoints scale   median      p10      p90  layers mean/max");
+    outln!(
+        "matcher            runtime  prec keypoints scale   median      p10      p90  layers mean/max  matches mean"
+    );
     let mut rows = Vec::new();
-    for (_, spec) in args.specs() {
+    let mut lines = Vec::new();
+    for (agent_default, spec) in args.specs() {
         let (kind, kp, scale) = (spec.kind, spec.max_keypoints, spec.input_scale);
         let matcher = Matcher::new(&spec)?;
         let mut anchors: std::collections::HashMap<String, Features> = Default::default();
-        let mut decide = |anchor: &str, view: &Path| -> Result<(f64, u32)> {
+        let mut decide = |anchor: &str, view: &Path| -> Result<(f64, u32, usize)> {
             if !anchors.contains_key(anchor) {
                 let path = data.join("anchors").join(anchor).join("anchor.png");
                 let img = load_rgb(&path)?;
@@ -353,15 +432,17 @@ fn bench_views(args: &BenchMatchArgs, data: &Path) -> Result<()> {
             let t = Instant::now();
             let f = matcher.extract(img.as_raw(), img.width(), img.height())?;
             let m = matcher.match_features(&anchors[anchor], &f)?;
-            Ok((ms(t), m.layers()))
+            Ok((ms(t), m.layers(), m.len()))
         };
         decide(&picked[0].0, &picked[0].1)?; // warm-up
         let mut times = Vec::new();
         let mut layers = Vec::new();
+        let mut matches = Vec::new();
         for (anchor, view) in &picked {
-            let (t, l) = decide(anchor, view)?;
+            let (t, l, m) = decide(anchor, view)?;
             times.push(t);
             layers.push(l);
+            matches.push(m);
         }
         times.sort_by(f64::total_cmp);
         let n = times.len();
@@ -369,16 +450,23 @@ fn bench_views(args: &BenchMatchArgs, data: &Path) -> Result<()> {
         let med = median(times.clone());
         let mean_layers = layers.iter().sum::<u32>() as f64 / n as f64;
         let max_layers = layers.iter().copied().max().unwrap_or(0);
+        let mean_matches = matches.iter().sum::<usize>() as f64 / n as f64;
         outln!(
-            "{:<18} {kp:>9} {scale:>5.2} {med:>8.1} {p10:>8.1} {p90:>8.1}  {mean_layers:>6.1}/{max_layers}",
-            kind.name()
+            "{:<18} {} {kp:>9} {scale:>5.2} {med:>8.1} {p10:>8.1} {p90:>8.1}  {mean_layers:>6.1}/{max_layers:<8} {mean_matches:>8.1}",
+            kind.name(),
+            engine_label(&spec),
         );
+        lines.push(decision_line(agent_default, &spec, med));
         rows.push(serde_json::json!({
-            "matcher": kind.name(), "max_keypoints": kp, "input_scale": scale,
+            "matcher": kind.name(), "runtime": spec.runtime.name(),
+            "precision": spec.precision.name(), "max_keypoints": kp, "input_scale": scale,
             "decision_ms_median": med, "decision_ms_p10": p10, "decision_ms_p90": p90,
             "decision_ms": times, "layers_mean": mean_layers, "layers_max": max_layers,
-            "views": n, "threads": spec.threads,
+            "matches": matches, "views": n, "threads": spec.threads,
         }));
+    }
+    for l in lines.iter().filter(|l| !l.is_empty()) {
+        outln!("{l}");
     }
     match &args.out {
         Some(out) => write_json(

@@ -13,7 +13,7 @@ use ieve_reid::{EvaluateOptions, GenerateEvent, GenerateRequest, ReidSpec};
 use ieve_scenes::Split;
 
 use crate::progress::{Progress, Spec};
-use crate::values::{MatcherArg, OmegaArg, SplitArg};
+use crate::values::{MatcherArg, OmegaArg, PrecisionArg, RuntimeArg, SplitArg};
 
 #[derive(Subcommand)]
 pub enum ReidCommand {
@@ -76,9 +76,15 @@ pub enum ReidCommand {
         /// Only the first N anchors (default: all of them).
         #[arg(long)]
         limit_anchors: Option<usize>,
-        /// ONNX Runtime threads per call.
+        /// Inference threads per call.
         #[arg(long, default_value_t = 1)]
         matcher_threads: usize,
+        /// The matcher's inference runtime (default: the matcher's).
+        #[arg(long, value_enum)]
+        runtime: Option<RuntimeArg>,
+        /// The runtime's precision (default: the matcher's; bf16 needs openvino).
+        #[arg(long, value_enum)]
+        precision: Option<PrecisionArg>,
         /// Most keypoints per image (default: the matcher's).
         #[arg(long)]
         max_keypoints: Option<u32>,
@@ -249,6 +255,8 @@ pub fn run(command: ReidCommand) -> Result<()> {
             out,
             limit_anchors,
             matcher_threads,
+            runtime,
+            precision,
             max_keypoints,
             input_scale,
         } => {
@@ -259,8 +267,12 @@ pub fn run(command: ReidCommand) -> Result<()> {
                 threads: matcher_threads.max(1),
                 max_keypoints: max_keypoints.unwrap_or(defaults.max_keypoints),
                 input_scale: input_scale.unwrap_or(defaults.input_scale),
+                runtime: runtime.map_or(defaults.runtime, Into::into),
+                precision: precision.map_or(defaults.precision, Into::into),
                 ..defaults
             };
+            spec.validate()
+                .map_err(|e| anyhow::anyhow!("--runtime / --precision: {e}"))?;
             let m = Matcher::new(&spec).with_context(|| format!("loading matcher {matcher}"))?;
             let options = EvaluateOptions {
                 restrict_to_box: mask,

@@ -89,6 +89,26 @@ value_enum! {
 }
 
 value_enum! {
+    /// The matcher's inference runtime (`ieve_agent::matching::Runtime`).
+    RuntimeArg => ieve_agent::matching::Runtime {
+        /// ONNX Runtime, CPU (f32).
+        Onnxruntime,
+        /// OpenVINO, CPU (f32, or bf16 on AMX).
+        Openvino,
+    }
+}
+
+value_enum! {
+    /// The matcher's arithmetic precision (`ieve_agent::matching::Precision`).
+    PrecisionArg => ieve_agent::matching::Precision {
+        /// 32-bit floats.
+        F32,
+        /// bfloat16 products with f32 accumulation (OpenVINO; fast on AMX).
+        Bf16,
+    }
+}
+
+value_enum! {
     /// Which ω a calibration reads (`ieve_reid::calibrate::Omega`).
     OmegaArg => ieve_reid::calibrate::Omega {
         /// Whole goal image against the whole view (the release).
@@ -124,5 +144,11 @@ mod tests {
             ieve_agent::matching::MatcherKind::name,
         );
         same_names::<OmegaArg, ieve_reid::calibrate::Omega>(ieve_reid::calibrate::Omega::name);
+        same_names::<RuntimeArg, ieve_agent::matching::Runtime>(
+            ieve_agent::matching::Runtime::name,
+        );
+        same_names::<PrecisionArg, ieve_agent::matching::Precision>(
+            ieve_agent::matching::Precision::name,
+        );
     }
 }

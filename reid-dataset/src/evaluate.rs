@@ -49,14 +49,21 @@ impl PairMatcher for ieve_agent::matching::Matcher {
     }
     fn settings(&self) -> String {
         let s = self.spec();
-        format!(
+        let settings = format!(
             "{} keypoints, input scale {}, filter {}, depth {}, width {}",
             s.max_keypoints,
             s.input_scale,
             s.filter_threshold,
             s.depth_confidence,
             s.width_confidence
-        )
+        );
+        // The runtime is named when it is not ONNX Runtime f32 (which older records were).
+        let ort_f32 = ieve_agent::matching::Engine::onnxruntime(s.threads);
+        if (s.runtime, s.precision) == (ort_f32.runtime, ort_f32.precision) {
+            settings
+        } else {
+            format!("{settings}, {} {}", s.runtime, s.precision)
+        }
     }
     fn extract(&self, rgb: &[u8], width: u32, height: u32) -> Result<Features, ReidError> {
         ieve_agent::matching::Matcher::extract(self, rgb, width, height)
