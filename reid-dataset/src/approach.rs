@@ -231,8 +231,7 @@ pub fn fit(
     let cands: Vec<Vec<u32>> = (0..levels.len())
         .map(|b| candidates(&maxima, b, 160))
         .collect();
-    // Best (goal confirmed, −look-alike confirmed, threshold sum) and its thresholds.
-    let mut best: Option<((usize, i64, u64), Vec<u32>)> = None;
+    let mut best: Best = None;
     let mut chosen = vec![0u32; levels.len()];
     search(
         &maxima,
@@ -280,6 +279,10 @@ pub fn fit(
     ))
 }
 
+/// The best leaf so far: (goal approaches confirmed, −look-alike approaches confirmed, threshold
+/// sum) and its thresholds.
+type Best = Option<((usize, i64, u64), Vec<u32>)>;
+
 /// Enumerates non-decreasing thresholds band by band (nearest band first); scores leaves.
 #[allow(clippy::too_many_arguments)]
 fn search(
@@ -290,7 +293,7 @@ fn search(
     floor: u32,
     chosen: &mut Vec<u32>,
     allowed: usize,
-    best: &mut Option<((usize, i64, u64), Vec<u32>)>,
+    best: &mut Best,
 ) {
     if band == cands.len() {
         let (mut pos, mut neg) = (0usize, 0usize);
