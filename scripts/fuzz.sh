@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Coverage-guided fuzzing of every loader a user feeds (issue 19): builds the libFuzzer targets
+# of fuzz/ on stable Rust (no sanitizer: fuzz/rustc-sancov.sh adds the coverage flags
+# `cargo fuzz build -s none` would), seeds each corpus from the committed files
+# (fuzz/seeds.py), runs each target for MINUTES (default 5) and prints executions and findings
+# per target. Not part of CI; the fuzz crate is outside the main workspace.
+#
+#   scripts/fuzz.sh [MINUTES] [TARGET...]      e.g. scripts/fuzz.sh 10 episodes match_png
+#
+# Corpora grow in fuzz/corpus/<target>/ (kept between runs), findings land in
+# fuzz/artifacts/<target>/ (crash-*, timeout-*, oom-*), logs in fuzz/logs/<target>.log; all
+# three are git-ignored. Reproduce a finding with fuzz/target/x86_64-unknown-linux-gnu/release/
+# <target> fuzz/artifacts/<target>/<file>. Limits: FUZZ_TIMEOUT_S (10) per input,
+# FUZZ_RSS_MB (2048), FUZZ_MAX_LEN (65536 bytes).
+set -euo pipefail
+cd "$(dirname "$0")/../fuzz"
+minutes=${1:-5}
+shift || true
+all=(scene_annotation scene_glb episodes agent_config thresholds suite_env match_png)
+targets=("${@:-${all[@]}}")
+triple=$(rustc -vV | sed -n 's/^host: //p')
+# Outside the repository's target/: instrumented objects must not mix with CI's.
+export CARGO_TARGET_DIR=$PWD/target
+export RUSTC_WRAPPER=$PWD/rustc-sancov.sh
+# No --target would instrument build scripts and proc macros too (they then fail to link).
+nice -n 15 cargo build --release --locked --target "$triple" $(printf -- '--bin %s ' "${targets[@]}")
+bin=$CARGO_TARGET_DIR/$triple/release
+python3 seeds.py seeds
+mkdir -p logs corpus artifacts
+export TMPDIR=${TMPDIR:-/dev/shm}
+printf '%-18s %12s %9s %7s %9s  %s\n' target executions exec/s cov corpus findings
+for t in "${targets[@]}"; do
+  mkdir -p "corpus/$t" "artifacts/$t"
+  before=$(ls "artifacts/$t" | wc -l)
+  # libFuzzer exits non-zero on a finding; the summary below reports it.
+  nice -n 15 "$bin/$t" "corpus/$t" "seeds/$t" \
+    -max_total_time=$((minutes * 60)) -timeout="${FUZZ_TIMEOUT_S:-10}" \
+    -rss_limit_mb="${FUZZ_RSS_MB:-2048}" -max_len="${FUZZ_MAX_LEN:-65536}" \
+    -artifact_prefix="artifacts/$t/" -print_final_stats=1 >"logs/$t.log" 2>&1 || true
+  runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "logs/$t.log" | tail -1)
+  secs=$(sed -n 's/^stat::average_exec_per_sec: *//p' "logs/$t.log" | tail -1)
+  cov=$(grep -o 'cov: [0-9]*' "logs/$t.log" | tail -1 | cut -d' ' -f2)
+  corpus=$(ls "corpus/$t" | wc -l)
+  found=$(($(ls "artifacts/$t" | wc -l) - before))
+  printf '%-18s %12s %9s %7s %9s  %s\n' "$t" "${runs:-?}" "${secs:-?}" "${cov:-?}" "$corpus" \
+    "$found$( ((found)) && printf ' (%s)' "$(ls -t "artifacts/$t" | head -"$found" | tr '\n' ' ')")"
+done
