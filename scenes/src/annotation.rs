@@ -309,6 +309,11 @@ impl Annotation {
     }
 }
 
+/// Largest instance id a scene may use: [`Annotation::category_table`] (and every per-pixel
+/// lookup built from it) has one entry per id up to the largest, so an id near `u32::MAX` would
+/// ask for gigabytes.
+pub const MAX_INSTANCE_ID: u32 = 1 << 20;
+
 /// Largest coordinate magnitude an annotation may hold, metres.
 pub const MAX_COORD_M: f32 = 10_000.0;
 

@@ -241,6 +241,17 @@ pub fn read_annotation(path: &Path) -> Result<Annotation> {
                 format!("instance {:?}: id {} is 0 or repeated", inst.name, inst.id),
             ));
         }
+        if inst.id > crate::annotation::MAX_INSTANCE_ID {
+            return Err(SceneError::invalid(
+                path,
+                format!(
+                    "instance {:?}: id {} is over the largest, {}",
+                    inst.name,
+                    inst.id,
+                    crate::annotation::MAX_INSTANCE_ID
+                ),
+            ));
+        }
         if let Some(room) = inst
             .room
             .filter(|&r| a.rooms.iter().all(|x| x.id != r) && !a.rooms.is_empty())
@@ -339,7 +350,7 @@ pub fn read_gltf(path: &Path) -> Result<GltfData> {
                             format!("image {}: data URIs are not supported", img.index()),
                         ));
                     }
-                    read(&path.parent().unwrap_or(Path::new("")).join(uri))?
+                    read(&image_file(path, uri, img.index())?)?
                 }
             };
             let decoded = image::load_from_memory(&data)
@@ -357,6 +368,27 @@ pub fn read_gltf(path: &Path) -> Result<GltfData> {
         blob,
         images,
     })
+}
+
+/// The file an image URI of the `.glb` at `glb` names: a path relative to the `.glb`'s folder
+/// that is a regular file (or missing). An absolute URI such as `/dev/zero`, or a FIFO or a
+/// folder, would hang or exhaust memory when read.
+fn image_file(glb: &Path, uri: &str, index: usize) -> Result<PathBuf> {
+    if Path::new(uri).is_absolute() || uri.contains("://") {
+        return Err(SceneError::invalid(
+            glb,
+            format!("image {index}: URI {uri:?} must be a path relative to the file"),
+        ));
+    }
+    let file = glb.parent().unwrap_or(Path::new("")).join(uri);
+    // A missing file is left to `read`, whose error names it.
+    if file.exists() && !file.is_file() {
+        return Err(SceneError::invalid(
+            glb,
+            format!("image {index}: {} is not a file", file.display()),
+        ));
+    }
+    Ok(file)
 }
 
 /// One triangle primitive read from a glTF, in world coordinates.

@@ -58,6 +58,9 @@ pub fn parse_semantic_txt(path: &Path, text: &str) -> Result<Vec<SemanticEntry>>
             .trim()
             .parse()
             .map_err(|_| bad("instance id is not an integer"))?;
+        if id > crate::annotation::MAX_INSTANCE_ID {
+            return Err(bad("instance id is over the largest a scene may use"));
+        }
         let color =
             u32::from_str_radix(hex.trim(), 16).map_err(|_| bad("colour is not RRGGBB hex"))?;
         if hex.trim().len() != 6 {

@@ -534,3 +534,57 @@ fn standing_spot_of_a_huge_room_is_bounded() {
     assert!(started.elapsed().as_secs_f32() < 30.0);
     assert!((p - Vec2::splat(side / 2.0)).length() < side / 100.0, "{p}");
 }
+
+#[test]
+fn glb_image_uri_of_a_device_or_folder_is_refused() {
+    // `/dev/zero` as an image URI read forever, allocating until the process died.
+    let dir = tmp_dir("image-uri");
+    std::fs::create_dir_all(dir.join("textures")).unwrap();
+    let path = dir.join("u.glb");
+    for (uri, expected) in [
+        (
+            "/dev/zero",
+            "URI \"/dev/zero\" must be a path relative to the file",
+        ),
+        ("file:///dev/zero", "must be a path relative to the file"),
+        ("textures", "is not a file"),
+    ] {
+        let doc = serde_json::json!({
+            "asset": {"version": "2.0"},
+            "images": [{"uri": uri}],
+            "scenes": [{"nodes": []}],
+            "scene": 0,
+        });
+        std::fs::write(&path, glb_container(&doc, &[])).unwrap();
+        let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("u"))
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(
+            e.contains("u.glb") && e.contains("image 0") && e.contains(expected),
+            "{uri}: {e}"
+        );
+    }
+}
+
+#[test]
+fn annotation_with_instance_id_near_u32_max_is_refused() {
+    // `category_table` has one entry per id up to the largest: 4 GB for this file.
+    let dir = tmp_dir("huge-id");
+    let w = ieve_scenes::splits::write_house(&dir, "h", 5, &HouseSpec::smoke()).unwrap();
+    let mut a: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&w.annotation).unwrap()).unwrap();
+    let name = a["instances"][0]["name"].as_str().unwrap().to_string();
+    a["instances"][0]["id"] = serde_json::json!(u32::MAX);
+    std::fs::write(&w.annotation, serde_json::to_vec(&a).unwrap()).unwrap();
+    let e = load_scene(&w.glb).unwrap_err().to_string();
+    let expected = format!(
+        "instance {name:?}: id {} is over the largest, {}",
+        u32::MAX,
+        ieve_scenes::annotation::MAX_INSTANCE_ID
+    );
+    assert!(
+        e.contains("h.annotation.json") && e.contains(&expected),
+        "{e}"
+    );
+}
