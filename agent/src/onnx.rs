@@ -72,6 +72,10 @@ fn ensure_runtime(models: &Path) -> Result<&'static ort::environment::Environmen
             });
         }
         let shown = path.display().to_string();
+        check_library(&path).map_err(|message| OnnxError::Runtime {
+            path: shown.clone(),
+            message: format!("{message} (a damaged or truncated copy: run {SETUP_COMMAND} again)"),
+        })?;
         let loaded = ort::init_from(&path)
             .map_err(|e| format!("{shown}: {e}"))
             .and_then(|b| {
@@ -88,6 +92,69 @@ fn ensure_runtime(models: &Path) -> Result<&'static ort::environment::Environmen
             message: message.clone(),
         }),
     }
+}
+
+/// Checks that `path` is a whole ELF shared library before `dlopen` maps it: a truncated copy
+/// (a set-up interrupted while copying) maps fine and then dies of SIGBUS on the first page
+/// past its end. Checks the ELF header and that the program and section header tables and every
+/// loadable segment lie inside the file. Only on 64-bit little-endian Linux (elsewhere `Ok`).
+fn check_library(path: &Path) -> Result<(), String> {
+    use std::io::{Read, Seek, SeekFrom};
+    if !(cfg!(target_os = "linux")
+        && cfg!(target_endian = "little")
+        && cfg!(target_pointer_width = "64"))
+    {
+        return Ok(());
+    }
+    let mut file = std::fs::File::open(path).map_err(|e| format!("cannot open: {e}"))?;
+    let len = file
+        .metadata()
+        .map_err(|e| format!("cannot stat: {e}"))?
+        .len();
+    let mut header = [0u8; 64];
+    file.read_exact(&mut header)
+        .map_err(|_| format!("{len} bytes: too short for an ELF header"))?;
+    if header[..4] != *b"\x7fELF" || header[4] != 2 || header[5] != 1 {
+        return Err("not a 64-bit little-endian ELF file".into());
+    }
+    let u16_at = |b: &[u8], i: usize| u64::from(u16::from_le_bytes([b[i], b[i + 1]]));
+    let u64_at = |b: &[u8], i: usize| u64::from_le_bytes(b[i..i + 8].try_into().expect("8 bytes"));
+    let within = |what: &str, offset: u64, size: u64| match offset.checked_add(size) {
+        Some(end) if end <= len => Ok(()),
+        _ => Err(format!(
+            "{what} at bytes {offset}..+{size} lies past the end of the file ({len} bytes)"
+        )),
+    };
+    let (ph_off, ph_size, ph_num) = (
+        u64_at(&header, 0x20),
+        u16_at(&header, 0x36),
+        u16_at(&header, 0x38),
+    );
+    let (sh_off, sh_size, sh_num) = (
+        u64_at(&header, 0x28),
+        u16_at(&header, 0x3A),
+        u16_at(&header, 0x3C),
+    );
+    within("the program header table", ph_off, ph_size * ph_num)?;
+    within("the section header table", sh_off, sh_size * sh_num)?;
+    if ph_size < 56 {
+        return Err(format!("program headers of {ph_size} bytes (expected 56)"));
+    }
+    let mut table = vec![0u8; (ph_size * ph_num) as usize];
+    file.seek(SeekFrom::Start(ph_off))
+        .and_then(|_| file.read_exact(&mut table))
+        .map_err(|e| format!("cannot read the program headers: {e}"))?;
+    for (i, ph) in table.chunks_exact(ph_size as usize).enumerate() {
+        const PT_LOAD: u32 = 1;
+        if u32::from_le_bytes(ph[..4].try_into().expect("4 bytes")) == PT_LOAD {
+            within(
+                &format!("loadable segment {i}"),
+                u64_at(ph, 0x08),
+                u64_at(ph, 0x20),
+            )?;
+        }
+    }
+    Ok(())
 }
 
 /// A named f32 input: name, shape, data.
@@ -238,5 +305,35 @@ impl Drop for FlushToZero {
         unsafe {
             std::arch::x86_64::_mm_setcsr(self.saved)
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn truncated_runtime_library_is_refused_before_loading() {
+        // Any ELF file does: this test binary.
+        let exe = std::fs::read(std::env::current_exe().unwrap()).unwrap();
+        let dir = std::env::temp_dir().join(format!("ieve-onnx-lib-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let lib = dir.join(LIBRARY);
+        std::fs::write(&lib, &exe).unwrap();
+        check_library(&lib).unwrap();
+        for (bytes, expected) in [
+            (&exe[..exe.len() / 2], "past the end of the file"),
+            (&exe[..exe.len() / 10 * 9], "past the end of the file"),
+            (&exe[..40], "too short for an ELF header"),
+            (
+                &b"not a library, just text, long enough for a header......................"[..],
+                "not a 64-bit",
+            ),
+        ] {
+            std::fs::write(&lib, bytes).unwrap();
+            let e = check_library(&lib).unwrap_err();
+            assert!(e.contains(expected), "{} bytes: {e}", bytes.len());
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
