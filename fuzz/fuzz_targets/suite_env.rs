@@ -24,7 +24,11 @@ fuzz_target!(|data: &[u8]| {
         }
     }
     let variants = suite.get("variants").and_then(Value::as_array);
-    for agent in variants.into_iter().flatten().filter_map(|v| v.get("agent")) {
+    for agent in variants
+        .into_iter()
+        .flatten()
+        .filter_map(|v| v.get("agent"))
+    {
         let config = agent.get("config").cloned().unwrap_or(Value::Null);
         match agent.get("kind").and_then(Value::as_str) {
             Some("ieve") => {
