@@ -322,7 +322,16 @@ pub struct GltfData {
 /// Parses a `.glb` and decodes its images (PNG or JPEG, embedded or beside the file).
 pub fn read_gltf(path: &Path) -> Result<GltfData> {
     let bytes = read(path)?;
-    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|source| SceneError::Gltf {
+    // gltf-json 1.4.1 panics validating a primitive whose POSITION names an accessor that does
+    // not exist (an index out of bounds in its `primitive_validate_hook`): a malformed file,
+    // refused like any other.
+    let parsed = std::panic::catch_unwind(|| gltf::Gltf::from_slice(&bytes)).map_err(|_| {
+        SceneError::invalid(
+            path,
+            "malformed glTF: the glTF parser failed on it (an accessor index out of range?)",
+        )
+    })?;
+    let gltf = parsed.map_err(|source| SceneError::Gltf {
         path: path.to_path_buf(),
         error: source,
     })?;
@@ -417,6 +426,7 @@ pub fn node_primitives(
         if prim.mode() != gltf::mesh::Mode::Triangles {
             continue;
         }
+        check_accessors(&prim, mesh.name().unwrap_or(""), path)?;
         let reader = prim.reader(|b| {
             if b.index() == 0 {
                 Some(&data.blob[..])
@@ -464,6 +474,18 @@ pub fn node_primitives(
             Some(t) => t.into_f32().map(Vec2::from).collect(),
             None => vec![Vec2::ZERO; positions.len()],
         };
+        if normals.len() != positions.len() || uvs.len() != positions.len() {
+            return Err(SceneError::invalid(
+                path,
+                format!(
+                    "mesh {:?}: {} positions but {} normals and {} texture coordinates",
+                    mesh.name().unwrap_or(""),
+                    positions.len(),
+                    normals.len(),
+                    uvs.len()
+                ),
+            ));
+        }
         out.push(WorldPrimitive {
             positions,
             normals,
@@ -473,6 +495,48 @@ pub fn node_primitives(
         });
     }
     Ok(out)
+}
+
+/// Checks the shape of the accessors a primitive is read through (the gltf crate reads them
+/// as the type the attribute should have, and asserts or reads wrongly sized items otherwise):
+/// POSITION and NORMAL three f32, TEXCOORD_0 two components, indices one unsigned integer.
+fn check_accessors(prim: &gltf::Primitive, mesh: &str, path: &Path) -> Result<()> {
+    use gltf::Semantic;
+    use gltf::accessor::{DataType, Dimensions};
+    let bad = |what: &str, a: &gltf::Accessor| {
+        SceneError::invalid(
+            path,
+            format!(
+                "mesh {mesh:?}: {what} accessor {} is {:?} of {:?}",
+                a.index(),
+                a.dimensions(),
+                a.data_type()
+            ),
+        )
+    };
+    for (semantic, what) in [
+        (Semantic::Positions, "POSITION"),
+        (Semantic::Normals, "NORMAL"),
+    ] {
+        if let Some(a) = prim.get(&semantic)
+            && (a.dimensions() != Dimensions::Vec3 || a.data_type() != DataType::F32)
+        {
+            return Err(bad(what, &a));
+        }
+    }
+    if let Some(a) = prim.get(&Semantic::TexCoords(0))
+        && (a.dimensions() != Dimensions::Vec2
+            || !matches!(a.data_type(), DataType::F32 | DataType::U8 | DataType::U16))
+    {
+        return Err(bad("TEXCOORD_0", &a));
+    }
+    if let Some(a) = prim.indices()
+        && (a.dimensions() != Dimensions::Scalar
+            || !matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32))
+    {
+        return Err(bad("indices", &a));
+    }
+    Ok(())
 }
 
 /// Per-vertex normals averaged from the faces (for meshes without NORMAL).
@@ -541,6 +605,26 @@ pub fn solid(rgb: [f32; 3]) -> Texture {
     }
 }
 
+/// Marks `node` visited; a node met twice in a scene's walk is an error. glTF nodes form a
+/// forest: a node listed among its own descendants made the walk loop forever.
+pub(crate) fn visit_once(
+    visited: &mut std::collections::BTreeSet<usize>,
+    node: &gltf::Node,
+    path: &Path,
+) -> Result<()> {
+    if visited.insert(node.index()) {
+        return Ok(());
+    }
+    Err(SceneError::invalid(
+        path,
+        format!(
+            "node {}: reached twice (a node may have one parent and no node may be its own \
+             ancestor)",
+            node.index()
+        ),
+    ))
+}
+
 fn extra_u32(node: &gltf::Node, key: &str) -> Option<u32> {
     let raw = node.extras().as_ref()?;
     let v: Value = serde_json::from_str(raw.get()).ok()?;
@@ -572,6 +656,7 @@ pub fn load_glb(path: &Path, annotation: Annotation) -> Result<Scene> {
         .map(|d| d.thickness_m)
         .fold(0.0f32, f32::max);
     let mut room_cell = BTreeMap::new();
+    let mut visited = std::collections::BTreeSet::new();
     for root in scene.nodes() {
         let room = extra_u32(&root, "ieve_room");
         let interior = room
@@ -594,6 +679,7 @@ pub fn load_glb(path: &Path, annotation: Annotation) -> Result<Scene> {
         }
         let mut stack = vec![(root, Mat4::IDENTITY, 0u32)];
         while let Some((node, parent, inherited)) = stack.pop() {
+            visit_once(&mut visited, &node, path)?;
             let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
             let instance = extra_u32(&node, "ieve_instance")
                 .or_else(|| node.name().and_then(|n| by_name.get(n).copied()))

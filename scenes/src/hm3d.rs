@@ -125,7 +125,9 @@ pub fn load_hm3d(glb: &Path) -> Result<Scene> {
     let mut chunks: BTreeMap<(i32, i32), Vec<Vertex>> = BTreeMap::new();
     let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, y_up)).collect();
     stack.reverse();
+    let mut visited = std::collections::BTreeSet::new();
     while let Some((node, parent)) = stack.pop() {
+        crate::gltf_io::visit_once(&mut visited, &node, glb)?;
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         for prim in node_primitives(&data, &node, world, glb)? {
             let tex_index = prim.material.map(|m| m as u32).unwrap_or(default_tex);

@@ -588,3 +588,112 @@ fn annotation_with_instance_id_near_u32_max_is_refused() {
         "{e}"
     );
 }
+
+#[test]
+fn glb_whose_position_names_a_missing_accessor_is_refused() {
+    // Found by fuzzing (scene_glb): gltf-json panicked validating it.
+    let dir = tmp_dir("missing-accessor");
+    let path = dir.join("m.glb");
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "mode": 4}]}],
+    });
+    std::fs::write(&path, glb_container(&doc, &[])).unwrap();
+    let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("m"))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("m.glb") && e.contains("malformed glTF"), "{e}");
+}
+
+#[test]
+fn glb_node_that_is_its_own_child_is_refused() {
+    // Found by fuzzing (scene_glb, a timeout): `"children": [0]` on node 0 made the node walk
+    // of load_glb loop forever, its stack and vertex list growing.
+    let dir = tmp_dir("node-cycle");
+    let path = dir.join("c.glb");
+    for nodes in [
+        serde_json::json!([{"children": [0]}]),
+        serde_json::json!([{"children": [1]}, {"children": [0]}]),
+        serde_json::json!([{"children": [1, 1]}, {}]),
+    ] {
+        let doc = serde_json::json!({
+            "asset": {"version": "2.0"},
+            "scene": 0,
+            "scenes": [{"nodes": [0]}],
+            "nodes": nodes,
+        });
+        std::fs::write(&path, glb_container(&doc, &[])).unwrap();
+        let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("c"))
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(
+            e.contains("c.glb") && e.contains("reached twice"),
+            "{nodes}: {e}"
+        );
+    }
+}
+
+#[test]
+fn glb_primitive_with_fewer_normals_than_positions_is_refused() {
+    // Found by fuzzing (scene_glb): load_glb indexed the normals by vertex and panicked; an
+    // accessor of the wrong shape tripped an assertion inside the gltf crate.
+    let dir = tmp_dir("attribute-counts");
+    let path = dir.join("n.glb");
+    let floats: Vec<f32> = vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+    let bin: Vec<u8> = floats.iter().flat_map(|f| f.to_le_bytes()).collect();
+    for (normal, expected) in [
+        (
+            serde_json::json!({"bufferView": 0, "componentType": 5126, "count": 2, "type": "VEC3"}),
+            "3 positions but 2 normals",
+        ),
+        (
+            serde_json::json!({"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC2"}),
+            "NORMAL accessor 1 is Vec2",
+        ),
+    ] {
+        let doc = serde_json::json!({
+            "asset": {"version": "2.0"},
+            "scene": 0,
+            "scenes": [{"nodes": [0]}],
+            "nodes": [{"mesh": 0}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1}, "mode": 4}]}],
+            "accessors": [
+                {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                 "min": [0.0, 0.0, 0.0], "max": [1.0, 0.0, 1.0]},
+                normal,
+            ],
+            "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}],
+            "buffers": [{"byteLength": 36}],
+        });
+        std::fs::write(&path, glb_container(&doc, &bin)).unwrap();
+        let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("n"))
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(
+            e.contains("n.glb") && e.contains(expected),
+            "{expected}: {e}"
+        );
+    }
+}
+
+#[test]
+fn glb_with_a_length_shorter_than_its_header_is_refused() {
+    // Found by fuzzing (scene_glb): gltf's `length - 12` overflowed (a panic where overflow
+    // checks are on, as in debug builds).
+    let dir = tmp_dir("short-length");
+    let path = dir.join("s.glb");
+    let mut bytes = glb_container(&serde_json::json!({"asset": {"version": "2.0"}}), &[]);
+    bytes[8..12].copy_from_slice(&4u32.to_le_bytes());
+    std::fs::write(&path, bytes).unwrap();
+    let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("s"))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("s.glb"), "{e}");
+}
