@@ -16,6 +16,11 @@ static ANNOTATION: LazyLock<Annotation> = LazyLock::new(|| {
 });
 
 fuzz_target!(|data: &[u8]| {
+    // libfuzzer-sys's panic hook aborts at once, even inside the `catch_unwind` with which
+    // `read_gltf` refuses files that make the gltf crate panic. Print instead: a panic that
+    // escapes the loader still aborts (libfuzzer-sys checks the closure's unwinding).
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| std::panic::set_hook(Box::new(|info| eprintln!("{info}"))));
     let path = common::write("fuzz.glb", data);
     let _ = ieve_scenes::gltf_io::load_glb(&path, ANNOTATION.clone());
 });
