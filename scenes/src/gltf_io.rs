@@ -340,7 +340,18 @@ pub fn read_gltf(path: &Path) -> Result<GltfData> {
     let images = document
         .images()
         .map(|img| {
-            let data: Vec<u8> = match img.source() {
+            // gltf 1.4.1 unwraps a missing mimeType (or a missing uri) in `source`.
+            let source = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| img.source()))
+                .map_err(|_| {
+                    SceneError::invalid(
+                        path,
+                        format!(
+                            "image {}: needs a uri, or a bufferView with a mimeType",
+                            img.index()
+                        ),
+                    )
+                })?;
+            let data: Vec<u8> = match source {
                 gltf::image::Source::View { view, .. } => {
                     let (s, e) = (view.offset(), view.offset() + view.length());
                     blob.get(s..e)

@@ -697,3 +697,27 @@ fn glb_with_a_length_shorter_than_its_header_is_refused() {
         .to_string();
     assert!(e.contains("s.glb"), "{e}");
 }
+
+#[test]
+fn glb_image_in_a_buffer_view_without_mime_type_is_refused() {
+    // Found by fuzzing (scene_glb): gltf's `Image::source` unwrapped the missing mimeType.
+    let dir = tmp_dir("image-mime");
+    let path = dir.join("i.glb");
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "images": [{"bufferView": 0}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 4}],
+        "buffers": [{"byteLength": 4}],
+        "scenes": [{"nodes": []}],
+        "scene": 0,
+    });
+    std::fs::write(&path, glb_container(&doc, &[0, 0, 0, 0])).unwrap();
+    let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("i"))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains("i.glb") && e.contains("image 0: needs a uri"),
+        "{e}"
+    );
+}
