@@ -525,6 +525,23 @@ fn check_accessors(prim: &gltf::Primitive, mesh: &str, path: &Path) -> Result<()
             ),
         )
     };
+    // gltf computes `count - 1` when reading: an empty accessor overflows there.
+    let accessors = [
+        Semantic::Positions,
+        Semantic::Normals,
+        Semantic::TexCoords(0),
+    ]
+    .into_iter()
+    .filter_map(|s| prim.get(&s))
+    .chain(prim.indices());
+    for a in accessors {
+        if a.count() == 0 {
+            return Err(SceneError::invalid(
+                path,
+                format!("mesh {mesh:?}: accessor {} is empty", a.index()),
+            ));
+        }
+    }
     for (semantic, what) in [
         (Semantic::Positions, "POSITION"),
         (Semantic::Normals, "NORMAL"),

@@ -655,6 +655,11 @@ fn glb_primitive_with_fewer_normals_than_positions_is_refused() {
             serde_json::json!({"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC2"}),
             "NORMAL accessor 1 is Vec2",
         ),
+        (
+            // gltf's reader computed `count - 1`.
+            serde_json::json!({"bufferView": 0, "componentType": 5126, "count": 0, "type": "VEC3"}),
+            "accessor 1 is empty",
+        ),
     ] {
         let doc = serde_json::json!({
             "asset": {"version": "2.0"},
