@@ -241,6 +241,17 @@ pub fn read_annotation(path: &Path) -> Result<Annotation> {
                 format!("instance {:?}: id {} is 0 or repeated", inst.name, inst.id),
             ));
         }
+        if inst.id > crate::annotation::MAX_INSTANCE_ID {
+            return Err(SceneError::invalid(
+                path,
+                format!(
+                    "instance {:?}: id {} is over the largest, {}",
+                    inst.name,
+                    inst.id,
+                    crate::annotation::MAX_INSTANCE_ID
+                ),
+            ));
+        }
         if let Some(room) = inst
             .room
             .filter(|&r| a.rooms.iter().all(|x| x.id != r) && !a.rooms.is_empty())
@@ -311,7 +322,16 @@ pub struct GltfData {
 /// Parses a `.glb` and decodes its images (PNG or JPEG, embedded or beside the file).
 pub fn read_gltf(path: &Path) -> Result<GltfData> {
     let bytes = read(path)?;
-    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|source| SceneError::Gltf {
+    // gltf-json 1.4.1 panics validating a primitive whose POSITION names an accessor that does
+    // not exist (an index out of bounds in its `primitive_validate_hook`): a malformed file,
+    // refused like any other.
+    let parsed = std::panic::catch_unwind(|| gltf::Gltf::from_slice(&bytes)).map_err(|_| {
+        SceneError::invalid(
+            path,
+            "malformed glTF: the glTF parser failed on it (an accessor index out of range?)",
+        )
+    })?;
+    let gltf = parsed.map_err(|source| SceneError::Gltf {
         path: path.to_path_buf(),
         error: source,
     })?;
@@ -320,7 +340,18 @@ pub fn read_gltf(path: &Path) -> Result<GltfData> {
     let images = document
         .images()
         .map(|img| {
-            let data: Vec<u8> = match img.source() {
+            // gltf 1.4.1 unwraps a missing mimeType (or a missing uri) in `source`.
+            let source = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| img.source()))
+                .map_err(|_| {
+                    SceneError::invalid(
+                        path,
+                        format!(
+                            "image {}: needs a uri, or a bufferView with a mimeType",
+                            img.index()
+                        ),
+                    )
+                })?;
+            let data: Vec<u8> = match source {
                 gltf::image::Source::View { view, .. } => {
                     let (s, e) = (view.offset(), view.offset() + view.length());
                     blob.get(s..e)
@@ -339,7 +370,7 @@ pub fn read_gltf(path: &Path) -> Result<GltfData> {
                             format!("image {}: data URIs are not supported", img.index()),
                         ));
                     }
-                    read(&path.parent().unwrap_or(Path::new("")).join(uri))?
+                    read(&image_file(path, uri, img.index())?)?
                 }
             };
             let decoded = image::load_from_memory(&data)
@@ -357,6 +388,27 @@ pub fn read_gltf(path: &Path) -> Result<GltfData> {
         blob,
         images,
     })
+}
+
+/// The file an image URI of the `.glb` at `glb` names: a path relative to the `.glb`'s folder
+/// that is a regular file (or missing). An absolute URI such as `/dev/zero`, or a FIFO or a
+/// folder, would hang or exhaust memory when read.
+fn image_file(glb: &Path, uri: &str, index: usize) -> Result<PathBuf> {
+    if Path::new(uri).is_absolute() || uri.contains("://") {
+        return Err(SceneError::invalid(
+            glb,
+            format!("image {index}: URI {uri:?} must be a path relative to the file"),
+        ));
+    }
+    let file = glb.parent().unwrap_or(Path::new("")).join(uri);
+    // A missing file is left to `read`, whose error names it.
+    if file.exists() && !file.is_file() {
+        return Err(SceneError::invalid(
+            glb,
+            format!("image {index}: {} is not a file", file.display()),
+        ));
+    }
+    Ok(file)
 }
 
 /// One triangle primitive read from a glTF, in world coordinates.
@@ -385,6 +437,7 @@ pub fn node_primitives(
         if prim.mode() != gltf::mesh::Mode::Triangles {
             continue;
         }
+        check_accessors(&prim, mesh.name().unwrap_or(""), path)?;
         let reader = prim.reader(|b| {
             if b.index() == 0 {
                 Some(&data.blob[..])
@@ -432,6 +485,18 @@ pub fn node_primitives(
             Some(t) => t.into_f32().map(Vec2::from).collect(),
             None => vec![Vec2::ZERO; positions.len()],
         };
+        if normals.len() != positions.len() || uvs.len() != positions.len() {
+            return Err(SceneError::invalid(
+                path,
+                format!(
+                    "mesh {:?}: {} positions but {} normals and {} texture coordinates",
+                    mesh.name().unwrap_or(""),
+                    positions.len(),
+                    normals.len(),
+                    uvs.len()
+                ),
+            ));
+        }
         out.push(WorldPrimitive {
             positions,
             normals,
@@ -441,6 +506,65 @@ pub fn node_primitives(
         });
     }
     Ok(out)
+}
+
+/// Checks the shape of the accessors a primitive is read through (the gltf crate reads them
+/// as the type the attribute should have, and asserts or reads wrongly sized items otherwise):
+/// POSITION and NORMAL three f32, TEXCOORD_0 two components, indices one unsigned integer.
+fn check_accessors(prim: &gltf::Primitive, mesh: &str, path: &Path) -> Result<()> {
+    use gltf::Semantic;
+    use gltf::accessor::{DataType, Dimensions};
+    let bad = |what: &str, a: &gltf::Accessor| {
+        SceneError::invalid(
+            path,
+            format!(
+                "mesh {mesh:?}: {what} accessor {} is {:?} of {:?}",
+                a.index(),
+                a.dimensions(),
+                a.data_type()
+            ),
+        )
+    };
+    // gltf computes `count - 1` when reading: an empty accessor overflows there.
+    let accessors = [
+        Semantic::Positions,
+        Semantic::Normals,
+        Semantic::TexCoords(0),
+    ]
+    .into_iter()
+    .filter_map(|s| prim.get(&s))
+    .chain(prim.indices());
+    for a in accessors {
+        if a.count() == 0 {
+            return Err(SceneError::invalid(
+                path,
+                format!("mesh {mesh:?}: accessor {} is empty", a.index()),
+            ));
+        }
+    }
+    for (semantic, what) in [
+        (Semantic::Positions, "POSITION"),
+        (Semantic::Normals, "NORMAL"),
+    ] {
+        if let Some(a) = prim.get(&semantic)
+            && (a.dimensions() != Dimensions::Vec3 || a.data_type() != DataType::F32)
+        {
+            return Err(bad(what, &a));
+        }
+    }
+    if let Some(a) = prim.get(&Semantic::TexCoords(0))
+        && (a.dimensions() != Dimensions::Vec2
+            || !matches!(a.data_type(), DataType::F32 | DataType::U8 | DataType::U16))
+    {
+        return Err(bad("TEXCOORD_0", &a));
+    }
+    if let Some(a) = prim.indices()
+        && (a.dimensions() != Dimensions::Scalar
+            || !matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32))
+    {
+        return Err(bad("indices", &a));
+    }
+    Ok(())
 }
 
 /// Per-vertex normals averaged from the faces (for meshes without NORMAL).
@@ -509,6 +633,26 @@ pub fn solid(rgb: [f32; 3]) -> Texture {
     }
 }
 
+/// Marks `node` visited; a node met twice in a scene's walk is an error. glTF nodes form a
+/// forest: a node listed among its own descendants made the walk loop forever.
+pub(crate) fn visit_once(
+    visited: &mut std::collections::BTreeSet<usize>,
+    node: &gltf::Node,
+    path: &Path,
+) -> Result<()> {
+    if visited.insert(node.index()) {
+        return Ok(());
+    }
+    Err(SceneError::invalid(
+        path,
+        format!(
+            "node {}: reached twice (a node may have one parent and no node may be its own \
+             ancestor)",
+            node.index()
+        ),
+    ))
+}
+
 fn extra_u32(node: &gltf::Node, key: &str) -> Option<u32> {
     let raw = node.extras().as_ref()?;
     let v: Value = serde_json::from_str(raw.get()).ok()?;
@@ -540,6 +684,7 @@ pub fn load_glb(path: &Path, annotation: Annotation) -> Result<Scene> {
         .map(|d| d.thickness_m)
         .fold(0.0f32, f32::max);
     let mut room_cell = BTreeMap::new();
+    let mut visited = std::collections::BTreeSet::new();
     for root in scene.nodes() {
         let room = extra_u32(&root, "ieve_room");
         let interior = room
@@ -562,6 +707,7 @@ pub fn load_glb(path: &Path, annotation: Annotation) -> Result<Scene> {
         }
         let mut stack = vec![(root, Mat4::IDENTITY, 0u32)];
         while let Some((node, parent, inherited)) = stack.pop() {
+            visit_once(&mut visited, &node, path)?;
             let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
             let instance = extra_u32(&node, "ieve_instance")
                 .or_else(|| node.name().and_then(|n| by_name.get(n).copied()))

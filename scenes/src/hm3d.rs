@@ -58,6 +58,9 @@ pub fn parse_semantic_txt(path: &Path, text: &str) -> Result<Vec<SemanticEntry>>
             .trim()
             .parse()
             .map_err(|_| bad("instance id is not an integer"))?;
+        if id > crate::annotation::MAX_INSTANCE_ID {
+            return Err(bad("instance id is over the largest a scene may use"));
+        }
         let color =
             u32::from_str_radix(hex.trim(), 16).map_err(|_| bad("colour is not RRGGBB hex"))?;
         if hex.trim().len() != 6 {
@@ -122,7 +125,9 @@ pub fn load_hm3d(glb: &Path) -> Result<Scene> {
     let mut chunks: BTreeMap<(i32, i32), Vec<Vertex>> = BTreeMap::new();
     let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, y_up)).collect();
     stack.reverse();
+    let mut visited = std::collections::BTreeSet::new();
     while let Some((node, parent)) = stack.pop() {
+        crate::gltf_io::visit_once(&mut visited, &node, glb)?;
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         for prim in node_primitives(&data, &node, world, glb)? {
             let tex_index = prim.material.map(|m| m as u32).unwrap_or(default_tex);

@@ -534,3 +534,195 @@ fn standing_spot_of_a_huge_room_is_bounded() {
     assert!(started.elapsed().as_secs_f32() < 30.0);
     assert!((p - Vec2::splat(side / 2.0)).length() < side / 100.0, "{p}");
 }
+
+#[test]
+fn glb_image_uri_of_a_device_or_folder_is_refused() {
+    // `/dev/zero` as an image URI read forever, allocating until the process died.
+    let dir = tmp_dir("image-uri");
+    std::fs::create_dir_all(dir.join("textures")).unwrap();
+    let path = dir.join("u.glb");
+    for (uri, expected) in [
+        (
+            "/dev/zero",
+            "URI \"/dev/zero\" must be a path relative to the file",
+        ),
+        ("file:///dev/zero", "must be a path relative to the file"),
+        ("textures", "is not a file"),
+    ] {
+        let doc = serde_json::json!({
+            "asset": {"version": "2.0"},
+            "images": [{"uri": uri}],
+            "scenes": [{"nodes": []}],
+            "scene": 0,
+        });
+        std::fs::write(&path, glb_container(&doc, &[])).unwrap();
+        let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("u"))
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(
+            e.contains("u.glb") && e.contains("image 0") && e.contains(expected),
+            "{uri}: {e}"
+        );
+    }
+}
+
+#[test]
+fn annotation_with_instance_id_near_u32_max_is_refused() {
+    // `category_table` has one entry per id up to the largest: 4 GB for this file.
+    let dir = tmp_dir("huge-id");
+    let w = ieve_scenes::splits::write_house(&dir, "h", 5, &HouseSpec::smoke()).unwrap();
+    let mut a: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&w.annotation).unwrap()).unwrap();
+    let name = a["instances"][0]["name"].as_str().unwrap().to_string();
+    a["instances"][0]["id"] = serde_json::json!(u32::MAX);
+    std::fs::write(&w.annotation, serde_json::to_vec(&a).unwrap()).unwrap();
+    let e = load_scene(&w.glb).unwrap_err().to_string();
+    let expected = format!(
+        "instance {name:?}: id {} is over the largest, {}",
+        u32::MAX,
+        ieve_scenes::annotation::MAX_INSTANCE_ID
+    );
+    assert!(
+        e.contains("h.annotation.json") && e.contains(&expected),
+        "{e}"
+    );
+}
+
+#[test]
+fn glb_whose_position_names_a_missing_accessor_is_refused() {
+    // Found by fuzzing (scene_glb): gltf-json panicked validating it.
+    let dir = tmp_dir("missing-accessor");
+    let path = dir.join("m.glb");
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "mode": 4}]}],
+    });
+    std::fs::write(&path, glb_container(&doc, &[])).unwrap();
+    let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("m"))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("m.glb") && e.contains("malformed glTF"), "{e}");
+}
+
+#[test]
+fn glb_node_that_is_its_own_child_is_refused() {
+    // Found by fuzzing (scene_glb, a timeout): `"children": [0]` on node 0 made the node walk
+    // of load_glb loop forever, its stack and vertex list growing.
+    let dir = tmp_dir("node-cycle");
+    let path = dir.join("c.glb");
+    for nodes in [
+        serde_json::json!([{"children": [0]}]),
+        serde_json::json!([{"children": [1]}, {"children": [0]}]),
+        serde_json::json!([{"children": [1, 1]}, {}]),
+    ] {
+        let doc = serde_json::json!({
+            "asset": {"version": "2.0"},
+            "scene": 0,
+            "scenes": [{"nodes": [0]}],
+            "nodes": nodes,
+        });
+        std::fs::write(&path, glb_container(&doc, &[])).unwrap();
+        let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("c"))
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(
+            e.contains("c.glb") && e.contains("reached twice"),
+            "{nodes}: {e}"
+        );
+    }
+}
+
+#[test]
+fn glb_primitive_with_fewer_normals_than_positions_is_refused() {
+    // Found by fuzzing (scene_glb): load_glb indexed the normals by vertex and panicked; an
+    // accessor of the wrong shape tripped an assertion inside the gltf crate.
+    let dir = tmp_dir("attribute-counts");
+    let path = dir.join("n.glb");
+    let floats: Vec<f32> = vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+    let bin: Vec<u8> = floats.iter().flat_map(|f| f.to_le_bytes()).collect();
+    for (normal, expected) in [
+        (
+            serde_json::json!({"bufferView": 0, "componentType": 5126, "count": 2, "type": "VEC3"}),
+            "3 positions but 2 normals",
+        ),
+        (
+            serde_json::json!({"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC2"}),
+            "NORMAL accessor 1 is Vec2",
+        ),
+        (
+            // gltf's reader computed `count - 1`.
+            serde_json::json!({"bufferView": 0, "componentType": 5126, "count": 0, "type": "VEC3"}),
+            "accessor 1 is empty",
+        ),
+    ] {
+        let doc = serde_json::json!({
+            "asset": {"version": "2.0"},
+            "scene": 0,
+            "scenes": [{"nodes": [0]}],
+            "nodes": [{"mesh": 0}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1}, "mode": 4}]}],
+            "accessors": [
+                {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                 "min": [0.0, 0.0, 0.0], "max": [1.0, 0.0, 1.0]},
+                normal,
+            ],
+            "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}],
+            "buffers": [{"byteLength": 36}],
+        });
+        std::fs::write(&path, glb_container(&doc, &bin)).unwrap();
+        let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("n"))
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(
+            e.contains("n.glb") && e.contains(expected),
+            "{expected}: {e}"
+        );
+    }
+}
+
+#[test]
+fn glb_with_a_length_shorter_than_its_header_is_refused() {
+    // Found by fuzzing (scene_glb): gltf's `length - 12` overflowed (a panic where overflow
+    // checks are on, as in debug builds).
+    let dir = tmp_dir("short-length");
+    let path = dir.join("s.glb");
+    let mut bytes = glb_container(&serde_json::json!({"asset": {"version": "2.0"}}), &[]);
+    bytes[8..12].copy_from_slice(&4u32.to_le_bytes());
+    std::fs::write(&path, bytes).unwrap();
+    let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("s"))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("s.glb"), "{e}");
+}
+
+#[test]
+fn glb_image_in_a_buffer_view_without_mime_type_is_refused() {
+    // Found by fuzzing (scene_glb): gltf's `Image::source` unwrapped the missing mimeType.
+    let dir = tmp_dir("image-mime");
+    let path = dir.join("i.glb");
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "images": [{"bufferView": 0}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 4}],
+        "buffers": [{"byteLength": 4}],
+        "scenes": [{"nodes": []}],
+        "scene": 0,
+    });
+    std::fs::write(&path, glb_container(&doc, &[0, 0, 0, 0])).unwrap();
+    let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("i"))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains("i.glb") && e.contains("image 0: needs a uri"),
+        "{e}"
+    );
+}
