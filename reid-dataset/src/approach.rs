@@ -495,23 +495,7 @@ mod tests {
     use super::*;
 
     fn bands() -> Vec<LevelBand> {
-        vec![
-            LevelBand {
-                level: Level::Easy,
-                min_m: 0.0,
-                max_m: 1.5,
-            },
-            LevelBand {
-                level: Level::Medium,
-                min_m: 1.5,
-                max_m: 3.0,
-            },
-            LevelBand {
-                level: Level::Hard,
-                min_m: 3.0,
-                max_m: 5.0,
-            },
-        ]
+        crate::spec::ReidSpec::default().levels
     }
 
     /// Views at 4.5, 4.0, …, 0.5 m with the given ω.

@@ -514,6 +514,30 @@ impl AnchorGen<'_> {
         }
     }
 
+    /// The full render of `view` when its ids pass `want`: first on the small screening
+    /// render, then on the full-resolution one.
+    fn render_accepted(
+        &mut self,
+        screen: &CameraSpec,
+        view: &View,
+        want: Want,
+        target: u32,
+    ) -> Result<Option<Frame>, ReidError> {
+        let pose = self.pose(view);
+        self.screen_renders += 1;
+        let ids = self
+            .renderer
+            .render(self.gpu, screen, pose, false)?
+            .instance;
+        if !self.accepts(&ids, want, target) {
+            return Ok(None);
+        }
+        let frame = self
+            .renderer
+            .render(self.gpu, &self.spec.camera, pose, true)?;
+        Ok(self.accepts(&frame.instance, want, target).then_some(frame))
+    }
+
     /// Tries viewpoints until one passes the screen and the full-resolution check.
     fn find_view(
         &mut self,
@@ -542,19 +566,7 @@ impl AnchorGen<'_> {
                     }
                 }
             };
-            let pose = self.pose(&view);
-            self.screen_renders += 1;
-            let ids = self
-                .renderer
-                .render(self.gpu, &screen, pose, false)?
-                .instance;
-            if !self.accepts(&ids, want, target.id) {
-                continue;
-            }
-            let frame = self
-                .renderer
-                .render(self.gpu, &self.spec.camera, pose, true)?;
-            if self.accepts(&frame.instance, want, target.id) {
+            if let Some(frame) = self.render_accepted(&screen, &view, want, target.id)? {
                 let faced = match want {
                     Want::Lookalike(l) => Some(l),
                     Want::Positive | Want::Random => None,
@@ -756,21 +768,9 @@ impl AnchorGen<'_> {
                     continue;
                 }
                 let view = self.facing(p, &obb);
-                let pose = self.pose(&view);
-                self.screen_renders += 1;
-                let ids = self
-                    .renderer
-                    .render(self.gpu, &screen, pose, false)?
-                    .instance;
-                if !self.accepts(&ids, want, target.id) {
+                let Some(frame) = self.render_accepted(&screen, &view, want, target.id)? else {
                     continue;
-                }
-                let frame = self
-                    .renderer
-                    .render(self.gpu, &self.spec.camera, pose, true)?;
-                if !self.accepts(&frame.instance, want, target.id) {
-                    continue;
-                }
+                };
                 let found = Found {
                     view,
                     frame,

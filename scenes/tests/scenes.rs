@@ -557,8 +557,7 @@ fn glb_image_uri_of_a_device_or_folder_is_refused() {
         });
         std::fs::write(&path, glb_container(&doc, &[])).unwrap();
         let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("u"))
-            .err()
-            .expect("refused")
+            .expect_err("refused")
             .to_string();
         assert!(
             e.contains("u.glb") && e.contains("image 0") && e.contains(expected),
@@ -603,8 +602,7 @@ fn glb_whose_position_names_a_missing_accessor_is_refused() {
     });
     std::fs::write(&path, glb_container(&doc, &[])).unwrap();
     let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("m"))
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string();
     assert!(e.contains("m.glb") && e.contains("malformed glTF"), "{e}");
 }
@@ -628,8 +626,7 @@ fn glb_node_that_is_its_own_child_is_refused() {
         });
         std::fs::write(&path, glb_container(&doc, &[])).unwrap();
         let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("c"))
-            .err()
-            .expect("refused")
+            .expect_err("refused")
             .to_string();
         assert!(
             e.contains("c.glb") && e.contains("reached twice"),
@@ -677,8 +674,7 @@ fn glb_primitive_with_fewer_normals_than_positions_is_refused() {
         });
         std::fs::write(&path, glb_container(&doc, &bin)).unwrap();
         let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("n"))
-            .err()
-            .expect("refused")
+            .expect_err("refused")
             .to_string();
         assert!(
             e.contains("n.glb") && e.contains(expected),
@@ -697,8 +693,7 @@ fn glb_with_a_length_shorter_than_its_header_is_refused() {
     bytes[8..12].copy_from_slice(&4u32.to_le_bytes());
     std::fs::write(&path, bytes).unwrap();
     let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("s"))
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string();
     assert!(e.contains("s.glb"), "{e}");
 }
@@ -718,8 +713,7 @@ fn glb_image_in_a_buffer_view_without_mime_type_is_refused() {
     });
     std::fs::write(&path, glb_container(&doc, &[0, 0, 0, 0])).unwrap();
     let e = ieve_scenes::gltf_io::load_glb(&path, ieve_scenes::Annotation::empty("i"))
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string();
     assert!(
         e.contains("i.glb") && e.contains("image 0: needs a uri"),
