@@ -375,14 +375,7 @@ pub fn calibrate_approaches(
     per_view: &SwitchThresholds,
     max_lookalike_confirmed: f32,
 ) -> Result<ApproachReport, ReidError> {
-    let levels = train.info.levels.clone();
-    if levels != val.info.levels {
-        return Err(ReidError::Other(format!(
-            "{} and {}: the sequence datasets use different level bands",
-            train.dir.display(),
-            val.dir.display()
-        )));
-    }
+    let levels = train.common_levels(val)?;
     let tr = approaches(train, omega, reach_m)?;
     let va = approaches(val, omega, reach_m)?;
     let (thresholds, per_band) = fit(&tr, &levels, per_view, max_lookalike_confirmed)?;

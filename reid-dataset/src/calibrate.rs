@@ -219,6 +219,18 @@ pub struct PairSet {
 }
 
 impl PairSet {
+    /// The level bands of `self`, which `other` must share (a fit on one, scored on the other).
+    pub fn common_levels(&self, other: &PairSet) -> Result<Vec<LevelBand>, ReidError> {
+        if self.info.levels != other.info.levels {
+            return Err(ReidError::Other(format!(
+                "{} and {}: the datasets use different level bands",
+                self.dir.display(),
+                other.dir.display()
+            )));
+        }
+        Ok(self.info.levels.clone())
+    }
+
     pub fn read(dir: &Path) -> Result<PairSet, ReidError> {
         let (info, pairs) = read_eval(dir)?;
         Ok(PairSet {
@@ -398,14 +410,7 @@ pub fn fit(
     options: &CalibrateOptions,
 ) -> Result<CalibrationReport, ReidError> {
     let omega = options.omega;
-    let levels = train.info.levels.clone();
-    if levels != val.info.levels {
-        return Err(ReidError::Other(format!(
-            "{} and {}: the datasets use different level bands",
-            train.dir.display(),
-            val.dir.display()
-        )));
-    }
+    let levels = train.common_levels(val)?;
     let train_scenes: std::collections::BTreeSet<&str> =
         train.pairs.iter().map(|p| p.scene.as_str()).collect();
     if let Some(shared) = val
