@@ -139,7 +139,7 @@ pub fn summarise(checks: Vec<GeodesicCheck>) -> CheckSummary {
 
 /// `ieve episodes check`.
 pub fn run(episodes: &Path, scenes: Option<&Path>, out: Option<&PathBuf>) -> Result<()> {
-    let dataset = crate::bench::runner::read_dataset(episodes, scenes)?;
+    let dataset = ieve_bench::runner::read_dataset(episodes, scenes)?;
     let spec = EnvSpec::default();
     let mut by_scene: BTreeMap<&str, Vec<&Episode>> = BTreeMap::new();
     for e in &dataset.episodes {
@@ -149,7 +149,7 @@ pub fn run(episodes: &Path, scenes: Option<&Path>, out: Option<&PathBuf>) -> Res
     let per_scene: Vec<Result<Vec<GeodesicCheck>>> = scenes_list
         .par_iter()
         .map(|(scene_id, eps)| {
-            let path = crate::bench::runner::scene_path(scene_id, scenes);
+            let path = ieve_bench::runner::scene_path(scene_id, scenes);
             let scene = ieve_scenes::load_scene(&path)
                 .with_context(|| format!("loading {}", path.display()))?;
             let grid = NavGrid::build(&scene, &spec.nav)

@@ -17,11 +17,10 @@ macro_rules! outln {
     }};
 }
 
-mod bench;
+mod bench_cmd;
 mod check_episodes;
 mod episodes;
 mod images;
-mod jsonl;
 mod matching;
 mod progress;
 mod reid;
@@ -34,6 +33,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
 use ieve_agent::matching::MatcherSpec;
+use ieve_bench::agents::AgentSpec;
 use ieve_scenes::Split;
 use ieve_sim::render::{BenchOptions, CameraSpec, Renderer, RendererOptions, camera_pose};
 use values::{
@@ -78,10 +78,15 @@ enum Command {
                             --perception gt-semantic --matcher xfeat-lighterglue --episodes \
                             scenes/smoke/episodes/smoke --limit 2 --out runs/ieve")]
     Run(RunArgs),
-    /// Benchmarks that print figures.
+    /// The paper's evaluation in our world: suites of agent variants over the same episodes.
     Bench {
         #[command(subcommand)]
         command: BenchCommand,
+    },
+    /// Performance tests that print figures: renderer, environment, matcher.
+    Perf {
+        #[command(subcommand)]
+        command: PerfCommand,
     },
     /// Match two images with DISK + LightGlue or XFeat + LighterGlue; prints JSON.
     #[command(
@@ -173,11 +178,15 @@ struct RunArgs {
     /// Folder holding the scenes (default: each episode's scene_id as a path).
     #[arg(long)]
     scenes: Option<PathBuf>,
-    /// Only the first N episodes of the file (default: all of them).
+    /// Run N episodes, evenly spaced through the (scene_id, episode_id) order (default: all of
+    /// them).
     #[arg(long)]
     limit: Option<usize>,
-    /// Output folder: episodes.jsonl, summary.json (and for IEVE traces/, agent_summary.json);
-    /// a folder with results already in it is resumed.
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Output folder: plan.json, episodes.jsonl, summary.json (and for IEVE traces/,
+    /// agent_summary.json); a folder with results of the same agent in it is resumed.
     #[arg(long)]
     out: PathBuf,
     /// IEVE: the agent's configuration (JSON, `ieve_agent::IeveConfig`); Mod-IIN: its
@@ -226,8 +235,7 @@ struct RunArgs {
 }
 
 /// The agent a `run` names, with its validated configuration.
-fn agent_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
-    use ieve_sim::baselines::BaselineKind;
+fn agent_choice(a: &RunArgs) -> Result<AgentSpec> {
     let ieve_only = a.perception.is_some()
         || a.seg_model.is_some()
         || a.class_map.is_some()
@@ -235,12 +243,12 @@ fn agent_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
         || a.explore.is_some()
         || a.thresholds.is_some()
         || a.viz;
-    let baseline = match a.agent {
-        AgentArg::ShortestPath => Some(BaselineKind::ShortestPath),
-        AgentArg::Random => Some(BaselineKind::Random),
+    let reference = match a.agent {
+        AgentArg::ShortestPath => Some(AgentSpec::ShortestPath),
+        AgentArg::Random => Some(AgentSpec::Random),
         AgentArg::Ieve | AgentArg::ModIin => None,
     };
-    if let Some(kind) = baseline {
+    if let Some(spec) = reference {
         if ieve_only
             || a.config.is_some()
             || a.matcher.is_some()
@@ -251,7 +259,7 @@ fn agent_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
                 "--config, --perception, --seg-model, --class-map, --switch, --explore, --matcher, --matcher-runtime, --matcher-precision, --thresholds and --viz apply to --agent ieve only (--config and --matcher* to mod-iin too)"
             );
         }
-        return Ok(episodes::AgentChoice::Baseline(kind));
+        return Ok(spec);
     }
     if a.agent == AgentArg::ModIin {
         if ieve_only {
@@ -298,7 +306,7 @@ fn agent_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
         config.thresholds = ieve_agent::thresholds::SwitchThresholds::read(t)?;
     }
     config.validate("ieve config (after flags)")?;
-    Ok(episodes::AgentChoice::Ieve(Box::new(config)))
+    Ok(AgentSpec::Ieve { config })
 }
 
 /// `--matcher-runtime` and `--matcher-precision` over `spec`.
@@ -321,7 +329,7 @@ fn matcher_for(kind: MatcherArg, old: &MatcherSpec) -> MatcherSpec {
 
 /// `run --agent mod-iin`: `--config` (a `ModIinConfig` JSON, as in a suite's `mod-iin`
 /// variant) and `--matcher` over the defaults.
-fn mod_iin_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
+fn mod_iin_choice(a: &RunArgs) -> Result<AgentSpec> {
     let mut config = match &a.config {
         Some(p) => {
             let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
@@ -344,7 +352,7 @@ fn mod_iin_choice(a: &RunArgs) -> Result<episodes::AgentChoice> {
     config
         .validate()
         .map_err(|m| anyhow::anyhow!("mod-iin config (after flags): {m}"))?;
-    Ok(episodes::AgentChoice::ModIin(Box::new(config)))
+    Ok(AgentSpec::ModIin { config })
 }
 
 #[derive(Args)]
@@ -384,9 +392,9 @@ struct RenderArgs {
 }
 
 #[derive(Subcommand)]
-enum BenchCommand {
+enum PerfCommand {
     /// Frames per second of the renderer on a scene.
-    #[command(after_help = "Example:\n  ieve bench render --repeats 3 --out runs/render.json")]
+    #[command(after_help = "Example:\n  ieve perf render --repeats 3 --out runs/render.json")]
     Render {
         /// The scene rendered (a `.glb` with its annotation beside it).
         #[arg(long, default_value = "scenes/smoke/smoke-000.glb")]
@@ -399,7 +407,7 @@ enum BenchCommand {
         repeats: usize,
     },
     /// Environment steps per second (physics + RGB, depth and ids every step).
-    #[command(after_help = "Example:\n  ieve bench sim --steps 200 --out runs/sim.json")]
+    #[command(after_help = "Example:\n  ieve perf sim --steps 200 --out runs/sim.json")]
     Sim {
         /// Episodes whose first episode is stepped (a split folder or its `.json.gz`).
         #[arg(long, default_value = "scenes/smoke/episodes/smoke")]
@@ -412,7 +420,34 @@ enum BenchCommand {
         out: Option<PathBuf>,
     },
     /// Milliseconds per extraction and per match, both matchers, at the agent's settings.
-    #[command(after_help = "Example:\n  ieve bench match --matcher xfeat-lighterglue --repeats 3")]
+    #[command(after_help = "Example:\n  ieve perf match --matcher xfeat-lighterglue --repeats 3")]
+    Match(matching::BenchMatchArgs),
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// `ieve perf render` (an alias kept for one release).
+    #[command(hide = true)]
+    Render {
+        #[arg(long, default_value = "scenes/smoke/smoke-000.glb")]
+        scene: PathBuf,
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long, default_value_t = 5)]
+        repeats: usize,
+    },
+    /// `ieve perf sim` (an alias kept for one release).
+    #[command(hide = true)]
+    Sim {
+        #[arg(long, default_value = "scenes/smoke/episodes/smoke")]
+        episodes: PathBuf,
+        #[arg(long, default_value_t = 500)]
+        steps: u32,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// `ieve perf match` (an alias kept for one release).
+    #[command(hide = true)]
     Match(matching::BenchMatchArgs),
     /// Run a suite of agent variants over the same episodes: `<out>/<variant>/episodes.jsonl`
     /// (resumable), `<out>/report.md` with the paper's numbers beside ours.
@@ -423,7 +458,7 @@ enum BenchCommand {
     Run {
         /// smoke, table1, table2, eve (built in), or a suite FILE.json.
         #[arg(long)]
-        suite: bench::suite::SuiteRef,
+        suite: ieve_bench::suite::SuiteRef,
         /// A split folder or its `<split>.json.gz` (default: the suite's).
         #[arg(long)]
         episodes: Option<PathBuf>,
@@ -436,7 +471,7 @@ enum BenchCommand {
         limit: Option<usize>,
         /// Run shard I of N (0-based): the episodes at positions ≡ I mod N.
         #[arg(long, default_value = "0/1")]
-        shard: bench::shard::Shard,
+        shard: ieve_bench::shard::Shard,
         /// Worker threads (default: one per core).
         #[arg(long)]
         threads: Option<usize>,
@@ -516,7 +551,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::Render(args) => render(args),
         Command::Reid { command } => reid::run(command),
         Command::Match(args) => matching::run_match(args),
-        Command::Bench {
+        Command::Perf {
+            command: PerfCommand::Match(args),
+        }
+        | Command::Bench {
             command: BenchCommand::Match(args),
         } => matching::bench_match(args),
         Command::Episodes {
@@ -538,16 +576,24 @@ fn run(cli: Cli) -> Result<()> {
         } => check_episodes::run(&episodes, scenes.as_deref(), out.as_ref()),
         Command::Run(a) => {
             let agent = agent_choice(&a)?;
-            let opts = episodes::RunOptions {
-                scenes: a.scenes.clone(),
-                limit: a.limit,
+            let outputs = ieve_bench::runner::Outputs {
+                traces: matches!(agent, AgentSpec::Ieve { .. }),
                 viz: a.viz,
                 frames: a.frames,
-                progress: true,
             };
-            episodes::run(&agent, &a.episodes, &a.out, &opts)
+            bench_cmd::run_single(
+                agent, a.episodes, a.scenes, a.limit, a.threads, a.out, outputs,
+            )
         }
-        Command::Bench {
+        Command::Perf {
+            command:
+                PerfCommand::Render {
+                    scene,
+                    out,
+                    repeats,
+                },
+        }
+        | Command::Bench {
             command:
                 BenchCommand::Render {
                     scene,
@@ -555,7 +601,15 @@ fn run(cli: Cli) -> Result<()> {
                     repeats,
                 },
         } => bench_render(&scene, out.as_deref(), repeats),
-        Command::Bench {
+        Command::Perf {
+            command:
+                PerfCommand::Sim {
+                    episodes,
+                    steps,
+                    out,
+                },
+        }
+        | Command::Bench {
             command:
                 BenchCommand::Sim {
                     episodes,
@@ -580,11 +634,11 @@ fn run(cli: Cli) -> Result<()> {
             if !variants.is_empty() {
                 suite = suite.only(&variants)?;
             }
-            bench::cli::run(suite, episodes, scenes, limit, shard, threads, out)
+            bench_cmd::run(suite, episodes, scenes, limit, shard, threads, out)
         }
         Command::Bench {
             command: BenchCommand::Merge { out, shards },
-        } => bench::cli::merge(out, &shards),
+        } => bench_cmd::merge(out, &shards),
     }
 }
 
@@ -756,10 +810,10 @@ fn bench_sim(episodes: &Path, steps: u32, out: Option<&Path>) -> Result<()> {
         .and_then(|e| dataset.goal(e).map(|g| (e, g)))
         .with_context(|| format!("{}: no episode with its goal", episodes.display()))?;
     let spec = ieve_sim::env::EnvSpec::default();
-    let world = ieve_sim::env::World::new(
+    let world = std::sync::Arc::new(ieve_sim::env::World::new(
         ieve_scenes::load_scene(Path::new(&episode.scene_id))?,
         &spec,
-    )?;
+    )?);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut figures = Vec::new();
     for threads in [1, cores] {
@@ -960,7 +1014,7 @@ mod tests {
             }
         };
         match parse(&["--matcher", "xfeat-lighterglue"]) {
-            Ok(super::episodes::AgentChoice::ModIin(c)) => {
+            Ok(ieve_bench::agents::AgentSpec::ModIin { config: c }) => {
                 assert_eq!(
                     c.matcher.kind,
                     ieve_agent::matching::MatcherKind::XfeatLighterglue

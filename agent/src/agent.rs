@@ -4,8 +4,8 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use ieve_sim::baselines::{Agent, AgentError, EpisodeStart, Privileges};
-use ieve_sim::env::{Env, Observations};
+use crate::policy::{Agent, AgentCost, AgentError, AgentStatus, EpisodeStart, Granted, Privileges};
+use ieve_sim::env::Observations;
 use ieve_sim::nav::{GridMarch, SplitMix64, march_grid, march_grid_within};
 use ieve_sim::physics::VelocityAction;
 use serde::{Deserialize, Serialize};
@@ -91,18 +91,6 @@ struct Episode {
     cost: AgentCost,
     last_mode: Option<Mode>,
     last_decision: Option<StepDecision>,
-}
-
-/// Time the agent spent inside itself this episode, seconds (wall clock, for cost reports).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct AgentCost {
-    /// Depth → map (eq. 1–2), the collision map and the visited trajectory.
-    pub mapping_secs: f64,
-    /// Candidate distances, f_switch, goal maps, FMM and the action.
-    pub planning_secs: f64,
-    pub perception_secs: f64,
-    /// Feature extraction of the view and matching against the goal.
-    pub matching_secs: f64,
 }
 
 /// The IEVE agent. Build once per episode batch (the matcher and the segmenter are loaded once
@@ -560,7 +548,7 @@ impl IeveAgent {
         let plan = match mode {
             Mode::Exploit => plan_to_object(&as_usize(ep.confirmed.as_deref().unwrap_or(&[]))),
             Mode::Verify => plan_to_object(&as_usize(ep.temp_goal.as_deref().unwrap_or(&[]))),
-            Mode::Unstuck => match ep.unstuck {
+            Mode::Recover => match ep.unstuck {
                 Some((k, _)) => plan_to(&[k], spec.unstuck_goal_dilation_cells),
                 None => Plan {
                     short_term_goal: None,
@@ -605,7 +593,7 @@ impl IeveAgent {
                 })
             }
         };
-        if mode == Mode::Unstuck
+        if mode == Mode::Recover
             && let Some((_, since)) = ep.unstuck
             && (plan.at_goal
                 || plan.short_term_goal.is_none()
@@ -755,6 +743,7 @@ impl Agent for IeveAgent {
             category_table: truth,
             goal_object_id: self.config.perception == PerceptionKind::Oracle
                 || self.omega.is_some(),
+            ..Privileges::default()
         }
     }
 
@@ -850,11 +839,19 @@ impl Agent for IeveAgent {
         self.ep.as_ref().is_some_and(|e| e.want_rgb)
     }
 
-    fn act(&mut self, _env: &Env, obs: &Observations) -> VelocityAction {
-        motion::or_stop(self.step(obs))
+    fn act(
+        &mut self,
+        obs: &Observations,
+        _granted: &Granted,
+    ) -> Result<VelocityAction, AgentError> {
+        self.step(obs)
     }
 
-    fn try_act(&mut self, _env: &Env, obs: &Observations) -> Result<VelocityAction, AgentError> {
-        self.step(obs)
+    fn status(&self) -> AgentStatus {
+        AgentStatus {
+            mode: self.last_mode(),
+            decision: self.last_decision(),
+            cost: self.cost(),
+        }
     }
 }

@@ -17,8 +17,13 @@
 //!   matcher (frontier every step, summed match confidences, keypoint goal map).
 //! - `motion`: the per-step body both agents share (collision map, stuck detection, steering,
 //!   the velocity action, the recovery goal).
-//! - [`agent`]: [`IeveAgent`], the loop per step, implementing `ieve_sim::baselines::Agent`,
-//!   with a per-step trace ([`agent::EpisodeReport`]); [`viz`]: a top-down picture of the map.
+//! - [`policy`]: the [`Agent`] trait (observations and granted privileges in, an action out,
+//!   never the environment), what an agent is told at the start ([`policy::EpisodeStart`]) and
+//!   says after each step ([`AgentStatus`]: mode, decision, cost); [`episode_loop`]: the one
+//!   episode loop, reporting every step to an [`episode_loop::Observer`]; [`reference`]: the
+//!   shortest-path follower and the random agent.
+//! - [`agent`]: [`IeveAgent`], the loop per step, with a per-step trace
+//!   ([`agent::EpisodeReport`]); [`viz`]: a top-down picture of the map.
 //!
 //! Data flows observation → perception → map → (candidate, d, ω) → f_switch → goal map →
 //! planner → velocity action. Everything is deterministic given the episode seed.
@@ -26,6 +31,7 @@
 pub mod agent;
 pub mod classify;
 pub mod config;
+pub mod episode_loop;
 pub mod mapping;
 pub mod matching;
 pub mod mod_iin;
@@ -34,6 +40,8 @@ pub mod onnx;
 pub mod openvino;
 pub mod perception;
 pub mod planner;
+pub mod policy;
+pub mod reference;
 pub mod segmenter;
 pub mod switch;
 pub mod synthetic;
@@ -42,4 +50,6 @@ pub mod viz;
 
 pub use agent::{EpisodeReport, IeveAgent, TraceStep};
 pub use config::{ExploreKind, IeveConfig, SwitchKind};
+pub use episode_loop::{Observer, StepReport, run_episode};
 pub use perception::PerceptionKind;
+pub use policy::{Agent, AgentCost, AgentError, AgentStatus, EpisodeStart, Privileges};

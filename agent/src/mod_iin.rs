@@ -26,18 +26,18 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use ieve_sim::baselines::{Agent, AgentError, EpisodeStart};
-use ieve_sim::env::{Env, Observations};
+use crate::policy::{Agent, AgentError, AgentStatus, EpisodeStart, Granted};
+use ieve_sim::env::Observations;
 use ieve_sim::nav::SplitMix64;
 use ieve_sim::physics::VelocityAction;
 use ieve_sim::render::CameraSpec;
 use serde::{Deserialize, Serialize};
 
-use crate::agent::AgentCost;
 use crate::mapping::{MapSpec, Pose, SemanticMap};
 use crate::matching::{Features, Matcher, MatcherKind, MatcherSpec};
 use crate::motion::{self, Motion};
 use crate::planner::{self, Plan, PlannerSpec, Window};
+use crate::policy::AgentCost;
 use crate::switch::{Decision, Mode, StepDecision};
 
 /// The release's summed-confidence threshold (SuperPoint 1,024 keypoints + SuperGlue).
@@ -290,7 +290,7 @@ impl ModIinAgent {
             {
                 ep.unstuck = None;
             }
-            (Mode::Unstuck, p)
+            (Mode::Recover, p)
         } else if let Some(goal) = &ep.goal_cells {
             (Mode::Exploit, plan_to(goal, cfg.goal_dilation_cells))
         } else {
@@ -325,7 +325,7 @@ impl ModIinAgent {
         let found_now = ep.goal_cells.is_some() && !was_found;
         let decision = match mode {
             _ if found_now => Decision::ExploitCandidate,
-            Mode::Unstuck => Decision::Unstuck,
+            Mode::Recover => Decision::Unstuck,
             Mode::Exploit => Decision::ExploitConfirmed,
             Mode::Explore | Mode::Verify => Decision::Explore,
         };
@@ -416,12 +416,20 @@ impl Agent for ModIinAgent {
         self.ep.as_ref().is_some_and(|e| e.want_rgb)
     }
 
-    fn act(&mut self, _env: &Env, obs: &Observations) -> VelocityAction {
-        motion::or_stop(self.step(obs))
+    fn act(
+        &mut self,
+        obs: &Observations,
+        _granted: &Granted,
+    ) -> Result<VelocityAction, AgentError> {
+        self.step(obs)
     }
 
-    fn try_act(&mut self, _env: &Env, obs: &Observations) -> Result<VelocityAction, AgentError> {
-        self.step(obs)
+    fn status(&self) -> AgentStatus {
+        AgentStatus {
+            mode: self.last_mode(),
+            decision: self.last_decision(),
+            cost: self.cost(),
+        }
     }
 }
 

@@ -4,7 +4,7 @@
 //! Both agents keep a [`Motion`] in their per-episode state and call it at the same points of
 //! their loops; only their decision rules and goal maps differ.
 
-use ieve_sim::baselines::{AgentError, EpisodeStart};
+use crate::policy::{AgentError, EpisodeStart};
 use ieve_sim::nav::SplitMix64;
 use ieve_sim::physics::{VelocityAction, wrap_angle};
 use ieve_sim::render::CameraSpec;
@@ -174,12 +174,4 @@ pub(crate) fn recovery_goal(
         return None;
     }
     Some(pool[(rng.next_u64() % pool.len() as u64) as usize])
-}
-
-/// A step's result as the `Agent::act` contract wants it: on an error, stop.
-pub(crate) fn or_stop(action: Result<VelocityAction, AgentError>) -> VelocityAction {
-    action.unwrap_or(VelocityAction {
-        velocity_stop: 1.0,
-        ..VelocityAction::default()
-    })
 }

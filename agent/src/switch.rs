@@ -29,14 +29,26 @@ use serde::{Deserialize, Serialize};
 use crate::config::EveDeviations;
 use crate::thresholds::SwitchThresholds;
 
-/// The agent's mode.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+/// The agent's decision mode: IEVE's explore / verify / exploit, and recovery from being stuck.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Mode {
     Explore,
     Verify,
     Exploit,
-    Unstuck,
+    Recover,
+}
+
+impl Mode {
+    pub const ALL: [Mode; 4] = [Mode::Explore, Mode::Verify, Mode::Exploit, Mode::Recover];
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Explore => "explore",
+            Mode::Verify => "verify",
+            Mode::Exploit => "exploit",
+            Mode::Recover => "recover",
+        }
+    }
 }
 
 /// One step's evidence about the candidate in view.
@@ -94,7 +106,7 @@ impl Decision {
             Decision::ExploitConfirmed | Decision::ExploitCandidate | Decision::ExploitTempGoal => {
                 Mode::Exploit
             }
-            Decision::Unstuck => Mode::Unstuck,
+            Decision::Unstuck => Mode::Recover,
             Decision::VerifyCandidate | Decision::KeepVerifying => Mode::Verify,
             Decision::RejectUnreachable
             | Decision::RejectClose

@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use glam::{Vec2, Vec3};
 use ieve_agent::config::{EveDeviations, IeveConfig, SwitchKind};
+use ieve_agent::episode_loop::{NoObserver, run_episode};
 use ieve_agent::mapping::{MapSpec, Pose, SemanticMap};
 use ieve_agent::matching::{MatcherKind, MatcherSpec};
 use ieve_agent::switch::{
@@ -14,7 +15,6 @@ use ieve_agent::switch::{
 use ieve_agent::thresholds::SwitchThresholds;
 use ieve_agent::{IeveAgent, PerceptionKind};
 use ieve_scenes::{Annotation, SceneBuilder, Texture, Vertex};
-use ieve_sim::baselines::run_episode;
 use ieve_sim::env::{EnvSpec, World};
 use ieve_sim::episode::EpisodeDataset;
 use ieve_sim::metrics::EpisodeResult;
@@ -275,7 +275,7 @@ fn f_switch_takes_every_branch() {
                 ..cand(Some(3.0), 500.0)
             },
             Decision::Unstuck,
-            Mode::Unstuck,
+            Mode::Recover,
         ),
         (
             "unreachable",
@@ -440,7 +440,7 @@ fn f_switch_takes_every_branch() {
 
 struct Smoke {
     dataset: EpisodeDataset,
-    worlds: Vec<(String, World)>,
+    worlds: Vec<(String, Arc<World>)>,
     spec: EnvSpec,
 }
 
@@ -461,7 +461,7 @@ fn smoke() -> Smoke {
         .collect::<std::collections::BTreeSet<_>>()
     {
         let scene = ieve_scenes::load_scene(&repo().join(&id)).unwrap();
-        worlds.push((id, World::new(scene, &spec).unwrap()));
+        worlds.push((id, Arc::new(World::new(scene, &spec).unwrap())));
     }
     Smoke {
         dataset,
@@ -495,9 +495,18 @@ fn run_smoke(
                 let world = &s.worlds.iter().find(|(id, _)| *id == e.scene_id).unwrap().1;
                 let goal = s.dataset.goal(e).unwrap();
                 let mut r = renderer();
-                let gpu = r.upload(&world.scene).unwrap();
+                let gpu = Arc::new(r.upload(&world.scene).unwrap());
                 let mut agent = IeveAgent::new(config.clone(), matcher.clone(), None).unwrap();
-                let result = run_episode(world, &gpu, &s.spec, &mut r, e, goal, &mut agent);
+                let result = run_episode(
+                    world,
+                    &gpu,
+                    &s.spec,
+                    &mut r,
+                    e,
+                    goal,
+                    &mut agent,
+                    &mut NoObserver,
+                );
                 let mut trace = agent.report().map(|r| r.trace.clone()).unwrap_or_default();
                 for t in &mut trace {
                     t.map_plan_ms = 0.0;

@@ -7,14 +7,15 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use ieve_agent::classify::GoalClass;
+use ieve_agent::episode_loop::{NoObserver, run_episode};
 use ieve_agent::matching::{Matcher, MatcherKind, MatcherSpec};
 use ieve_agent::onnx::{SETUP_COMMAND, models_dir};
 use ieve_agent::perception::{NoiseSpec, Perception};
+use ieve_agent::policy::{Agent, AgentError, EpisodeStart, Granted, Privileges};
 use ieve_agent::segmenter::{OnnxSegSpec, Segmenter};
 use ieve_agent::{IeveAgent, IeveConfig, PerceptionKind};
 use ieve_scenes::Category;
-use ieve_sim::baselines::{Agent, AgentError, EpisodeStart, Privileges, run_episode};
-use ieve_sim::env::{Env, EnvSpec, Observations, World};
+use ieve_sim::env::{EnvSpec, Observations, World};
 use ieve_sim::episode::EpisodeDataset;
 use ieve_sim::physics::VelocityAction;
 use ieve_sim::{Renderer, RendererOptions};
@@ -367,14 +368,11 @@ impl Agent for Witness {
     fn wants_rgb(&self) -> bool {
         self.inner.wants_rgb()
     }
-    fn act(&mut self, env: &Env, obs: &Observations) -> VelocityAction {
-        self.try_act(env, obs).unwrap_or_default()
-    }
-    fn try_act(&mut self, env: &Env, obs: &Observations) -> Result<VelocityAction, AgentError> {
-        self.saw_truth |= obs.instance.is_some();
+    fn act(&mut self, obs: &Observations, granted: &Granted) -> Result<VelocityAction, AgentError> {
+        self.saw_truth |= obs.instance.is_some() || granted.oracle.is_some();
         self.steps += 1;
         self.steps_with_rgb += obs.rgb.is_some() as u32;
-        self.inner.try_act(env, obs)
+        self.inner.act(obs, granted)
     }
 }
 
@@ -399,12 +397,14 @@ fn the_agent_runs_smoke_episodes_on_the_model_without_ground_truth() {
     let mut eps: Vec<_> = data.episodes.iter().collect();
     eps.sort_by(|a, b| (&a.scene_id, &a.episode_id).cmp(&(&b.scene_id, &b.episode_id)));
     let first_scene = eps[0].scene_id.clone();
-    let world = World::new(
-        ieve_scenes::load_scene(&repo.join(&first_scene)).unwrap(),
-        &spec,
-    )
-    .unwrap();
-    let gpu = renderer.upload(&world.scene).unwrap();
+    let world = Arc::new(
+        World::new(
+            ieve_scenes::load_scene(&repo.join(&first_scene)).unwrap(),
+            &spec,
+        )
+        .unwrap(),
+    );
+    let gpu = Arc::new(renderer.upload(&world.scene).unwrap());
     let (mut matcher_steps, mut chairs) = (0, 0);
     for e in eps.iter().filter(|e| e.scene_id == first_scene).take(2) {
         let inner = IeveAgent::new(config.clone(), matcher.clone(), segmenter.clone()).unwrap();
@@ -416,7 +416,16 @@ fn the_agent_runs_smoke_episodes_on_the_model_without_ground_truth() {
             steps_with_rgb: 0,
         };
         let goal = data.goal(e).unwrap();
-        let r = run_episode(&world, &gpu, &spec, &mut renderer, e, goal, &mut agent);
+        let r = run_episode(
+            &world,
+            &gpu,
+            &spec,
+            &mut renderer,
+            e,
+            goal,
+            &mut agent,
+            &mut NoObserver,
+        );
         assert!(r.error.is_none(), "episode {}: {:?}", r.episode_id, r.error);
         assert!(
             r.stopped || r.steps == spec.max_steps,

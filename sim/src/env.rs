@@ -10,6 +10,7 @@
 //! start pose's frame (forward = start heading), `compass_rad` = heading minus the start heading
 //! (positive = turned left), wrapped to (−π, π].
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use glam::{Mat4, Quat, Vec3};
@@ -133,9 +134,9 @@ pub struct EnvTimings {
 }
 
 /// One episode being run.
-pub struct Env<'w> {
-    world: &'w World,
-    gpu: &'w GpuScene,
+pub struct Env {
+    world: Arc<World>,
+    gpu: Arc<GpuScene>,
     spec: EnvSpec,
     episode_id: String,
     scene_id: String,
@@ -155,18 +156,18 @@ pub struct Env<'w> {
 /// How far (metres, across and up) an episode's start may be from the navigable floor.
 pub const START_SLACK_M: f32 = 0.5;
 
-impl<'w> Env<'w> {
+impl Env {
     /// Starts `episode` (its goal resolved by the caller): places the robot and renders the
     /// first observation and the goal image (RGB, `goal_image_px`², the image goal's pose and
     /// hfov).
     pub fn reset(
-        world: &'w World,
-        gpu: &'w GpuScene,
+        world: &Arc<World>,
+        gpu: &Arc<GpuScene>,
         spec: &EnvSpec,
         renderer: &mut Renderer,
         episode: &Episode,
         goal: &Goal,
-    ) -> Result<(Env<'w>, Observations, Frame), EnvError> {
+    ) -> Result<(Env, Observations, Frame), EnvError> {
         let started = Instant::now();
         let bad = |message: String| EnvError::Episode {
             episode: episode.episode_id.clone(),
@@ -224,8 +225,8 @@ impl<'w> Env<'w> {
             .map_err(render_err)?;
         let goal_render_secs = render_started.elapsed().as_secs_f64();
         let env = Env {
-            world,
-            gpu,
+            world: Arc::clone(world),
+            gpu: Arc::clone(gpu),
             spec: spec.clone(),
             episode_id: episode.episode_id.clone(),
             scene_id: episode.scene_id.clone(),
@@ -292,7 +293,7 @@ impl<'w> Env<'w> {
         let render_started = Instant::now();
         let frame = renderer
             .render(
-                self.gpu,
+                &self.gpu,
                 &self.spec.camera,
                 camera_pose(eye, s.yaw_rad, s.pitch_rad),
                 want_rgb,
@@ -400,7 +401,7 @@ pub struct StepBench {
 /// `episode` (restarting it when it ends), rendering colour, depth and ids every step; returns
 /// all steps over the wall time, all threads started together.
 pub fn bench_steps(
-    world: &World,
+    world: &Arc<World>,
     spec: &EnvSpec,
     episode: &Episode,
     goal: &Goal,
@@ -418,7 +419,7 @@ pub fn bench_steps(
                         error: source,
                     };
                     let setup = Renderer::new(&crate::render::RendererOptions::default())
-                        .and_then(|r| r.upload(&world.scene).map(|g| (r, g)));
+                        .and_then(|r| r.upload(&world.scene).map(|g| (r, Arc::new(g))));
                     barrier.wait();
                     let (mut renderer, gpu) = setup.map_err(render_err)?;
                     let mut rng = crate::nav::SplitMix64::new(t as u64 + 1);

@@ -7,14 +7,13 @@
 //!   character controller. [`nav`]: the navigable grid, islands and fast-marching geodesics.
 //! - [`episode`]: habitat-lab's InstanceImageNav files; [`sampling`] makes goals (view points,
 //!   image goals) and episodes for a scene; [`metrics`]: DistanceToGoal → Success → SPL.
-//! - [`env`]: one episode stepped by actions and observed; [`baselines`]: the shortest-path
-//!   follower and the random agent, and the episode loop.
+//! - [`env`]: one episode stepped by actions and observed; it owns (through `Arc`) its world
+//!   and GPU scene. The agents and the episode loop that drives an `Env` live in `ieve-agent`.
 //!
 //! Data flows scene → (render, physics, nav) → sampling / env → metrics; nothing here depends on
 //! an agent. Conventions (Habitat's): metres, right-handed, +y up; a camera looks along its
 //! local −z with +y up and +x right.
 
-pub mod baselines;
 pub mod env;
 pub mod episode;
 pub mod metrics;

@@ -4,17 +4,16 @@
 
 mod support;
 
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use ieve_scenes::house::HouseSpec;
-use ieve_sim::baselines::{RandomAgent, ShortestPathFollower, run_episode};
 use ieve_sim::env::{EnvSpec, World};
 use ieve_sim::metrics::{EpisodeResult, Summary};
 use ieve_sim::render::{Renderer, RendererOptions};
 use ieve_sim::sampling::{SamplingSpec, SceneRequest, SceneSamples, sample_scene};
 
 struct Fixture {
-    world: World,
+    world: Arc<World>,
     samples: SceneSamples,
 }
 
@@ -49,7 +48,10 @@ fn fixture() -> &'static Fixture {
             t.elapsed().as_secs_f64(),
             samples.skipped_instances
         );
-        Fixture { world, samples }
+        Fixture {
+            world: Arc::new(world),
+            samples,
+        }
     })
 }
 
@@ -120,38 +122,30 @@ fn run_all(threads: usize, follower: bool) -> Vec<EpisodeResult> {
             .par_iter()
             .map(|e| {
                 let mut renderer = Renderer::new(&RendererOptions::default()).unwrap();
-                let gpu = renderer.upload(&f.world.scene).unwrap();
+                let gpu = Arc::new(renderer.upload(&f.world.scene).unwrap());
                 let goal = &f.samples.goals[&e.goal_key()];
                 let spec = EnvSpec::default();
-                if follower {
-                    run_episode(
-                        &f.world,
-                        &gpu,
-                        &spec,
-                        &mut renderer,
-                        e,
-                        goal,
-                        &mut ShortestPathFollower::default(),
-                    )
-                } else {
-                    let seed = e.episode_id.parse::<u64>().unwrap();
-                    run_episode(
-                        &f.world,
-                        &gpu,
-                        &spec,
-                        &mut renderer,
-                        e,
-                        goal,
-                        &mut RandomAgent::new(seed),
-                    )
-                }
+                let mut rng = ieve_sim::nav::SplitMix64::new(e.episode_id.parse::<u64>().unwrap());
+                support::drive(&f.world, &gpu, &spec, &mut renderer, e, goal, |env| {
+                    if follower {
+                        return support::waypoint_action(env);
+                    }
+                    let mut u = || rng.next_f32() * 2.0 - 1.0;
+                    let (linear_velocity, angular_velocity) = (u(), u());
+                    ieve_sim::physics::VelocityAction {
+                        linear_velocity,
+                        angular_velocity,
+                        camera_pitch_velocity: 0.0,
+                        velocity_stop: if rng.next_f32() < 0.002 { 1.0 } else { -1.0 },
+                    }
+                })
             })
             .collect()
     })
 }
 
 #[test]
-fn shortest_path_follower_solves_the_episodes() {
+fn driving_the_geodesic_solves_the_episodes() {
     let results = run_all(2, true);
     let s = Summary::from_results(&results);
     eprintln!("{s:?}");
@@ -175,43 +169,30 @@ fn runs_do_not_depend_on_the_thread_count() {
     assert_eq!(strip(run_all(1, false)), strip(run_all(2, false)));
 }
 
-/// An agent that sends an out-of-range value, then a NaN.
-struct Wild(u32);
-
-impl ieve_sim::baselines::Agent for Wild {
-    fn act(
-        &mut self,
-        _env: &ieve_sim::env::Env,
-        _obs: &ieve_sim::env::Observations,
-    ) -> ieve_sim::physics::VelocityAction {
-        self.0 += 1;
-        let linear_velocity = match self.0 {
-            1..=3 => 3.0,
-            _ => f32::NAN,
-        };
-        ieve_sim::physics::VelocityAction {
-            linear_velocity,
-            velocity_stop: -1.0,
-            ..Default::default()
-        }
-    }
-}
-
 #[test]
 fn clipped_actions_are_counted_and_nan_ends_the_episode_with_an_error() {
     let f = fixture();
     let e = &f.samples.episodes[0];
     let mut renderer = Renderer::new(&RendererOptions::default()).unwrap();
-    let gpu = renderer.upload(&f.world.scene).unwrap();
+    let gpu = Arc::new(renderer.upload(&f.world.scene).unwrap());
     let goal = &f.samples.goals[&e.goal_key()];
-    let r = run_episode(
+    // An out-of-range value three times, then a NaN.
+    let mut n = 0;
+    let r = support::drive(
         &f.world,
         &gpu,
         &EnvSpec::default(),
         &mut renderer,
         e,
         goal,
-        &mut Wild(0),
+        |_| {
+            n += 1;
+            ieve_sim::physics::VelocityAction {
+                linear_velocity: if n <= 3 { 3.0 } else { f32::NAN },
+                velocity_stop: -1.0,
+                ..Default::default()
+            }
+        },
     );
     let err = r.error.expect("a NaN action is an error");
     assert!(
@@ -221,26 +202,18 @@ fn clipped_actions_are_counted_and_nan_ends_the_episode_with_an_error() {
     assert_eq!(r.success, 0.0);
 
     // Out-of-range values alone: clipped and counted, the episode runs to its step limit.
-    struct Loud;
-    impl ieve_sim::baselines::Agent for Loud {
-        fn act(
-            &mut self,
-            _env: &ieve_sim::env::Env,
-            _obs: &ieve_sim::env::Observations,
-        ) -> ieve_sim::physics::VelocityAction {
-            ieve_sim::physics::VelocityAction {
-                linear_velocity: -4.0,
-                angular_velocity: 2.0,
-                velocity_stop: -1.0,
-                ..Default::default()
-            }
-        }
-    }
     let spec = EnvSpec {
         max_steps: 5,
         ..EnvSpec::default()
     };
-    let r = run_episode(&f.world, &gpu, &spec, &mut renderer, e, goal, &mut Loud);
+    let r = support::drive(&f.world, &gpu, &spec, &mut renderer, e, goal, |_| {
+        ieve_sim::physics::VelocityAction {
+            linear_velocity: -4.0,
+            angular_velocity: 2.0,
+            velocity_stop: -1.0,
+            ..Default::default()
+        }
+    });
     assert!(r.error.is_none());
     assert_eq!((r.steps, r.clipped_actions), (5, 10));
     assert_eq!(r.path_length_m, 0.0, "linear −1 (clipped) does not move");

@@ -2,6 +2,8 @@
 //! hand (open room, a wall with a doorway, an L-shaped corridor, gaps, islands), and the
 //! generated houses (every room reachable from every other).
 
+mod support;
+
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -957,26 +959,6 @@ fn issue_21_clearance_is_the_exact_distance_to_a_wall() {
     }
 }
 
-/// Drives straight ahead at full speed for `steps` steps.
-struct Straight {
-    steps: u32,
-}
-
-impl ieve_sim::baselines::Agent for Straight {
-    fn act(
-        &mut self,
-        _env: &ieve_sim::env::Env,
-        _obs: &ieve_sim::env::Observations,
-    ) -> ieve_sim::physics::VelocityAction {
-        self.steps = self.steps.saturating_sub(1);
-        ieve_sim::physics::VelocityAction {
-            linear_velocity: 1.0,
-            velocity_stop: if self.steps == 0 { 1.0 } else { -1.0 },
-            ..Default::default()
-        }
-    }
-}
-
 /// An episode from (2, 3) facing +x to a view point at (8, 3), and its goal.
 fn gap_episode() -> (ieve_sim::episode::Episode, ieve_sim::episode::Goal) {
     let yaw = -std::f32::consts::FRAC_PI_2; // facing +x
@@ -1004,9 +986,9 @@ fn gap_episode() -> (ieve_sim::episode::Episode, ieve_sim::episode::Goal) {
 
 #[test]
 fn issue_21_the_robot_gets_through_the_gaps_the_grid_opens() {
-    use ieve_sim::baselines::{ShortestPathFollower, run_episode};
     use ieve_sim::env::{EnvSpec, World};
     use ieve_sim::render::{Renderer, RendererOptions};
+    use std::sync::Arc;
 
     let spec = EnvSpec::default();
     let r = spec.embodiment.radius_m;
@@ -1014,20 +996,20 @@ fn issue_21_the_robot_gets_through_the_gaps_the_grid_opens() {
     let (episode, goal) = gap_episode();
     let mut table = Vec::new();
     for gap in GAPS_M {
-        let world = World::new(gap_room(gap, 3.0), &spec).expect("world");
-        let gpu = renderer.upload(&world.scene).expect("upload");
+        let world = Arc::new(World::new(gap_room(gap, 3.0), &spec).expect("world"));
+        let gpu = Arc::new(renderer.upload(&world.scene).expect("upload"));
         let grid_open = world.nav.island(p(2.0, 3.0)) == world.nav.island(p(8.0, 3.0));
         // Straight through the middle of the gap: 30 steps of 0.35 m reach the far wall unless
         // the gap holds the robot back at x ≈ 4.95 − r.
-        let straight = run_episode(
-            &world,
-            &gpu,
-            &spec,
-            &mut renderer,
-            &episode,
-            &goal,
-            &mut Straight { steps: 30 },
-        );
+        let mut steps = 30u32;
+        let straight = support::drive(&world, &gpu, &spec, &mut renderer, &episode, &goal, |_| {
+            steps = steps.saturating_sub(1);
+            ieve_sim::physics::VelocityAction {
+                linear_velocity: 1.0,
+                velocity_stop: if steps == 0 { 1.0 } else { -1.0 },
+                ..Default::default()
+            }
+        });
         assert!(straight.error.is_none(), "{straight:?}");
         let through = straight.path_length_m > 4.0;
         table.push((gap, grid_open, through, straight.path_length_m));
@@ -1041,14 +1023,14 @@ fn issue_21_the_robot_gets_through_the_gaps_the_grid_opens() {
         // than one cell wider than the robot, never open one the robot cannot pass).
         assert!(!grid_open || through, "gap {gap}: grid open, robot blocked");
         if grid_open {
-            let follow = run_episode(
+            let follow = support::drive(
                 &world,
                 &gpu,
                 &spec,
                 &mut renderer,
                 &episode,
                 &goal,
-                &mut ShortestPathFollower::default(),
+                support::waypoint_action,
             );
             assert!(follow.error.is_none(), "{follow:?}");
             assert_eq!(follow.success, 1.0, "gap {gap}: {follow:?}");

@@ -481,3 +481,72 @@ pub fn frame_hash(f: &ieve_sim::Frame) -> u64 {
     eat(bytemuck::cast_slice(&f.instance));
     h
 }
+
+/// Drives one episode of `world` with `act` until it ends (the tests' own loop: agents and the
+/// harness's loop live in `ieve-agent`); an environment error becomes an errored result.
+pub fn drive(
+    world: &std::sync::Arc<ieve_sim::env::World>,
+    gpu: &std::sync::Arc<ieve_sim::GpuScene>,
+    spec: &ieve_sim::env::EnvSpec,
+    renderer: &mut Renderer,
+    episode: &ieve_sim::episode::Episode,
+    goal: &ieve_sim::episode::Goal,
+    mut act: impl FnMut(&ieve_sim::env::Env) -> ieve_sim::physics::VelocityAction,
+) -> ieve_sim::metrics::EpisodeResult {
+    let mut run = || -> Result<_, ieve_sim::env::EnvError> {
+        let (mut env, _, _) = ieve_sim::env::Env::reset(world, gpu, spec, renderer, episode, goal)?;
+        while !env.is_done() {
+            let a = act(&env);
+            env.step(renderer, &a, false)?;
+        }
+        Ok(env.finish())
+    };
+    run().unwrap_or_else(|e| {
+        ieve_sim::metrics::EpisodeResult::errored(
+            &episode.episode_id,
+            &episode.scene_id,
+            e.to_string(),
+        )
+    })
+}
+
+/// Steers along the geodesic field's waypoints and stops on arrival (a test's stand-in for a
+/// driver; the shortest-path follower itself is `ieve_agent::reference`).
+pub fn waypoint_action(env: &ieve_sim::env::Env) -> ieve_sim::physics::VelocityAction {
+    use ieve_sim::physics::VelocityAction;
+    let s = env.state();
+    let go = |linear_velocity: f32, angular_velocity: f32| VelocityAction {
+        linear_velocity,
+        angular_velocity,
+        camera_pitch_velocity: 0.0,
+        velocity_stop: -1.0,
+    };
+    let Some(w) = env.goal_field().next_waypoint(s.position, 1.0) else {
+        return VelocityAction {
+            velocity_stop: 1.0,
+            ..go(-1.0, 0.0)
+        };
+    };
+    if w.distance_m < 0.05 || w.direction == Vec3::ZERO {
+        return VelocityAction {
+            velocity_stop: 1.0,
+            ..go(-1.0, 0.0)
+        };
+    }
+    let e = env.embodiment();
+    let want = (-w.direction.x).atan2(-w.direction.z);
+    let err = ieve_sim::physics::wrap_angle(want - s.yaw_rad);
+    if err.abs() > 0.5f32.to_radians() {
+        return go(
+            -1.0,
+            (err / e.max_angular_deg_per_step.to_radians()).clamp(-1.0, 1.0),
+        );
+    }
+    let forward = ((w.position - s.position) * Vec3::new(1.0, 0.0, 1.0))
+        .length()
+        .min(w.distance_m);
+    go(
+        2.0 * (forward / e.max_linear_m_per_step).clamp(0.0, 1.0) - 1.0,
+        0.0,
+    )
+}

@@ -8,11 +8,12 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use super::record::{self, EpisodeKey, EpisodeRecord};
-use super::report::{COST_HEADING, without_cost, write_report};
-use super::runner::{self, RunOptions, episodes_file};
-use super::shard::Shard;
-use super::suite::{BuiltinSuite, Suite};
+use ieve_bench::record::Layout;
+use ieve_bench::record::{self, EpisodeKey, EpisodeRecord};
+use ieve_bench::report::{COST_HEADING, without_cost, write_report};
+use ieve_bench::runner::{self, Outputs, RunOptions, episodes_file};
+use ieve_bench::shard::Shard;
+use ieve_bench::suite::{BuiltinSuite, Suite};
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("ieve-bench-{}-{name}", std::process::id()));
@@ -35,6 +36,8 @@ fn options(
         shard,
         threads: Some(threads),
         out: out.to_path_buf(),
+        layout: Layout::Suite,
+        outputs: Outputs::default(),
     }
 }
 
@@ -184,13 +187,13 @@ fn two_shards_merged_equal_the_unsharded_run() {
         })
         .collect();
     let merged = scratch("merged");
-    super::merge::merge(&merged, &shards).unwrap();
+    ieve_bench::merge::merge(&merged, &shards).unwrap();
     let md = write_report(&merged).unwrap();
     assert_same_run(reference, reference_md, &merged, &md, &quick_suite());
     // A missing shard is refused, naming it.
     let e = format!(
         "{:#}",
-        super::merge::merge(&scratch("half"), &shards[..1]).unwrap_err()
+        ieve_bench::merge::merge(&scratch("half"), &shards[..1]).unwrap_err()
     );
     assert!(e.contains("1/2"), "{e}");
     for d in shards.iter().chain([&merged]) {
@@ -369,7 +372,10 @@ fn merge_refuses_an_incomplete_shard() {
     let kept: Vec<&str> = text.lines().collect();
     std::fs::write(&log, format!("{}\n", kept[..kept.len() - 1].join("\n"))).unwrap();
     let merged = scratch("incomplete-merged");
-    let e = format!("{:#}", super::merge::merge(&merged, &shards).unwrap_err());
+    let e = format!(
+        "{:#}",
+        ieve_bench::merge::merge(&merged, &shards).unwrap_err()
+    );
     assert!(
         e.contains(&format!("{}: shard 1/2 is incomplete", shards[1].display()))
             && e.contains("lacks 1 of its 2 episodes"),

@@ -7,7 +7,7 @@ use std::fmt::Write;
 use glam::Vec2;
 use ieve_scenes::Annotation;
 
-use super::stats::Estimate;
+use crate::stats::Estimate;
 
 /// Colours of series, in order (Okabe–Ito, then greys).
 pub const PALETTE: [&str; 10] = [
@@ -390,7 +390,7 @@ fn convex_hull(points: &[Vec2]) -> Vec<Vec2> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bench::stats::wilson;
+    use crate::stats::wilson;
 
     #[test]
     fn bar_chart_draws_a_bar_and_whisker_per_cell() {

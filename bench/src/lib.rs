@@ -1,9 +1,13 @@
-//! `ieve bench run` and `ieve bench merge`: the paper's tables in our world.
+//! The benchmark harness: the paper's tables in our world, and the one runner every batch
+//! command uses (`ieve run`, `ieve bench run`).
 //!
 //! - [`suite`]: suites as data (variants = name, [`agents::AgentSpec`], the paper's numbers;
-//!   orderings to test); the built-in `smoke`, `table1`, `table2` are JSON in `suites/`.
+//!   orderings to test); the built-in `smoke`, `table1`, `table2`, `eve` are JSON in `suites/`.
 //! - [`runner`]: runs every variant over the same episodes in parallel, resumably, into
-//!   `<out>/<variant>/episodes.jsonl` ([`record`] has the formats).
+//!   `<out>/<variant>/episodes.jsonl` (or one variant straight into `<out>/`); [`record`] has
+//!   the formats. [`observers`] watch each episode for the record (trajectory, modes, cost,
+//!   decisions) and the frames; [`outputs`] writes IEVE's traces and maps; [`renderers`] keeps
+//!   one renderer per worker thread.
 //! - [`shard`] / [`merge`]: `--shard I/N` slices, `merge` puts them back together.
 //! - [`taxonomy`]: each episode's decisive event (confirmed a look-alike, rejected the goal,
 //!   never saw it, …) from the agent's decisions and the harness's ground truth.
@@ -14,10 +18,13 @@
 //! the records, apart from its last, wall-clock section).
 
 pub mod agents;
-pub mod cli;
+mod jsonl;
 pub mod merge;
+pub mod observers;
+pub mod outputs;
 pub mod plots;
 pub mod record;
+pub mod renderers;
 pub mod report;
 pub mod runner;
 pub mod shard;
@@ -25,5 +32,7 @@ pub mod stats;
 pub mod suite;
 pub mod taxonomy;
 
-#[cfg(test)]
-mod tests;
+/// Writes a file atomically (temporary file, then rename).
+pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<()> {
+    ieve_scenes::error::write_atomic(path, bytes).map_err(Into::into)
+}

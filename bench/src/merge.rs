@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 
-use super::record::{self, EpisodeKey, EpisodeRecord, RunPlan};
-use super::runner::{episodes_file, variant_dir, write_summaries};
-use super::shard::Shard;
+use crate::record::{self, EpisodeKey, EpisodeRecord, RunPlan};
+use crate::runner::{episodes_file, variant_dir, write_summaries};
+use crate::shard::Shard;
 
 /// Merges `shards` (folders written by `bench run --shard I/N`, all N of them) into `out`.
 pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<RunPlan> {

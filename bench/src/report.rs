@@ -14,12 +14,12 @@ use ieve_scenes::Annotation;
 use ieve_sim::metrics::spl;
 use serde::Serialize;
 
-use super::plots::{self, TrajectoryMap};
-use super::record::{self, EpisodeKey, EpisodeRecord, Mode, RunPlan};
-use super::runner::{self, scene_path};
-use super::stats::{Estimate, PairedTable, mcnemar_exact, mean_t, newcombe_paired, wilson};
-use super::suite::{Metric, OrderingClaim, PaperNumbers, Suite, Variant};
-use super::taxonomy::{self, Outcome};
+use crate::plots::{self, TrajectoryMap};
+use crate::record::{self, EpisodeKey, EpisodeRecord, Mode, RunPlan};
+use crate::runner::{self, scene_path};
+use crate::stats::{Estimate, PairedTable, mcnemar_exact, mean_t, newcombe_paired, wilson};
+use crate::suite::{Metric, OrderingClaim, PaperNumbers, Suite, Variant};
+use crate::taxonomy::{self, Outcome};
 
 /// Heading of the wall-clock section; everything from it on is excluded from comparisons.
 pub const COST_HEADING: &str = "## Cost (wall clock)";
@@ -789,7 +789,7 @@ const COST_PARTS: [&str; 7] = [
 fn write_cost(
     w: &mut String,
     out: &Path,
-    suite: &super::suite::Suite,
+    suite: &crate::suite::Suite,
     collected: &[(String, BTreeMap<EpisodeKey, EpisodeRecord>)],
     plots_dir: &Path,
 ) -> Result<()> {

@@ -1,10 +1,13 @@
-//! `ieve bench run`: every variant of a suite over the same episodes, in parallel (rayon over
-//! (variant, episode) pairs, one house at a time, one renderer per worker thread), resumable
-//! (each variant appends to its `episodes.jsonl`; episodes already there are skipped), with
-//! failed episodes recorded as errored and the batch going on.
+//! The one runner of `ieve bench run` and `ieve run`: every variant of a suite over the same
+//! episodes, in parallel (rayon over (variant, episode) pairs, one house at a time, one renderer
+//! per worker thread), resumable (each variant appends to its `episodes.jsonl`; episodes already
+//! there are skipped, errored ones retried), with failed episodes (panics included) recorded as
+//! errored and the batch going on. `ieve run` is a one-variant plan written straight into its
+//! folder ([`Layout::Single`]), with IEVE's traces, maps and frames as extra [`Outputs`].
 //!
 //! Results do not depend on the thread count or the order episodes finish in: each episode's
-//! agent is seeded from its (scene_id, episode_id) and reports sort by that key.
+//! agent is seeded from its (scene_id, episode_id) (`ieve_agent::policy::episode_seed`) and
+//! reports sort by that key.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -12,21 +15,26 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
+use std::sync::Arc;
+
 use anyhow::{Context, Result, bail};
-use ieve_sim::baselines::{episode_seed, run_episode};
+use ieve_agent::episode_loop::run_episode;
 use ieve_sim::env::{EnvSpec, World};
 use ieve_sim::episode::{Checks, Episode, EpisodeDataset, Goal};
 use ieve_sim::metrics::{EpisodeResult, Summary};
 use rayon::prelude::*;
 
-use super::agents::{Prepared, Recorder};
-use super::record::{
-    self, EpisodeFacts, EpisodeKey, EpisodeRecord, PLAN_FORMAT, RunPlan, Session, TRAJECTORY_POINTS,
+use crate::agents::{BuiltAgent, Prepared};
+use crate::observers::{Both, FrameWriter, RecordObserver};
+use crate::outputs;
+use crate::record::{
+    self, EpisodeFacts, EpisodeKey, EpisodeRecord, Layout, PLAN_FORMAT, RunPlan, Session,
+    TRAJECTORY_POINTS,
 };
-use super::shard::Shard;
-use super::suite::{Suite, Variant};
-use super::taxonomy::{self, Outcome, Tracer, Truth};
-use crate::episodes::with_renderer;
+use crate::renderers::{ReleaseRenderers, reset_renderer, with_renderer};
+use crate::shard::Shard;
+use crate::suite::{Suite, Variant};
+use crate::taxonomy::{self, Outcome, Tracer, Truth};
 
 /// Most worker threads a run takes (`--threads`).
 pub const MAX_THREADS: usize = 1024;
@@ -43,8 +51,23 @@ pub struct RunOptions {
     /// Worker threads (default: one per core).
     pub threads: Option<usize>,
     pub out: PathBuf,
+    /// Where the variants' files go in `out`.
+    pub layout: Layout,
+    /// Files beyond the records.
+    pub outputs: Outputs,
 }
 
+/// Per-episode files beyond the records (`ieve run`'s flags); `bench run` writes none.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Outputs {
+    /// IEVE: `traces/<scene>__<episode>.json` (its [`ieve_agent::EpisodeReport`]) and
+    /// `agent_summary.json`.
+    pub traces: bool,
+    /// IEVE: `viz/<scene>__<episode>.png`, the top-down map.
+    pub viz: bool,
+    /// Every step's colour frame, `frames/<scene>__<episode>/<step:04>.png`.
+    pub frames: bool,
+}
 /// Progress of a run, for the caller's progress bar.
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
@@ -67,7 +90,8 @@ pub struct RunOutcome {
     pub threads: usize,
 }
 
-/// Resolves a `scene_id`: as a path, or `<scenes>/<basename>.glb` when a scenes folder is given.
+/// Resolves a `scene_id`: as a path, or `<scenes>/<basename>.glb` when a scenes folder is given
+/// (the one scene resolver of every command).
 pub fn scene_path(scene_id: &str, scenes: Option<&Path>) -> PathBuf {
     match scenes {
         Some(dir) => dir.join(format!(
@@ -92,27 +116,57 @@ pub fn select_episodes(dataset: &EpisodeDataset, limit: Option<usize>) -> Vec<Ep
     }
 }
 
-/// Reads the plan's dataset.
+/// Reads the plan's dataset, and checks its object ids and categories against the scenes'
+/// annotations when every scene has one (our `.glb` + annotation files).
 pub fn read_dataset(episodes: &Path, scenes: Option<&Path>) -> Result<EpisodeDataset> {
     if let Some(dir) = scenes.filter(|d| !d.is_dir()) {
         bail!("--scenes {}: no such folder", dir.display());
     }
     let checks = Checks::new().with_scene_resolver(|id: &str| scene_path(id, scenes).exists());
-    EpisodeDataset::read_with(episodes, &checks)
-        .with_context(|| format!("reading episodes {}", episodes.display()))
+    let dataset = EpisodeDataset::read_with(episodes, &checks)
+        .with_context(|| format!("reading episodes {}", episodes.display()))?;
+    let mut annotations = Vec::new();
+    for id in dataset.scene_names() {
+        if let Ok((ann, _)) = ieve_scenes::gltf_io::scene_files(&scene_path(id, scenes)) {
+            annotations.push(ieve_scenes::gltf_io::read_annotation(&ann)?);
+        }
+    }
+    if annotations.len() == dataset.scene_names().len() {
+        dataset
+            .validate(&Checks::new().with_annotations(annotations.iter()))
+            .with_context(|| {
+                format!("{}: episodes do not match their scenes", episodes.display())
+            })?;
+    }
+    Ok(dataset)
 }
 
-/// The directory of a variant's outputs.
+/// The directory of a variant's outputs in a suite's run folder.
 pub fn variant_dir(out: &Path, variant: &str) -> PathBuf {
     out.join(variant)
 }
 
+/// A variant's `episodes.jsonl` in a suite's run folder.
 pub fn episodes_file(out: &Path, variant: &str) -> PathBuf {
     variant_dir(out, variant).join("episodes.jsonl")
 }
 
+impl Layout {
+    /// The directory of `variant`'s files in the run folder `out`.
+    pub fn dir(self, out: &Path, variant: &str) -> PathBuf {
+        match self {
+            Layout::Suite => variant_dir(out, variant),
+            Layout::Single => out.to_path_buf(),
+        }
+    }
+
+    pub fn episodes_file(self, out: &Path, variant: &str) -> PathBuf {
+        self.dir(out, variant).join("episodes.jsonl")
+    }
+}
+
 /// Runs a suite (see the module docs); the report is written separately
-/// ([`super::report::write_report`]).
+/// ([`crate::report::write_report`]).
 pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<RunOutcome> {
     let started = Instant::now();
     let started_unix_secs = std::time::SystemTime::now()
@@ -138,8 +192,15 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
     let dataset = read_dataset(&episodes_path, opts.scenes.as_deref())?;
     let selected = select_episodes(&dataset, opts.limit);
     let mine = opts.shard.select(&selected);
+    if opts.layout == Layout::Single && opts.suite.variants.len() != 1 {
+        bail!(
+            "a single-folder run holds one variant, the suite has {}",
+            opts.suite.variants.len()
+        );
+    }
     let plan = RunPlan {
         format: PLAN_FORMAT.into(),
+        layout: opts.layout,
         suite: opts.suite.clone(),
         episodes: episodes_path.clone(),
         scenes: opts.scenes.clone(),
@@ -160,10 +221,30 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("creating {}", opts.out.display()))?;
     let plan_path = opts.out.join("plan.json");
-    if plan_path.exists() {
-        RunPlan::read(&plan_path)?.check_same(&plan, &plan_path)?;
-    } else {
-        crate::write_atomic(&plan_path, &serde_json::to_vec_pretty(&plan)?)?;
+    match opts.layout {
+        Layout::Suite if plan_path.exists() => {
+            RunPlan::read(&plan_path)?.check_same(&plan, &plan_path)?
+        }
+        // A single folder takes more episodes of the same agent (another --limit, another
+        // episodes file), never another agent or environment.
+        Layout::Single if plan_path.exists() => {
+            RunPlan::read(&plan_path)?.check_same_agent(&plan, &plan_path)?;
+            crate::write_atomic(&plan_path, &serde_json::to_vec_pretty(&plan)?)?;
+        }
+        _ => {
+            let log = opts
+                .layout
+                .episodes_file(&opts.out, &plan.suite.variants[0].name);
+            if opts.layout == Layout::Single && std::fs::metadata(&log).is_ok_and(|m| m.len() > 0) {
+                bail!(
+                    "{}: holds results of an unrecorded agent (no {}); use a new --out or \
+                     delete the folder",
+                    log.display(),
+                    plan_path.display()
+                );
+            }
+            crate::write_atomic(&plan_path, &serde_json::to_vec_pretty(&plan)?)?
+        }
     }
 
     // What is left to do, per variant.
@@ -171,9 +252,9 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
     let mut resumed = 0;
     let mut todo: BTreeMap<PathBuf, Vec<(usize, &Episode)>> = BTreeMap::new();
     for (vi, v) in plan.suite.variants.iter().enumerate() {
-        let dir = variant_dir(&opts.out, &v.name);
+        let dir = opts.layout.dir(&opts.out, &v.name);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        let path = episodes_file(&opts.out, &v.name);
+        let path = opts.layout.episodes_file(&opts.out, &v.name);
         // Errored records are retried.
         let done = record::read_records(&path)?;
         for e in &mine {
@@ -193,7 +274,7 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
         .num_threads(threads)
         .build()
         .context("starting the worker threads")?;
-    let _release = crate::episodes::ReleaseRenderers(Some(&pool));
+    let _release = ReleaseRenderers(Some(&pool));
     let counters = [
         AtomicUsize::new(0),
         AtomicUsize::new(0),
@@ -226,8 +307,18 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
                     return Err(());
                 }
                 let variant = &plan.suite.variants[vi];
-                let rec = run_one(&world, env_spec, &dataset, e, variant, &prepared[vi]);
-                let path = episodes_file(&opts.out, &variant.name);
+                let dir = opts.layout.dir(&opts.out, &variant.name);
+                let rec = run_one(
+                    &world,
+                    env_spec,
+                    &dataset,
+                    e,
+                    variant,
+                    &prepared[vi],
+                    &opts.outputs,
+                    &dir,
+                );
+                let path = opts.layout.episodes_file(&opts.out, &variant.name);
                 if let Err(err) = crate::jsonl::append(&logs[vi], &path, &rec) {
                     failed.store(true, Ordering::SeqCst);
                     if let Ok(mut slot) = write_error.lock() {
@@ -272,6 +363,17 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
         )?;
     }
     write_summaries(&opts.out, &plan)?;
+    if opts.outputs.traces
+        && let Some(crate::agents::AgentSpec::Ieve { config }) =
+            plan.suite.variants.first().map(|v| &v.agent)
+    {
+        let dir = opts.layout.dir(&opts.out, &plan.suite.variants[0].name);
+        let s = outputs::ieve_summary(config, &mine, &dir.join("traces"))?;
+        crate::write_atomic(
+            &dir.join("agent_summary.json"),
+            &serde_json::to_vec_pretty(&s)?,
+        )?;
+    }
     Ok(RunOutcome {
         ran: total,
         resumed,
@@ -285,7 +387,7 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
 /// Per variant `summary.json` (habitat-style means over the plan's episodes).
 pub fn write_summaries(out: &Path, plan: &RunPlan) -> Result<()> {
     for v in &plan.suite.variants {
-        let records = record::read_records(&episodes_file(out, &v.name))?;
+        let records = record::read_records(&plan.layout.episodes_file(out, &v.name))?;
         let results: Vec<EpisodeResult> = plan
             .episode_keys
             .iter()
@@ -293,22 +395,23 @@ pub fn write_summaries(out: &Path, plan: &RunPlan) -> Result<()> {
             .collect();
         let summary = Summary::from_results(&results);
         crate::write_atomic(
-            &variant_dir(out, &v.name).join("summary.json"),
+            &plan.layout.dir(out, &v.name).join("summary.json"),
             &serde_json::to_vec_pretty(&summary)?,
         )?;
     }
     Ok(())
 }
 
-/// A scene's world and the look-alike counts of its instances, or why it failed to load.
+/// A scene's world, or why it failed to load.
 struct LoadedWorld {
-    world: Result<World, String>,
+    world: Result<Arc<World>, String>,
 }
 
 fn load_world(path: &Path, spec: &EnvSpec) -> LoadedWorld {
     let world = ieve_scenes::load_scene(path)
         .map_err(anyhow::Error::from)
         .and_then(|s| World::new(s, spec).map_err(anyhow::Error::from))
+        .map(Arc::new)
         .map_err(|e| format!("{}: {e:#}", path.display()));
     LoadedWorld { world }
 }
@@ -339,6 +442,8 @@ fn truth(world: &World, goal: &Goal) -> Truth {
 }
 
 /// Runs one (variant, episode); every failure, panics included, becomes an errored record.
+/// `dir`: the variant's folder (for `outputs`).
+#[allow(clippy::too_many_arguments)]
 fn run_one(
     loaded: &LoadedWorld,
     spec: &EnvSpec,
@@ -346,6 +451,8 @@ fn run_one(
     e: &Episode,
     variant: &Variant,
     prepared: &Result<Prepared, String>,
+    outputs: &Outputs,
+    dir: &Path,
 ) -> EpisodeRecord {
     let started = Instant::now();
     let goal = dataset.goal(e);
@@ -377,17 +484,26 @@ fn run_one(
         Err(msg) => return errored(msg.clone()),
     };
     let attempt = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let mut agent = match variant
-            .agent
-            .build(prepared, episode_seed(&e.scene_id, &e.episode_id))
-        {
+        let mut agent = match variant.agent.build(prepared) {
             Ok(a) => a,
             Err(err) => return Err(format!("building agent {}: {err}", variant.name)),
         };
         let tracer = (!variant.agent.is_reference()).then(|| Tracer::new(truth(world, goal)));
-        let mut recorder = Recorder::new(agent.as_mut(), tracer);
-        let result = with_renderer(|t| {
+        let mut recorder = RecordObserver::new(tracer);
+        let name = outputs::episode_file_name(e);
+        let mut frames = outputs
+            .frames
+            .then(|| FrameWriter::new(dir.join("frames").join(&name)));
+        let mut result = with_renderer(|t| {
             let gpu = t.scene(world)?;
+            let mut both;
+            let observer: &mut dyn ieve_agent::Observer = match &mut frames {
+                Some(f) => {
+                    both = Both(&mut recorder, f);
+                    &mut both
+                }
+                None => &mut recorder,
+            };
             Ok(run_episode(
                 world,
                 &gpu,
@@ -395,10 +511,32 @@ fn run_one(
                 &mut t.renderer,
                 e,
                 goal,
-                &mut recorder,
+                agent.as_agent(),
+                observer,
             ))
         })
         .map_err(|err| format!("{err:#}"))?;
+        if let BuiltAgent::Ieve(ieve) = &agent
+            && outputs.traces
+        {
+            let written = outputs::write_ieve_outputs(
+                ieve,
+                &dir.join("traces").join(format!("{name}.json")),
+                outputs
+                    .viz
+                    .then(|| dir.join("viz").join(format!("{name}.png"))),
+                outputs::goal_in_start_frame(e, goal),
+            );
+            if let Err(err) = written
+                && result.error.is_none()
+            {
+                result = EpisodeResult::errored(
+                    &e.episode_id,
+                    &e.scene_id,
+                    format!("writing the trace: {err:#}"),
+                );
+            }
+        }
         let cost = recorder.cost(started.elapsed().as_secs_f64());
         let trace = recorder.tracer.take().map(Tracer::finish);
         Ok(EpisodeRecord {
@@ -417,7 +555,7 @@ fn run_one(
         Ok(Err(msg)) => errored(msg),
         Err(panic) => {
             // The renderer may be mid-frame: start this thread on a fresh one.
-            crate::episodes::reset_renderer();
+            reset_renderer();
             let msg = panic
                 .downcast_ref::<String>()
                 .cloned()
@@ -439,7 +577,7 @@ pub fn collect(
         .variants
         .iter()
         .map(|v| {
-            let mut recs = record::read_records(&episodes_file(out, &v.name))?;
+            let mut recs = record::read_records(&plan.layout.episodes_file(out, &v.name))?;
             recs.retain(|k, _| keys.contains(k));
             Ok((v.name.clone(), recs))
         })

@@ -10,7 +10,7 @@ use anyhow::{Context, Result, bail};
 use ieve_sim::env::EnvSpec;
 use serde::{Deserialize, Serialize};
 
-use super::agents::AgentSpec;
+use crate::agents::AgentSpec;
 
 /// Format tag of a suite file.
 pub const SUITE_FORMAT: &str = "ieve-bench-suite/1";

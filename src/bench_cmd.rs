@@ -1,0 +1,186 @@
+//! The `run`, `bench run` and `bench merge` commands: parsed arguments → validated options →
+//! the harness's runner ([`ieve_bench::runner`]) → report, with progress on stderr
+//! ([`crate::progress`]).
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+use std::time::Instant;
+
+use anyhow::{Result, bail};
+use ieve_bench::agents::AgentSpec;
+use ieve_bench::record::Layout;
+use ieve_bench::report;
+use ieve_bench::runner::{self, Outputs, Progress, RunOptions, RunOutcome};
+use ieve_bench::shard::Shard;
+use ieve_bench::suite::{SUITE_FORMAT, Suite, Variant};
+
+use crate::progress;
+
+/// `ieve bench run`.
+pub fn run(
+    suite: Suite,
+    episodes: Option<PathBuf>,
+    scenes: Option<PathBuf>,
+    limit: Option<usize>,
+    shard: Shard,
+    threads: Option<usize>,
+    out: PathBuf,
+) -> Result<()> {
+    let opts = RunOptions {
+        suite,
+        episodes,
+        scenes,
+        limit,
+        shard,
+        threads,
+        out: out.clone(),
+        layout: Layout::Suite,
+        outputs: Outputs::default(),
+    };
+    let outcome = run_with_progress(&opts)?;
+    eprintln!(
+        "suite {}: {} variants × {} episodes (shard {} of the {} planned); ran {}, {} already \
+         done, {} errors, {:.1} s on {} threads",
+        outcome.plan.suite.name,
+        outcome.plan.suite.variants.len(),
+        outcome.plan.episode_keys.len(),
+        outcome.plan.shard,
+        outcome.plan.total_episodes,
+        outcome.ran,
+        outcome.resumed,
+        outcome.errors,
+        outcome.wall_secs,
+        outcome.threads
+    );
+    report::write_report(&out)?;
+    outln!("{}", out.join("report.md").display());
+    all_failed_is_an_error(&opts, &outcome)
+}
+
+/// `ieve run`: one agent over episodes, a one-variant plan of the same runner written straight
+/// into `out` (records, `summary.json`, IEVE's traces); prints the summaries.
+pub fn run_single(
+    agent: AgentSpec,
+    episodes: PathBuf,
+    scenes: Option<PathBuf>,
+    limit: Option<usize>,
+    threads: Option<usize>,
+    out: PathBuf,
+    outputs: Outputs,
+) -> Result<()> {
+    let name = agent.kind_name().to_string();
+    let suite = Suite {
+        format: SUITE_FORMAT.into(),
+        name: name.clone(),
+        description: format!("ieve run --agent {name}"),
+        default_episodes: episodes.clone(),
+        env: Default::default(),
+        variants: vec![Variant {
+            name: name.clone(),
+            label: name.clone(),
+            agent,
+            paper: None,
+        }],
+        orderings: Vec::new(),
+    };
+    suite.validate()?;
+    let opts = RunOptions {
+        suite,
+        episodes: Some(episodes),
+        scenes,
+        limit,
+        shard: Shard::ALL,
+        threads,
+        out: out.clone(),
+        layout: Layout::Single,
+        outputs,
+    };
+    let outcome = run_with_progress(&opts)?;
+    eprintln!(
+        "{name}: {} episodes, {} already done in {}",
+        outcome.ran,
+        outcome.resumed,
+        out.join("episodes.jsonl").display()
+    );
+    let records = runner::collect(&out, &outcome.plan)?;
+    for r in records.iter().flat_map(|(_, rs)| rs.values()) {
+        if let Some(err) = &r.result.error {
+            eprintln!(
+                "episode {} ({}) failed: {err}",
+                r.result.episode_id, r.result.scene_id
+            );
+        }
+    }
+    outln!(
+        "{}",
+        std::fs::read_to_string(out.join("summary.json"))
+            .map_err(|e| anyhow::anyhow!("reading {}: {e}", out.join("summary.json").display()))?
+            .trim_end()
+    );
+    let agent_summary = out.join("agent_summary.json");
+    if let Ok(bytes) = std::fs::read(&agent_summary) {
+        let mut v: serde_json::Value = serde_json::from_slice(&bytes)?;
+        if let Some(o) = v.as_object_mut() {
+            o.remove("config");
+        }
+        outln!("{}", serde_json::to_string_pretty(&v)?);
+    }
+    all_failed_is_an_error(&opts, &outcome)
+}
+
+/// A variant none of whose episodes ran is a failure (everything else is already written).
+fn all_failed_is_an_error(opts: &RunOptions, outcome: &RunOutcome) -> Result<()> {
+    for (name, records) in runner::collect(&opts.out, &outcome.plan)? {
+        let first = records.values().find_map(|r| r.result.error.as_deref());
+        if let Some(first) = first
+            && records.values().all(|r| r.result.error.is_some())
+        {
+            bail!(
+                "variant {name}: all {} episodes failed (the first: {first})",
+                records.len()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Runs `opts` with a progress display on stderr.
+fn run_with_progress(opts: &RunOptions) -> Result<RunOutcome> {
+    // Made on the first report, which brings the total (episodes left to run).
+    let display: OnceLock<progress::Progress> = OnceLock::new();
+    let started = Instant::now();
+    let report_progress = |p: &Progress| {
+        display
+            .get_or_init(|| {
+                progress::Progress::since(
+                    started,
+                    progress::Spec::episodes(
+                        format!("bench run {} shard {}", opts.suite.name, opts.shard),
+                        "Success@1m",
+                    ),
+                    p.total as u64,
+                    true,
+                )
+            })
+            .update(p.done as u64, p.successes as u64, p.errors as u64);
+    };
+    let outcome = runner::run(opts, &report_progress);
+    if let Some(d) = display.get() {
+        d.finish();
+    }
+    outcome
+}
+
+/// `ieve bench merge`.
+pub fn merge(out: PathBuf, shards: &[PathBuf]) -> Result<()> {
+    let plan = ieve_bench::merge::merge(&out, shards)?;
+    report::write_report(&out)?;
+    eprintln!(
+        "merged {} shards: {} variants × {} episodes",
+        shards.len(),
+        plan.suite.variants.len(),
+        plan.episode_keys.len()
+    );
+    outln!("{}", out.join("report.md").display());
+    Ok(())
+}
