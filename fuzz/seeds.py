@@ -128,7 +128,7 @@ def main(out):
         put(out, "episodes", name + ".cut.json.gz", gzip.compress(small, mtime=0))
     for p in sorted(glob.glob(os.path.join(ROOT, "reid-dataset/results/*/thresholds*.json"))):
         put(out, "thresholds", p.split("/")[-2] + "-" + os.path.basename(p), read(p))
-    for p in sorted(glob.glob(os.path.join(ROOT, "src/bench/suites/*.json"))):
+    for p in sorted(glob.glob(os.path.join(ROOT, "bench/src/suites/*.json"))):
         put(out, "suite_env", os.path.basename(p), read(p))
         suite = json.loads(read(p))
         for v in suite.get("variants", []):

@@ -28,8 +28,8 @@ if [[ "$mode" == smoke ]]; then
   done
   echo "== smoke suite on the smoke episodes"
   "$bin" bench run --suite smoke --out runs/smoke "$@"
-  "$bin" bench render --scene scenes/smoke/smoke-000.glb
-  "$bin" bench sim
+  "$bin" perf render --scene scenes/smoke/smoke-000.glb
+  "$bin" perf sim
 else
   if [[ ! -f scenes/val/val-035.glb ]]; then
     "$bin" scenes generate --split val

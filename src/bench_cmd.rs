@@ -37,7 +37,8 @@ pub fn run(
         layout: Layout::Suite,
         outputs: Outputs::default(),
     };
-    let outcome = run_with_progress(&opts)?;
+    let label = format!("bench run {} shard {}", opts.suite.name, opts.shard);
+    let outcome = run_with_progress(&opts, label)?;
     eprintln!(
         "suite {}: {} variants × {} episodes (shard {} of the {} planned); ran {}, {} already \
          done, {} errors, {:.1} s on {} threads",
@@ -95,9 +96,9 @@ pub fn run_single(
         layout: Layout::Single,
         outputs,
     };
-    let outcome = run_with_progress(&opts)?;
+    let outcome = run_with_progress(&opts, name.clone())?;
     eprintln!(
-        "{name}: {} episodes, {} already done in {}",
+        "ran {} episodes of {name}, {} already done, in {}",
         outcome.ran,
         outcome.resumed,
         out.join("episodes.jsonl").display()
@@ -144,8 +145,8 @@ fn all_failed_is_an_error(opts: &RunOptions, outcome: &RunOutcome) -> Result<()>
     Ok(())
 }
 
-/// Runs `opts` with a progress display on stderr.
-fn run_with_progress(opts: &RunOptions) -> Result<RunOutcome> {
+/// Runs `opts` with a progress display on stderr, its lines starting with `label`.
+fn run_with_progress(opts: &RunOptions, label: String) -> Result<RunOutcome> {
     // Made on the first report, which brings the total (episodes left to run).
     let display: OnceLock<progress::Progress> = OnceLock::new();
     let started = Instant::now();
@@ -154,10 +155,7 @@ fn run_with_progress(opts: &RunOptions) -> Result<RunOutcome> {
             .get_or_init(|| {
                 progress::Progress::since(
                     started,
-                    progress::Spec::episodes(
-                        format!("bench run {} shard {}", opts.suite.name, opts.shard),
-                        "Success@1m",
-                    ),
+                    progress::Spec::episodes(label.clone(), "Success@1m"),
                     p.total as u64,
                     true,
                 )

@@ -391,34 +391,40 @@ struct RenderArgs {
     out: PathBuf,
 }
 
+#[derive(Args)]
+struct PerfRenderArgs {
+    /// The scene rendered (a `.glb` with its annotation beside it).
+    #[arg(long, default_value = "scenes/smoke/smoke-000.glb")]
+    scene: PathBuf,
+    /// Also write the figures as JSON to this file (default: print only).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Repetitions whose median is reported.
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+}
+
+#[derive(Args)]
+struct PerfSimArgs {
+    /// Episodes whose first episode is stepped (a split folder or its `.json.gz`).
+    #[arg(long, default_value = "scenes/smoke/episodes/smoke")]
+    episodes: PathBuf,
+    /// Environment steps per measurement (one thread, then one per core).
+    #[arg(long, default_value_t = 500)]
+    steps: u32,
+    /// Also write the figures as JSON to this file (default: print only).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
 #[derive(Subcommand)]
 enum PerfCommand {
     /// Frames per second of the renderer on a scene.
     #[command(after_help = "Example:\n  ieve perf render --repeats 3 --out runs/render.json")]
-    Render {
-        /// The scene rendered (a `.glb` with its annotation beside it).
-        #[arg(long, default_value = "scenes/smoke/smoke-000.glb")]
-        scene: PathBuf,
-        /// Also write the figures as JSON to this file (default: print only).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Repetitions whose median is reported.
-        #[arg(long, default_value_t = 5)]
-        repeats: usize,
-    },
+    Render(PerfRenderArgs),
     /// Environment steps per second (physics + RGB, depth and ids every step).
     #[command(after_help = "Example:\n  ieve perf sim --steps 200 --out runs/sim.json")]
-    Sim {
-        /// Episodes whose first episode is stepped (a split folder or its `.json.gz`).
-        #[arg(long, default_value = "scenes/smoke/episodes/smoke")]
-        episodes: PathBuf,
-        /// Environment steps per measurement (one thread, then one per core).
-        #[arg(long, default_value_t = 500)]
-        steps: u32,
-        /// Also write the figures as JSON to this file (default: print only).
-        #[arg(long)]
-        out: Option<PathBuf>,
-    },
+    Sim(PerfSimArgs),
     /// Milliseconds per extraction and per match, both matchers, at the agent's settings.
     #[command(after_help = "Example:\n  ieve perf match --matcher xfeat-lighterglue --repeats 3")]
     Match(matching::BenchMatchArgs),
@@ -427,27 +433,22 @@ enum PerfCommand {
 #[derive(Subcommand)]
 enum BenchCommand {
     /// `ieve perf render` (an alias kept for one release).
-    #[command(hide = true)]
-    Render {
-        #[arg(long, default_value = "scenes/smoke/smoke-000.glb")]
-        scene: PathBuf,
-        #[arg(long)]
-        out: Option<PathBuf>,
-        #[arg(long, default_value_t = 5)]
-        repeats: usize,
-    },
+    #[command(
+        hide = true,
+        after_help = "Example:\n  ieve bench render --repeats 3 --out runs/render.json"
+    )]
+    Render(PerfRenderArgs),
     /// `ieve perf sim` (an alias kept for one release).
-    #[command(hide = true)]
-    Sim {
-        #[arg(long, default_value = "scenes/smoke/episodes/smoke")]
-        episodes: PathBuf,
-        #[arg(long, default_value_t = 500)]
-        steps: u32,
-        #[arg(long)]
-        out: Option<PathBuf>,
-    },
+    #[command(
+        hide = true,
+        after_help = "Example:\n  ieve bench sim --steps 200 --out runs/sim.json"
+    )]
+    Sim(PerfSimArgs),
     /// `ieve perf match` (an alias kept for one release).
-    #[command(hide = true)]
+    #[command(
+        hide = true,
+        after_help = "Example:\n  ieve bench match --matcher xfeat-lighterglue --repeats 3"
+    )]
     Match(matching::BenchMatchArgs),
     /// Run a suite of agent variants over the same episodes: `<out>/<variant>/episodes.jsonl`
     /// (resumable), `<out>/report.md` with the paper's numbers beside ours.
@@ -586,37 +587,17 @@ fn run(cli: Cli) -> Result<()> {
             )
         }
         Command::Perf {
-            command:
-                PerfCommand::Render {
-                    scene,
-                    out,
-                    repeats,
-                },
+            command: PerfCommand::Render(a),
         }
         | Command::Bench {
-            command:
-                BenchCommand::Render {
-                    scene,
-                    out,
-                    repeats,
-                },
-        } => bench_render(&scene, out.as_deref(), repeats),
+            command: BenchCommand::Render(a),
+        } => bench_render(&a.scene, a.out.as_deref(), a.repeats),
         Command::Perf {
-            command:
-                PerfCommand::Sim {
-                    episodes,
-                    steps,
-                    out,
-                },
+            command: PerfCommand::Sim(a),
         }
         | Command::Bench {
-            command:
-                BenchCommand::Sim {
-                    episodes,
-                    steps,
-                    out,
-                },
-        } => bench_sim(&episodes, steps, out.as_deref()),
+            command: BenchCommand::Sim(a),
+        } => bench_sim(&a.episodes, a.steps, a.out.as_deref()),
         Command::Bench {
             command:
                 BenchCommand::Run {

@@ -61,7 +61,7 @@ fn run_progress_in_a_log_file_is_plain_lines() {
     assert!(
         lines
             .iter()
-            .any(|l| l.starts_with("shortest-path: 1/3 episodes (33%), success ")),
+            .any(|l| l.starts_with("shortest-path: 1/3 episodes (33%), Success@1m ")),
         "{stderr}"
     );
     let last = lines
@@ -70,7 +70,7 @@ fn run_progress_in_a_log_file_is_plain_lines() {
         .find(|l| l.starts_with("shortest-path: "));
     assert!(
         last.is_some_and(
-            |l| l.starts_with("shortest-path: done, 3/3 episodes, success 1.00, 0 errors, ")
+            |l| l.starts_with("shortest-path: done, 3/3 episodes, Success@1m 1.00, 0 errors, ")
         ),
         "{stderr}"
     );
@@ -219,8 +219,8 @@ fn run_refuses_another_agent() {
     let (code, stdout, stderr) = output(run_cmd("random", 1, &out));
     assert_eq!(code, Some(1), "{stdout}{stderr}");
     assert!(
-        stderr.contains("run.json: holds the results of another agent")
-            && stderr.contains("agent.kind differs")
+        stderr.contains("plan.json: holds the results of another agent")
+            && stderr.contains("variants[0].kind differs")
             && stderr.contains("use a new --out"),
         "{stderr}"
     );
@@ -387,13 +387,13 @@ fn scenes_with_a_broken_house(dir: &Path) -> PathBuf {
 fn run_retries_errored_episodes_and_fails_when_every_episode_failed() {
     let dir = tmp_dir("retry");
     let scenes = scenes_with_a_broken_house(&dir);
-    // The first 4 episodes of the file are smoke-000's: all of them fail.
+    // One episode (the first of the sorted list) is smoke-000's: it fails.
     let out = dir.join("out");
-    let mut cmd = run_cmd("shortest-path", 4, &out);
+    let mut cmd = run_cmd("shortest-path", 1, &out);
     cmd.arg("--scenes").arg(&scenes);
     let (code, stdout, stderr) = output(cmd);
     assert_eq!(code, Some(1), "{stdout}{stderr}");
-    assert!(stderr.contains("all 4 episodes failed"), "{stderr}");
+    assert!(stderr.contains("all 1 episodes failed"), "{stderr}");
     assert!(stdout.contains("\"success\": 0.0"), "{stdout}");
     assert!(!stdout.contains("-0.0"), "{stdout}");
     // The house repaired, the errored episodes run again and their new records win.
@@ -402,7 +402,7 @@ fn run_retries_errored_episodes_and_fails_when_every_episode_failed() {
         scenes.join("smoke-000.glb"),
     )
     .unwrap();
-    let mut cmd = run_cmd("shortest-path", 4, &out);
+    let mut cmd = run_cmd("shortest-path", 1, &out);
     cmd.arg("--scenes").arg(&scenes);
     let (code, stdout, stderr) = output(cmd);
     assert_eq!(code, Some(0), "{stderr}");

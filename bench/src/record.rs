@@ -94,15 +94,23 @@ impl RunPlan {
     /// Whether `other` runs the same agents in the same environment (what a single-variant
     /// folder may take more episodes of); names the first field that differs.
     pub fn check_same_agent(&self, other: &RunPlan, path: &Path) -> Result<()> {
-        let (a, b) = (
-            serde_json::to_value(&self.suite)?,
-            serde_json::to_value(&other.suite)?,
-        );
-        if let Some((field, theirs, mine)) = first_difference(&a, &b, "suite".into()) {
+        // What decides a variant's results: the environment and each variant's agent.
+        let key = |p: &RunPlan| -> Result<serde_json::Value> {
+            let agents: Vec<serde_json::Value> = p
+                .suite
+                .variants
+                .iter()
+                .map(|v| serde_json::to_value(&v.agent))
+                .collect::<Result<_, _>>()?;
+            Ok(serde_json::json!({ "env": p.suite.env, "variants": agents }))
+        };
+        let (a, b) = (key(self)?, key(other)?);
+        if let Some((field, theirs, mine)) = first_difference(&a, &b, String::new()) {
             bail!(
-                "{}: holds the results of another agent or configuration ({field} differs: \
+                "{}: holds the results of another agent or configuration ({} differs: \
                  {theirs}, now {mine}); use a new --out or delete the folder",
-                path.display()
+                path.display(),
+                field.trim_start_matches('.')
             );
         }
         if self.generator_versions != other.generator_versions {

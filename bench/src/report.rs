@@ -441,7 +441,7 @@ pub fn write_report(out: &Path) -> Result<String> {
          1.0 m (the IEVE release's rule, which the paper's numbers use); SPL uses Success, \
          SPL@1m uses Success@1m. Errored episodes count as failures. Brackets: 95% intervals \
          — Wilson score intervals for Success and Success@1m, Student-t intervals of the mean \
-         for SPL, SoftSPL and steps (see `src/bench/stats.rs`). The paper's columns are the \
+         for SPL, SoftSPL and steps (see `bench/src/stats.rs`). The paper's columns are the \
          numbers printed in Lei et al. (CVPR 2024) for HM3D-SEM val (1,000 episodes, real \
          scans), shown for comparison; they are data, not results of this code.\n"
     );

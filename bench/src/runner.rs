@@ -226,10 +226,9 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
             RunPlan::read(&plan_path)?.check_same(&plan, &plan_path)?
         }
         // A single folder takes more episodes of the same agent (another --limit, another
-        // episodes file), never another agent or environment.
+        // episodes file), never another agent or environment; its plan.json stays the first.
         Layout::Single if plan_path.exists() => {
-            RunPlan::read(&plan_path)?.check_same_agent(&plan, &plan_path)?;
-            crate::write_atomic(&plan_path, &serde_json::to_vec_pretty(&plan)?)?;
+            RunPlan::read(&plan_path)?.check_same_agent(&plan, &plan_path)?
         }
         _ => {
             let log = opts
@@ -270,6 +269,12 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
         logs.push(Mutex::new(record::open_append(&path)?));
     }
     let total: usize = todo.values().map(Vec::len).sum();
+    progress(&Progress {
+        done: 0,
+        total,
+        successes: 0,
+        errors: 0,
+    });
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

@@ -1,6 +1,6 @@
 //! Benchmark suites as plain serde data: a list of variants (name, agent spec, the paper's
 //! numbers to show beside it) run over the same episodes, and the orderings of the paper to
-//! check. The built-in suites live as JSON in `src/bench/suites/` (embedded in the binary);
+//! check. The built-in suites live as JSON in `bench/src/suites/` (embedded in the binary);
 //! `--suite FILE.json` runs any other.
 
 use std::fmt;
@@ -173,7 +173,7 @@ impl BuiltinSuite {
     }
 
     pub fn suite(self) -> Result<Suite> {
-        let origin = format!("src/bench/suites/{}.json", self.name());
+        let origin = format!("bench/src/suites/{}.json", self.name());
         Suite::parse(self.json(), &origin)
     }
 }

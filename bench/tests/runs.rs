@@ -15,7 +15,14 @@ use ieve_bench::runner::{self, Outputs, RunOptions, episodes_file};
 use ieve_bench::shard::Shard;
 use ieve_bench::suite::{BuiltinSuite, Suite};
 
+/// A scratch folder; every test starts here, which also moves the process to the repository
+/// root (suites and episode files name their scenes relative to it).
 fn scratch(name: &str) -> PathBuf {
+    static ROOT: std::sync::Once = std::sync::Once::new();
+    ROOT.call_once(|| {
+        std::env::set_current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+            .expect("the repository root")
+    });
     let dir = std::env::temp_dir().join(format!("ieve-bench-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     dir

@@ -1,7 +1,7 @@
 """Arithmetic floor of a match decision on this machine: ONNX Runtime's fp32 matrix-product rate
 and the convolution arithmetic of the exported extractors at the agent camera size.
 
-`ieve bench match` prints each match's matrix-product GFLOP (LightGlue's layers and assignment,
+`ieve perf match` prints each match's matrix-product GFLOP (LightGlue's layers and assignment,
 from the points in play at each layer); the extractor's convolutions come from here. Their sum
 over the best fp32 rate measured here is a floor on a decision's time: it leaves out every
 softmax, normalisation and copy. The int8 rate (MatMulInteger, AMX or VNNI where the CPU has

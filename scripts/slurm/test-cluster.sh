@@ -176,7 +176,7 @@ single_secs=$(( $(date +%s) - single_started ))
 say "single-machine run done in ${single_secs}s"
 
 python3 - "$W/single" "$W/sharded" <<'EOF'
-"""The equality of src/bench/tests.rs (assert_same_run) on two run folders."""
+"""The equality of bench/tests/runs.rs (assert_same_run) on two run folders."""
 import json, pathlib, sys
 
 a, b = map(pathlib.Path, sys.argv[1:])
