@@ -114,30 +114,28 @@ impl SwitchThresholds {
 
     pub fn read(path: &Path) -> Result<SwitchThresholds, ThresholdsError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ThresholdsError::Io {
-            path: name.clone(),
-            error: source,
-        })?;
-        let t: SwitchThresholds =
-            serde_json::from_str(&text).map_err(|e| ThresholdsError::Invalid {
-                path: name.clone(),
-                message: e.to_string(),
-            })?;
+        let t: SwitchThresholds = ieve_io::json::read(path).map_err(ThresholdsError::from)?;
         t.validate(&name)?;
         Ok(t)
     }
 
-    /// Writes the file atomically (temporary file, then rename).
+    /// Writes the file atomically ([`ieve_io::json::write_pretty`]: pretty JSON and a final
+    /// newline, a temporary file, then rename).
     pub fn write(&self, path: &Path) -> Result<(), ThresholdsError> {
-        let name = path.display().to_string();
-        let io = |source| ThresholdsError::Io {
-            path: name.clone(),
-            error: source,
-        };
-        let text = serde_json::to_string_pretty(self).expect("thresholds serialise");
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, text + "\n").map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(io)
+        ieve_io::json::write_pretty(path, self).map_err(ThresholdsError::from)
+    }
+}
+
+impl From<ieve_io::Error> for ThresholdsError {
+    fn from(e: ieve_io::Error) -> Self {
+        let path = e.path.display().to_string();
+        match e.kind {
+            ieve_io::ErrorKind::Io(error) => ThresholdsError::Io { path, error },
+            kind => ThresholdsError::Invalid {
+                path,
+                message: kind.to_string(),
+            },
+        }
     }
 }
 
@@ -185,5 +183,11 @@ mod tests {
         std::fs::write(&p, "{\"format\": 3}").unwrap();
         let e = SwitchThresholds::read(&p).unwrap_err().to_string();
         assert!(e.contains("t.json"), "{e}");
+        std::fs::write(&p, "{\"format\": \"x\", \"upper\": [[0, 1], [1, \"a\"]]}").unwrap();
+        let e = SwitchThresholds::read(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("t.json") && e.contains("at `upper[1][1]`"),
+            "{e}"
+        );
     }
 }

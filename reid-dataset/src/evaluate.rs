@@ -22,8 +22,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::ReidError;
 use crate::record::{
-    AnchorInfo, GenerateConfig, IndexRow, JsonlLog, read_json, read_jsonl, read_jsonl_log,
-    read_mask_png, read_rgb_png, write_json,
+    AnchorInfo, GenerateConfig, IndexRow, read_json, read_jsonl, read_mask_png, read_rgb_png,
+    write_json,
 };
 use crate::spec::{Label, Level, LevelBand, NegativeKind};
 
@@ -253,7 +253,7 @@ pub fn evaluate(
             });
         }
     }
-    let done: BTreeSet<String> = read_jsonl_log::<PairScore>(&log_path)?
+    let done: BTreeSet<String> = ieve_io::jsonl::read::<PairScore>(&log_path)?
         .into_iter()
         .filter(|p| options.restrict_to_box <= p.omega_box.is_some())
         .map(|p| p.image)
@@ -269,7 +269,7 @@ pub fn evaluate(
         }
     }
     let total = todo.values().map(Vec::len).sum();
-    let log = JsonlLog::open(&log_path)?;
+    let log = ieve_io::jsonl::AppendLog::open(&log_path)?;
     let counter = AtomicUsize::new(0);
     let by_id: BTreeMap<&str, &AnchorInfo> =
         anchors.iter().map(|a| (a.anchor.as_str(), a)).collect();
@@ -378,7 +378,7 @@ fn score_pair(
 pub fn read_eval(dir: &Path) -> Result<(EvalInfo, Vec<PairScore>), ReidError> {
     let info: EvalInfo = read_json(&dir.join("eval.json"))?;
     let mut by_image: BTreeMap<(String, String), PairScore> = BTreeMap::new();
-    for p in read_jsonl_log::<PairScore>(&dir.join("pairs.jsonl"))? {
+    for p in ieve_io::jsonl::read::<PairScore>(&dir.join("pairs.jsonl"))? {
         by_image.insert((p.anchor.clone(), p.image.clone()), p);
     }
     if by_image.is_empty() {

@@ -22,7 +22,7 @@ use rayon::prelude::*;
 use crate::ReidError;
 use crate::record::{
     AnchorInfo, AnchorRecord, GenerateConfig, GenerateSummary, IndexRow, RECORD_FORMAT, Shortfall,
-    fnv1a, read_json, write_json, write_jsonl, write_mask_png, write_rgb_png,
+    read_json, write_json, write_jsonl, write_mask_png, write_rgb_png,
 };
 use crate::spec::{Label, Level, LevelBand, NegativeKind, ReidSpec, SequenceSpec};
 
@@ -90,7 +90,7 @@ pub fn episode_generator_seed(split: Split, index: u32) -> u64 {
 }
 
 fn config_hash(config: &GenerateConfig) -> u64 {
-    fnv1a(&serde_json::to_vec(config).unwrap_or_default())
+    ieve_io::fnv1a64(&serde_json::to_vec(config).unwrap_or_default())
 }
 
 thread_local! {
@@ -329,7 +329,11 @@ fn generate_house(
     let nav = NavGrid::build(&scene, &req.spec.nav)
         .map_err(|e| ReidError::Other(format!("{}: navigation grid: {e}", glb.display())))?;
     let goals = house_goals(req, index, house, &scene, &nav)?;
-    let plans = plan_anchors(&goals, n, req.spec.seed ^ fnv1a(house.as_bytes()));
+    let plans = plan_anchors(
+        &goals,
+        n,
+        req.spec.seed ^ ieve_io::fnv1a64(house.as_bytes()),
+    );
     if plans.is_empty() {
         return Err(ReidError::NoGoals {
             house: house.into(),
@@ -370,7 +374,7 @@ fn generate_house(
                 nav: &nav,
                 renderer,
                 gpu,
-                rng: SplitMix64::new(req.spec.seed ^ fnv1a(plan.id.as_bytes())),
+                rng: SplitMix64::new(req.spec.seed ^ ieve_io::fnv1a64(plan.id.as_bytes())),
                 dir: &dir,
                 rel: format!("anchors/{}", plan.id),
                 tries: 0,

@@ -69,3 +69,15 @@ pub enum ReidError {
     #[error("{0}")]
     Other(String),
 }
+
+impl From<ieve_io::Error> for ReidError {
+    fn from(e: ieve_io::Error) -> Self {
+        match e.into_io() {
+            Ok((path, error)) => ReidError::Io { path, error },
+            Err(e) => ReidError::Format {
+                path: e.path,
+                message: e.kind.to_string(),
+            },
+        }
+    }
+}

@@ -1,5 +1,6 @@
 //! What a dataset folder holds, as serde types, and the small I/O helpers every stage shares
-//! (atomic writes, PNG encoding and decoding, JSON lines).
+//! (PNG encoding and decoding; the file rules themselves are `ieve_io`'s: atomic writes, JSON
+//! errors naming the field, JSON lines).
 //!
 //! ```text
 //! <data>/spec.json                  GenerateConfig: the spec, split, houses, anchor count
@@ -16,8 +17,7 @@
 //! Masks are 16-bit grayscale PNGs of instance ids (0 = nothing); image paths in the index are
 //! relative to the dataset folder.
 
-use std::io::{BufRead, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use ieve_scenes::{Category, Split};
 use serde::{Deserialize, Serialize, de::DeserializeOwned};
@@ -160,14 +160,6 @@ pub struct GenerateSummary {
     pub seconds: f64,
 }
 
-/// FNV-1a of a byte string: stable fingerprints and seeds (no std hasher, whose output may
-/// change between Rust releases).
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-        (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
-    })
-}
-
 pub(crate) fn io_err(path: &Path, source: std::io::Error) -> ReidError {
     ReidError::Io {
         path: path.to_path_buf(),
@@ -175,134 +167,30 @@ pub(crate) fn io_err(path: &Path, source: std::io::Error) -> ReidError {
     }
 }
 
-/// Writes a file atomically (temporary file in the same folder, then rename).
+/// Writes a file atomically ([`ieve_io::write_atomic`]: a temporary file in the same folder,
+/// fsynced, then renamed).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReidError> {
-    ieve_scenes::error::write_atomic(path, bytes).map_err(|e| ReidError::Scene(Box::new(e)))
+    Ok(ieve_io::write_atomic(path, bytes)?)
 }
 
+/// Writes `value` as pretty JSON and a final newline, atomically.
 pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ReidError> {
-    let mut text = serde_json::to_string_pretty(value).map_err(|e| ReidError::Format {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-    text.push('\n');
-    write_atomic(path, text.as_bytes())
+    Ok(ieve_io::json::write_pretty(path, value)?)
 }
 
+/// Reads a JSON file; an error names the file, the field path, the line and the column.
 pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, ReidError> {
-    let text = std::fs::read_to_string(path).map_err(|e| io_err(path, e))?;
-    serde_json::from_str(&text).map_err(|e| ReidError::Format {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })
+    Ok(ieve_io::json::read(path)?)
 }
 
 /// Writes `rows` as JSON lines, atomically.
 pub fn write_jsonl<T: Serialize>(path: &Path, rows: &[T]) -> Result<(), ReidError> {
-    let mut out = Vec::new();
-    for r in rows {
-        serde_json::to_writer(&mut out, r).map_err(|e| ReidError::Format {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        out.push(b'\n');
-    }
-    write_atomic(path, &out)
+    Ok(ieve_io::jsonl::write(path, rows)?)
 }
 
-/// Reads JSON lines; a bad line is an error naming the file and line.
+/// Reads a JSON-lines file written whole; a bad line is an error naming the file and line.
 pub fn read_jsonl<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>, ReidError> {
-    let f = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
-    let mut out = Vec::new();
-    for (i, line) in std::io::BufReader::new(f).lines().enumerate() {
-        let line = line.map_err(|e| io_err(path, e))?;
-        if line.trim().is_empty() {
-            continue;
-        }
-        out.push(serde_json::from_str(&line).map_err(|e| ReidError::Format {
-            path: path.to_path_buf(),
-            message: format!("line {}: {e}", i + 1),
-        })?);
-    }
-    Ok(out)
-}
-
-/// Reads JSON lines an append-only log holds, skipping a torn last line (an interrupted write).
-pub fn read_jsonl_log<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>, ReidError> {
-    let Ok(f) = std::fs::File::open(path) else {
-        return Ok(Vec::new());
-    };
-    let lines: Vec<String> = std::io::BufReader::new(f)
-        .lines()
-        .collect::<Result<_, _>>()
-        .map_err(|e| io_err(path, e))?;
-    let mut out = Vec::new();
-    for (i, line) in lines.iter().enumerate() {
-        if line.trim().is_empty() {
-            continue;
-        }
-        match serde_json::from_str(line) {
-            Ok(v) => out.push(v),
-            Err(_) if i + 1 == lines.len() => {}
-            Err(e) => {
-                return Err(ReidError::Format {
-                    path: path.to_path_buf(),
-                    message: format!("line {}: {e}", i + 1),
-                });
-            }
-        }
-    }
-    Ok(out)
-}
-
-/// An append-only JSON-lines log (results land as they are computed).
-pub struct JsonlLog {
-    path: PathBuf,
-    file: std::sync::Mutex<std::fs::File>,
-}
-
-impl JsonlLog {
-    pub fn open(path: &Path) -> Result<JsonlLog, ReidError> {
-        if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
-        }
-        // An interrupted write may have left a torn last line: cut it off.
-        let keep = std::fs::read(path).ok().and_then(|b| {
-            (b.last().is_some_and(|&c| c != b'\n'))
-                .then(|| b.iter().rposition(|&c| c == b'\n').map_or(0, |i| i + 1))
-        });
-        if let Some(len) = keep {
-            std::fs::OpenOptions::new()
-                .write(true)
-                .open(path)
-                .and_then(|f| f.set_len(len as u64))
-                .map_err(|e| io_err(path, e))?;
-        }
-        let file = std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(path)
-            .map_err(|e| io_err(path, e))?;
-        Ok(JsonlLog {
-            path: path.to_path_buf(),
-            file: std::sync::Mutex::new(file),
-        })
-    }
-
-    pub fn append<T: Serialize>(&self, row: &T) -> Result<(), ReidError> {
-        let mut line = serde_json::to_vec(row).map_err(|e| ReidError::Format {
-            path: self.path.clone(),
-            message: e.to_string(),
-        })?;
-        line.push(b'\n');
-        let mut f = self
-            .file
-            .lock()
-            .map_err(|_| ReidError::Other("log lock poisoned".into()))?;
-        f.write_all(&line)
-            .and_then(|_| f.flush())
-            .map_err(|e| io_err(&self.path, e))
-    }
+    Ok(ieve_io::jsonl::read_strict(path)?)
 }
 
 /// Encodes RGB8 rows as PNG (fast compression) and writes them atomically.

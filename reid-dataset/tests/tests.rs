@@ -727,6 +727,42 @@ fn calibrate_writes_the_agent_thresholds_file() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The pairs log's one torn-line rule (`ieve_io::jsonl`): a torn last line is dropped, but a
+/// line that does not parse anywhere else stops the read with the file and line named (the old
+/// rule let a complete but corrupt last line pass silently).
+#[test]
+fn corrupt_middle_line_is_an_error() {
+    let d = tmp("corrupt-log");
+    let set = pair_set(synthetic(&[(Level::Easy, 3, 10)], "train-000"), "x");
+    let info = EvalInfo {
+        data: d.clone(),
+        ..set.info.clone()
+    };
+    ieve_reid::record::write_json(&d.join("eval.json"), &info).unwrap();
+    let log = d.join("pairs.jsonl");
+    ieve_reid::record::write_jsonl(&log, &set.pairs).unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    // A torn last line: ignored.
+    std::fs::write(&log, format!("{text}{{\"anchor\": \"torn")).unwrap();
+    assert_eq!(read_eval(&d).unwrap().1.len(), set.pairs.len());
+    // A corrupt line in the middle, or a complete corrupt last line: an error naming line 3.
+    for corrupt in [
+        format!(
+            "{}\n{}\n{{oops\n{}\n",
+            lines[0],
+            lines[1],
+            lines[2..].join("\n")
+        ),
+        format!("{}\n{}\n{{oops\n", lines[0], lines[1]),
+    ] {
+        std::fs::write(&log, corrupt).unwrap();
+        let e = read_eval(&d).unwrap_err().to_string();
+        assert!(e.contains("pairs.jsonl: line 3, column"), "{e}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 #[test]
 fn threshold_fits_handle_edges() {
     assert_eq!(fit_upper(&[5, 1, 3], 0.0), 5);

@@ -33,22 +33,25 @@ impl SceneError {
 
 pub type Result<T> = std::result::Result<T, SceneError>;
 
-/// Reads a whole file, naming it on failure.
-pub fn read(path: &std::path::Path) -> Result<Vec<u8>> {
-    std::fs::read(path).map_err(|e| SceneError::io(path, e))
+impl From<ieve_io::Error> for SceneError {
+    fn from(e: ieve_io::Error) -> Self {
+        match e.into_io() {
+            Ok((path, error)) => SceneError::Io { path, error },
+            Err(e) => SceneError::Invalid {
+                path: e.path,
+                message: e.kind.to_string(),
+            },
+        }
+    }
 }
 
-/// Writes a file atomically (temporary file in the same folder, then rename).
+/// Reads a whole file, naming it on failure.
+pub fn read(path: &std::path::Path) -> Result<Vec<u8>> {
+    ieve_io::read(path).map_err(SceneError::from)
+}
+
+/// Writes a file atomically ([`ieve_io::write_atomic`]: a temporary file in the same folder,
+/// fsynced, then renamed).
 pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
-    if let Some(dir) = dir {
-        std::fs::create_dir_all(dir).map_err(|e| SceneError::io(dir, e))?;
-    }
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|e| SceneError::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| SceneError::io(path, e))
+    ieve_io::write_atomic(path, bytes).map_err(SceneError::from)
 }

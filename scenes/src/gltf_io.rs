@@ -219,8 +219,8 @@ pub fn glb_container(doc: &Value, bin: &[u8]) -> Vec<u8> {
 /// Reads an annotation file.
 pub fn read_annotation(path: &Path) -> Result<Annotation> {
     let bytes = read(path)?;
-    let a: Annotation = serde_json::from_slice(&bytes)
-        .map_err(|e| SceneError::invalid(path, format!("malformed annotation: {e}")))?;
+    let a: Annotation = ieve_io::json::parse(&bytes, path)
+        .map_err(|e| SceneError::invalid(path, format!("malformed annotation: {}", e.kind)))?;
     if a.format != crate::annotation::ANNOTATION_FORMAT {
         return Err(SceneError::invalid(
             path,

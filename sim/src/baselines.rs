@@ -77,13 +77,7 @@ pub trait Agent {
 
 /// Seed of an episode's agent randomness: FNV-1a of its scene and episode ids.
 pub fn episode_seed(scene_id: &str, episode_id: &str) -> u64 {
-    scene_id
-        .bytes()
-        .chain([0u8])
-        .chain(episode_id.bytes())
-        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-            (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
-        })
+    ieve_io::fnv1a64(&[scene_id.as_bytes(), &[0u8], episode_id.as_bytes()].concat())
 }
 
 /// Closed set of the reference agents.

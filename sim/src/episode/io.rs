@@ -316,31 +316,21 @@ fn read_text(path: &Path) -> Result<String, EpisodeError> {
     }
 }
 
-/// Writes `value` as compact JSON, gzip-compressed, to a temporary file beside `path`, then
-/// renames it over `path`.
+/// Writes `value` as compact JSON, gzip-compressed, atomically ([`ieve_io::write_atomic`]: a
+/// temporary file beside `path`, fsynced, then renamed over `path`).
 fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), EpisodeError> {
     let io_err = |source| EpisodeError::Io {
         path: path.to_path_buf(),
         error: source,
     };
     let json = serde_json::to_vec(value).map_err(|e| io_err(std::io::Error::other(e)))?;
-    let name = path
-        .file_name()
-        .and_then(|n| n.to_str())
-        .unwrap_or("dataset");
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let file = fs::File::create(&tmp)?;
-        let mut gz = GzEncoder::new(file, Compression::new(6));
-        gz.write_all(&json)?;
-        let file = gz.finish()?;
-        file.sync_all()?;
-        fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result.map_err(io_err)
+    let mut gz = GzEncoder::new(Vec::new(), Compression::new(6));
+    gz.write_all(&json).map_err(io_err)?;
+    let bytes = gz.finish().map_err(io_err)?;
+    ieve_io::write_atomic(path, &bytes).map_err(|e| match e.into_io() {
+        Ok((path, error)) => EpisodeError::Io { path, error },
+        Err(e) => io_err(std::io::Error::other(e.kind.to_string())),
+    })
 }
 
 /// Parses a split or content file. Goals and episodes are parsed one at a time so that a JSON
