@@ -15,7 +15,7 @@ use ieve_sim::nav::NavGrid;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::write_atomic;
+use ieve_io::write_atomic;
 
 /// One episode's stored and recomputed start geodesic.
 #[derive(Clone, Debug, PartialEq, Serialize)]

@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use ieve_scenes::Category;
 use ieve_sim::render::{CameraSpec, Frame};
 
-use crate::write_atomic;
+use ieve_io::write_atomic;
 
 fn png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> Result<()> {
     let img = image::RgbImage::from_raw(w, h, rgb).context("frame buffer size")?;
@@ -18,7 +18,7 @@ fn png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> Result<()> {
         image::ImageFormat::Png,
     )
     .with_context(|| format!("encoding {}", path.display()))?;
-    write_atomic(path, &bytes)
+    Ok(write_atomic(path, &bytes)?)
 }
 
 /// A float32 array of shape (h, w) in NumPy's `.npy` format (version 1.0, little endian).

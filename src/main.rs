@@ -778,7 +778,7 @@ fn bench_render(scene_path: &Path, out: Option<&Path>, repeats: usize) -> Result
     );
     if let Some(out) = out {
         let json = serde_json::to_vec_pretty(&report)?;
-        write_atomic(out, &json)?;
+        ieve_io::write_atomic(out, &json)?;
     }
     Ok(())
 }
@@ -808,7 +808,7 @@ fn bench_sim(episodes: &Path, steps: u32, out: Option<&Path>) -> Result<()> {
         figures.push(b);
     }
     if let Some(out) = out {
-        write_atomic(out, &serde_json::to_vec_pretty(&figures)?)?;
+        ieve_io::write_atomic(out, &serde_json::to_vec_pretty(&figures)?)?;
     }
     Ok(())
 }
@@ -839,11 +839,6 @@ fn bench_poses(scene: &ieve_scenes::Scene) -> Vec<glam::Mat4> {
             (0..8).map(move |k| camera_pose(p, k as f32 * std::f32::consts::FRAC_PI_4, 0.0))
         })
         .collect()
-}
-
-/// Writes a file atomically (temporary file, then rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    ieve_scenes::error::write_atomic(path, bytes).map_err(Into::into)
 }
 
 #[cfg(test)]

@@ -247,7 +247,7 @@ fn run_stops_at_the_first_failed_write() {
     let (code, _, stderr) = output(cmd);
     assert_eq!(code, Some(1), "{stderr}");
     assert!(
-        stderr.contains(&format!("error: writing {}: ", log.display())),
+        stderr.contains(&format!("error: {}: File too large", log.display())),
         "{stderr}"
     );
     // It stopped there: no episode after the failed one was run.
@@ -304,7 +304,7 @@ fn bench_run_stops_at_the_first_failed_write() {
     let (code, _, stderr) = output(cmd);
     assert_eq!(code, Some(1), "{stderr}");
     assert!(
-        stderr.contains(&format!("error: writing {}: ", log.display())),
+        stderr.contains(&format!("error: {}: File too large", log.display())),
         "{stderr}"
     );
     assert!(
@@ -426,21 +426,23 @@ fn run_refuses_an_episodes_log_that_is_not_a_regular_file() {
 }
 
 #[test]
-fn run_warns_of_a_corrupt_line_naming_file_and_line() {
+fn run_stops_at_a_corrupt_line_naming_file_and_line() {
     let dir = tmp_dir("corrupt-line");
     let out = dir.join("out");
     let log = out.join("episodes.jsonl");
     let (code, _, stderr) = output(run_cmd("shortest-path", 2, &out));
     assert_eq!(code, Some(0), "{stderr}");
     let l = lines(&log);
-    std::fs::write(&log, format!("{}\n{{\"garbage\n{}\n", l[0], l[1])).unwrap();
+    let corrupt = format!("{}\n{{\"garbage\n{}\n", l[0], l[1]);
+    std::fs::write(&log, &corrupt).unwrap();
     let (code, _, stderr) = output(run_cmd("shortest-path", 2, &out));
-    assert_eq!(code, Some(0), "{stderr}");
+    assert_eq!(code, Some(1), "{stderr}");
     assert!(
-        stderr.contains(&format!("{}: line 2 skipped", log.display())),
+        stderr.contains(&format!("{}: line 2", log.display())),
         "{stderr}"
     );
-    assert!(stderr.contains("2 already done"), "{stderr}");
+    // Nothing was run over it or cut from it.
+    assert_eq!(std::fs::read_to_string(&log).unwrap(), corrupt);
 }
 
 #[test]

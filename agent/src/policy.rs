@@ -130,16 +130,5 @@ pub trait Agent {
 /// Seed of an episode's agent randomness: FNV-1a of its scene and episode ids (joined by a NUL),
 /// the one seeding rule of every command.
 pub fn episode_seed(scene_id: &str, episode_id: &str) -> u64 {
-    let key: Vec<u8> = scene_id
-        .bytes()
-        .chain([0u8])
-        .chain(episode_id.bytes())
-        .collect();
-    fnv1a64(&key)
-}
-
-fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-        (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
-    })
+    ieve_io::fnv1a64(&[scene_id.as_bytes(), &[0u8], episode_id.as_bytes()].concat())
 }

@@ -18,7 +18,6 @@
 //! the records, apart from its last, wall-clock section).
 
 pub mod agents;
-mod jsonl;
 pub mod merge;
 pub mod observers;
 pub mod outputs;
@@ -31,8 +30,3 @@ pub mod shard;
 pub mod stats;
 pub mod suite;
 pub mod taxonomy;
-
-/// Writes a file atomically (temporary file, then rename).
-pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<()> {
-    ieve_scenes::error::write_atomic(path, bytes).map_err(Into::into)
-}

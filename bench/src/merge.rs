@@ -110,7 +110,7 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<RunPlan> {
     if plan_path.exists() {
         RunPlan::read(&plan_path)?.check_same(&merged, &plan_path)?;
     }
-    crate::write_atomic(&plan_path, &serde_json::to_vec_pretty(&merged)?)?;
+    ieve_io::write_atomic(&plan_path, &serde_json::to_vec_pretty(&merged)?)?;
     for (name, all) in &merged_records {
         std::fs::create_dir_all(variant_dir(out, name))
             .with_context(|| format!("creating {}", variant_dir(out, name).display()))?;
@@ -123,7 +123,7 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<RunPlan> {
             sessions_bytes.push(b'\n');
         }
     }
-    crate::write_atomic(&out.join("sessions.jsonl"), &sessions_bytes)?;
+    ieve_io::write_atomic(&out.join("sessions.jsonl"), &sessions_bytes)?;
     write_summaries(out, &merged)?;
     Ok(merged)
 }

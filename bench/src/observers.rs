@@ -114,7 +114,7 @@ impl Observer for FrameWriter {
             image::ImageFormat::Png,
         )
         .map_err(|e| failed(&e))?;
-        crate::write_atomic(&path, &bytes).map_err(|e| failed(&format!("{e:#}")))
+        ieve_io::write_atomic(&path, &bytes).map_err(|e| failed(&format!("{e:#}")))
     }
 }
 

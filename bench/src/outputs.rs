@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use ieve_agent::{EpisodeReport, IeveAgent, IeveConfig};
 use ieve_sim::episode::Episode;
 
-use crate::write_atomic;
+use ieve_io::write_atomic;
 
 /// The IEVE agent's own figures over a batch's episodes (from `<out>/traces/`).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

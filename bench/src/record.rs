@@ -1,6 +1,7 @@
 //! What a benchmark run writes: `plan.json` (the suite and the episodes of this run),
 //! `<variant>/episodes.jsonl` (one [`EpisodeRecord`] per line, appended as episodes finish, so
-//! an interrupted run resumes; a torn last line is ignored), and `sessions.jsonl` (one line per
+//! an interrupted run resumes; a torn last line is ignored, a corrupt line elsewhere stops the
+//! run naming it), and `sessions.jsonl` (one line per
 //! invocation: threads, wall time — the only wall-clock data besides each record's `cost`).
 
 use std::collections::BTreeMap;
@@ -340,28 +341,19 @@ pub fn thin_trajectory(points: &[[f32; 2]], max: usize) -> Vec<[f32; 2]> {
 }
 
 /// The records of a variant's `episodes.jsonl`, keyed by episode, the newest of an episode
-/// winning ([`crate::jsonl::read`]: a torn last line is ignored, other bad lines are skipped
-/// with a warning). A missing file is empty.
+/// winning (`ieve_io::jsonl::read`: a torn last line is ignored, any other line that does not
+/// parse is an error naming the file and the line). A missing file is empty.
 pub fn read_records(path: &Path) -> Result<BTreeMap<EpisodeKey, EpisodeRecord>> {
-    Ok(crate::jsonl::read::<EpisodeRecord>(path)?
+    Ok(ieve_io::jsonl::read::<EpisodeRecord>(path)?
         .into_iter()
         .map(|r| (r.key(), r))
         .collect())
 }
 
-/// Opens `path` for appending ([`crate::jsonl::open_append`]).
-pub fn open_append(path: &Path) -> Result<std::fs::File> {
-    crate::jsonl::open_append(path)
-}
-
 /// Writes records as JSON lines, atomically (sorted by key: what `merge` writes).
 pub fn write_records(path: &Path, records: &BTreeMap<EpisodeKey, EpisodeRecord>) -> Result<()> {
-    let mut bytes = Vec::new();
-    for r in records.values() {
-        serde_json::to_writer(&mut bytes, r)?;
-        bytes.push(b'\n');
-    }
-    crate::write_atomic(path, &bytes)
+    let rows: Vec<&EpisodeRecord> = records.values().collect();
+    Ok(ieve_io::jsonl::write(path, &rows)?)
 }
 
 /// One line of `sessions.jsonl`: one invocation of `bench run` (wall-clock data).
@@ -377,11 +369,11 @@ pub struct Session {
 }
 
 pub fn read_sessions(path: &Path) -> Result<Vec<Session>> {
-    crate::jsonl::read(path)
+    Ok(ieve_io::jsonl::read(path)?)
 }
 
 pub fn append_session(path: &Path, s: &Session) -> Result<()> {
-    crate::jsonl::append(&std::sync::Mutex::new(open_append(path)?), path, s)
+    Ok(ieve_io::jsonl::AppendLog::open(path)?.append(s)?)
 }
 
 #[cfg(test)]

@@ -631,7 +631,7 @@ pub fn write_report(out: &Path) -> Result<String> {
             let _ = writeln!(w);
         }
         let _ = writeln!(w);
-        crate::write_atomic(
+        ieve_io::write_atomic(
             &plots_dir.join(b.file),
             plots::grouped_bars(b.title, "Success@1m", &b.groups, &b.cells).as_bytes(),
         )?;
@@ -681,7 +681,7 @@ pub fn write_report(out: &Path) -> Result<String> {
             );
         }
         let _ = writeln!(w);
-        crate::write_atomic(
+        ieve_io::write_atomic(
             &plots_dir.join("modes.svg"),
             plots::stacked_bars(
                 "Mean steps per episode by mode",
@@ -767,11 +767,11 @@ pub fn write_report(out: &Path) -> Result<String> {
         orderings,
         taxonomy,
     };
-    crate::write_atomic(
+    ieve_io::write_atomic(
         &out.join("results.json"),
         &serde_json::to_vec_pretty(&results)?,
     )?;
-    crate::write_atomic(&out.join("report.md"), md.as_bytes())?;
+    ieve_io::write_atomic(&out.join("report.md"), md.as_bytes())?;
     Ok(md)
 }
 
@@ -891,7 +891,7 @@ fn write_cost(
             let _ = writeln!(w, "| `{name}` | {} |", cells.join(" | "));
         }
         let _ = writeln!(w);
-        crate::write_atomic(
+        ieve_io::write_atomic(
             &plots_dir.join("mode_secs.svg"),
             plots::stacked_bars(
                 "Mean wall time per episode by mode",
@@ -903,7 +903,7 @@ fn write_cost(
         )?;
         let _ = writeln!(w, "![time per mode](plots/mode_secs.svg)\n");
     }
-    crate::write_atomic(
+    ieve_io::write_atomic(
         &plots_dir.join("cost.svg"),
         plots::stacked_bars(
             "Mean wall time per episode by part",
@@ -937,7 +937,7 @@ fn write_cost(
         }
         let _ = writeln!(w);
     }
-    crate::write_atomic(
+    ieve_io::write_atomic(
         &out.join("cost.json"),
         &serde_json::to_vec_pretty(
             &serde_json::json!({ "variants": json_rows, "sessions": sessions }),
@@ -1018,7 +1018,7 @@ fn write_gallery(
                 },
             );
             let file = format!("{}--{scene}--{}.svg", v.name, r.result.episode_id);
-            crate::write_atomic(&dir.join(&file), svg.as_bytes())?;
+            ieve_io::write_atomic(&dir.join(&file), svg.as_bytes())?;
             let caption = format!(
                 "{scene} #{} {}",
                 r.result.episode_id,

@@ -242,7 +242,7 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
                     plan_path.display()
                 );
             }
-            crate::write_atomic(&plan_path, &serde_json::to_vec_pretty(&plan)?)?
+            ieve_io::write_atomic(&plan_path, &serde_json::to_vec_pretty(&plan)?)?
         }
     }
 
@@ -266,7 +266,7 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
                     .push((vi, e));
             }
         }
-        logs.push(Mutex::new(record::open_append(&path)?));
+        logs.push(ieve_io::jsonl::AppendLog::open(&path)?);
     }
     let total: usize = todo.values().map(Vec::len).sum();
     progress(&Progress {
@@ -323,11 +323,10 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
                     &opts.outputs,
                     &dir,
                 );
-                let path = opts.layout.episodes_file(&opts.out, &variant.name);
-                if let Err(err) = crate::jsonl::append(&logs[vi], &path, &rec) {
+                if let Err(err) = logs[vi].append(&rec) {
                     failed.store(true, Ordering::SeqCst);
                     if let Ok(mut slot) = write_error.lock() {
-                        slot.get_or_insert(err);
+                        slot.get_or_insert(err.into());
                     }
                     return Err(());
                 }
@@ -374,7 +373,7 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
     {
         let dir = opts.layout.dir(&opts.out, &plan.suite.variants[0].name);
         let s = outputs::ieve_summary(config, &mine, &dir.join("traces"))?;
-        crate::write_atomic(
+        ieve_io::write_atomic(
             &dir.join("agent_summary.json"),
             &serde_json::to_vec_pretty(&s)?,
         )?;
@@ -399,7 +398,7 @@ pub fn write_summaries(out: &Path, plan: &RunPlan) -> Result<()> {
             .filter_map(|k| records.get(k).map(|r| r.result.clone()))
             .collect();
         let summary = Summary::from_results(&results);
-        crate::write_atomic(
+        ieve_io::write_atomic(
             &plan.layout.dir(out, &v.name).join("summary.json"),
             &serde_json::to_vec_pretty(&summary)?,
         )?;
