@@ -182,10 +182,14 @@ fn ensure_runtime(models: &Path) -> Result<&'static ort::environment::Environmen
             });
         }
         let shown = path.display().to_string();
-        check_library(&path).map_err(|message| OnnxError::Runtime {
-            path: shown.clone(),
-            message: format!("{message} (a damaged or truncated copy: run {SETUP_COMMAND} again)"),
-        })?;
+        check_library(&path)
+            .and_then(|()| check_recorded_sha256(&path))
+            .map_err(|message| OnnxError::Runtime {
+                path: shown.clone(),
+                message: format!(
+                    "{message} (a damaged or truncated copy: run {SETUP_COMMAND} again)"
+                ),
+            })?;
         let loaded = ort::init_from(&path)
             .map_err(|e| format!("{shown}: {e}"))
             .and_then(|b| {
@@ -202,6 +206,38 @@ fn ensure_runtime(models: &Path) -> Result<&'static ort::environment::Environmen
             message: message.clone(),
         }),
     }
+}
+
+/// Checks `path` against the SHA-256 the set-up recorded beside it (`.sha256` in its folder,
+/// `sha256sum` format), when that file lists it: a library replaced or corrupted after the
+/// set-up is refused before it is loaded. A library without a record (`ORT_DYLIB_PATH`
+/// elsewhere) is not checked.
+fn check_recorded_sha256(path: &Path) -> Result<(), String> {
+    use sha2::Digest;
+    let (Some(dir), Some(name)) = (path.parent(), path.file_name().and_then(|n| n.to_str())) else {
+        return Ok(());
+    };
+    let Ok(list) = std::fs::read_to_string(dir.join(".sha256")) else {
+        return Ok(());
+    };
+    let Some(want) = list.lines().find_map(|l| {
+        let (hash, file) = l.split_once(char::is_whitespace)?;
+        (file.trim_start().trim_start_matches('*') == name).then(|| hash.to_ascii_lowercase())
+    }) else {
+        return Ok(());
+    };
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
+    let got: String = sha2::Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    if got != want {
+        return Err(format!(
+            "SHA-256 {got} differs from the set-up's record {want} ({})",
+            dir.join(".sha256").display()
+        ));
+    }
+    Ok(())
 }
 
 /// Checks that `path` is a whole ELF shared library before `dlopen` maps it: a truncated copy
@@ -516,6 +552,31 @@ mod tests {
             let e = check_library(&lib).unwrap_err();
             assert!(e.contains(expected), "{} bytes: {e}", bytes.len());
         }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn runtime_library_that_differs_from_the_setup_record_is_refused() {
+        let dir = std::env::temp_dir().join(format!("ieve-onnx-sha-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let lib = dir.join(LIBRARY);
+        std::fs::write(&lib, b"abc").unwrap();
+        // No record: not checked.
+        check_recorded_sha256(&lib).unwrap();
+        // sha256("abc"), as `sha256sum` writes it.
+        let abc = "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad";
+        std::fs::write(
+            dir.join(".sha256"),
+            format!("{abc}  other.onnx\n{abc}  {LIBRARY}\n"),
+        )
+        .unwrap();
+        check_recorded_sha256(&lib).unwrap();
+        std::fs::write(&lib, b"abd").unwrap();
+        let e = check_recorded_sha256(&lib).unwrap_err();
+        assert!(
+            e.contains("differs from the set-up's record") && e.contains(abc),
+            "{e}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
