@@ -3,14 +3,17 @@
 //! embodiment as defaults.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
 use crate::mapping::MapSpec;
 use crate::matching::{MatcherKind, MatcherSpec};
+use crate::names::kebab_names;
+use crate::onnx::{OnnxError, models_dir};
 use crate::perception::{NoiseSpec, PerceptionKind};
 use crate::planner::PlannerSpec;
-use crate::segmenter::OnnxSegSpec;
+use crate::segmenter::{OnnxSegSpec, Segmenter};
 use crate::thresholds::SwitchThresholds;
 
 pub const CONFIG_FORMAT: &str = "ieve-agent-config/1";
@@ -36,35 +39,6 @@ pub enum ExploreKind {
     /// A random map cell, renewed every `random_goal_every_steps` steps.
     Random,
 }
-
-macro_rules! kebab_names {
-    ($t:ty { $($v:ident => $n:literal),+ $(,)? }) => {
-        impl $t {
-            pub fn name(self) -> &'static str {
-                match self { $(<$t>::$v => $n),+ }
-            }
-        }
-        impl std::fmt::Display for $t {
-            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str(self.name())
-            }
-        }
-        impl std::str::FromStr for $t {
-            type Err = String;
-            fn from_str(s: &str) -> Result<Self, String> {
-                match s {
-                    $($n => Ok(<$t>::$v),)+
-                    _ => Err(format!(
-                        "unknown {} {s:?} (expected one of: {})",
-                        stringify!($t),
-                        [$($n),+].join(", ")
-                    )),
-                }
-            }
-        }
-    };
-}
-pub(crate) use kebab_names;
 
 kebab_names!(SwitchKind { Eve => "eve", Ee => "ee" });
 kebab_names!(ExploreKind { Frontier => "frontier", Random => "random" });
@@ -301,6 +275,23 @@ impl IeveConfig {
         let c: IeveConfig = serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
         c.validate(&name)?;
         Ok(c)
+    }
+}
+
+/// The segmenter takes only its [`OnnxSegSpec`] and a folder ([`Segmenter::load`]); this is
+/// where an [`IeveConfig`] is read for them, so that `segmenter` does not depend on `config`.
+impl Segmenter {
+    /// The segmenter `config` needs: `None` unless its perception is `onnx`. The runtime library
+    /// comes from the matcher's models folder.
+    pub fn for_config(config: &IeveConfig) -> Result<Option<Arc<Segmenter>>, OnnxError> {
+        if config.perception != PerceptionKind::Onnx {
+            return Ok(None);
+        }
+        let spec = config.onnx.as_ref().ok_or_else(|| {
+            OnnxError::BadInput("perception onnx: the field onnx is missing".into())
+        })?;
+        let dir = models_dir(config.matcher.models_dir.as_deref());
+        Segmenter::load(spec, &dir).map(|s| Some(Arc::new(s)))
     }
 }
 

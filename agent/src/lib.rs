@@ -17,8 +17,16 @@
 //!   matcher (frontier every step, summed match confidences, keypoint goal map).
 //! - `motion`: the per-step body both agents share (collision map, stuck detection, steering,
 //!   the velocity action, the recovery goal).
-//! - [`agent`]: [`IeveAgent`], the loop per step, implementing `ieve_sim::baselines::Agent`,
-//!   with a per-step trace ([`agent::EpisodeReport`]); [`viz`]: a top-down picture of the map.
+//! - [`agent`]: [`IeveAgent`], implementing `ieve_sim::baselines::Agent`, with a per-step trace
+//!   ([`agent::EpisodeReport`]); its step is a list of stages (motion, perceive, map,
+//!   candidate, distance, match, switch, plan, act), each a function over the step's state,
+//!   each timed ([`agent::StageSecs`]); [`viz`]: a top-down picture of the map.
+//! - `names`: the `kebab_names!` macro behind the kebab-case enums' `Display` / `FromStr`.
+//!
+//! Inside the crate the modules depend one way: `config` gathers every part's spec (and reads
+//! an [`IeveConfig`] for the segmenter, `Segmenter::for_config`); the parts (`perception`,
+//! `segmenter`, `mapping`, `planner`, `matching`, …) do not read `config`, except `switch` and
+//! `classify`, which take their own small specs from it.
 //!
 //! Data flows observation → perception → map → (candidate, d, ω) → f_switch → goal map →
 //! planner → velocity action. Everything is deterministic given the episode seed.
@@ -30,6 +38,7 @@ pub mod mapping;
 pub mod matching;
 pub mod mod_iin;
 mod motion;
+mod names;
 pub mod onnx;
 pub mod openvino;
 pub mod perception;

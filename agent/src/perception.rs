@@ -18,7 +18,7 @@ use ieve_scenes::Category;
 use ieve_sim::nav::SplitMix64;
 use serde::{Deserialize, Serialize};
 
-use crate::config::kebab_names;
+use crate::names::kebab_names;
 use crate::segmenter::Segmenter;
 
 /// Closed set of perception backends.

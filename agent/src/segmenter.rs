@@ -17,19 +17,18 @@
 //! "63": "couch"}}`: integer label → category name (`chair`, `couch`, `plant`, `bed`, `toilet`,
 //! `tv`).
 //!
-//! The model is loaded once per run ([`Segmenter::for_config`]) and shared by every episode and
-//! thread (one call at a time).
+//! The model is loaded once per run ([`Segmenter::load`] from an [`OnnxSegSpec`] and the runtime
+//! library's folder; [`Segmenter::for_config`], in [`crate::config`], picks both out of an
+//! [`crate::IeveConfig`]) and shared by every episode and thread (one call at a time). This
+//! module reads only its own spec: it depends on [`crate::onnx`], not on the agent's config.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 use ieve_scenes::Category;
 use serde::{Deserialize, Serialize};
 
-use crate::config::IeveConfig;
-use crate::onnx::{Model, OnnxError, models_dir};
-use crate::perception::PerceptionKind;
+use crate::onnx::{Model, OnnxError};
 
 pub const CLASS_MAP_FORMAT: &str = "ieve-class-map/1";
 
@@ -235,19 +234,6 @@ impl Segmenter {
             classes,
             model,
         })
-    }
-
-    /// The segmenter `config` needs: `None` unless its perception is `onnx`. The runtime library
-    /// comes from the matcher's models folder.
-    pub fn for_config(config: &IeveConfig) -> Result<Option<Arc<Segmenter>>, OnnxError> {
-        if config.perception != PerceptionKind::Onnx {
-            return Ok(None);
-        }
-        let spec = config.onnx.as_ref().ok_or_else(|| {
-            OnnxError::BadInput("perception onnx: the field onnx is missing".into())
-        })?;
-        let dir = models_dir(config.matcher.models_dir.as_deref());
-        Segmenter::load(spec, &dir).map(|s| Some(Arc::new(s)))
     }
 
     /// Segments an RGB8 frame (`width`×`height`, rows top to bottom): per pixel the id of its
