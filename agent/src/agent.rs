@@ -1,8 +1,8 @@
 //! [`IeveAgent`]: the paper's loop, one step per call, plus a per-step trace.
 //!
-//! A step is a list of stages ([`stages`]), each a function over the episode's memory
-//! (`Episode`: the map, the temporary / confirmed goals, the rejected cells, the RNG, the
-//! report) and the step's products (`StepState`):
+//! A step is a list of stages (the private module `agent/stages.rs`), each a function over
+//! the episode's memory (`Episode`: the map, the temporary / confirmed goals, the rejected
+//! cells, the RNG, the report) and the step's products (`StepState`):
 //! motion → perceive → map → candidate → distance (d) → match (ω) → switch (f_switch) →
 //! plan (goal map, FMM) → act (velocity action) → record (cost, trace).
 //! Each stage is timed into [`StageSecs`] ([`IeveAgent::stage_secs`]); the coarser
@@ -245,7 +245,7 @@ impl IeveAgent {
         }
     }
 
-    /// One step: the stages of [`stages`] in order, each on the lap clock
+    /// One step: the stages of `stages` in order, each on the lap clock
     /// ([`IeveAgent::stage_secs`]), then the books.
     fn step(&mut self, obs: &Observations) -> Result<VelocityAction, AgentError> {
         let parts = Parts {
