@@ -129,7 +129,7 @@ def main(out):
     for p in sorted(glob.glob(os.path.join(ROOT, "reid-dataset/results/*/thresholds*.json"))):
         put(out, "thresholds", p.split("/")[-2] + "-" + os.path.basename(p), read(p))
     for p in sorted(glob.glob(os.path.join(ROOT, "bench/src/suites/*.json"))):
-        put(out, "suite_env", os.path.basename(p), read(p))
+        put(out, "suite", os.path.basename(p), read(p))
         suite = json.loads(read(p))
         for v in suite.get("variants", []):
             agent = v.get("agent", {})

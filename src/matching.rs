@@ -142,10 +142,32 @@ fn engine_label(spec: &MatcherSpec) -> String {
 /// positions).
 pub const MIN_IMAGE_SIDE_PX: u32 = 64;
 
+/// Largest side of an image `ieve match` reads, pixels (the agent's views are 480 × 640, goal
+/// images 512²).
+pub const MAX_IMAGE_SIDE_PX: u32 = 8192;
+
 fn load_rgb(path: &Path) -> Result<RgbImage> {
-    let img = image::open(path)
-        .with_context(|| format!("reading image {}", path.display()))?
-        .to_rgb8();
+    let reading = || format!("reading image {}", path.display());
+    let mut reader = image::ImageReader::open(path)
+        .and_then(|r| r.with_guessed_format())
+        .with_context(reading)?;
+    // The declared size is checked before any pixel is decoded: a 100-byte PNG may declare
+    // gigapixels.
+    let (w, h) = reader.into_dimensions().with_context(reading)?;
+    if w.max(h) > MAX_IMAGE_SIDE_PX {
+        bail!(
+            "{}: {w}×{h} pixels, larger than the {MAX_IMAGE_SIDE_PX} a side this command reads",
+            path.display()
+        );
+    }
+    reader = image::ImageReader::open(path)
+        .and_then(|r| r.with_guessed_format())
+        .with_context(reading)?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_IMAGE_SIDE_PX);
+    limits.max_image_height = Some(MAX_IMAGE_SIDE_PX);
+    reader.limits(limits);
+    let img = reader.decode().with_context(reading)?.to_rgb8();
     if img.width().min(img.height()) < MIN_IMAGE_SIDE_PX {
         bail!(
             "{}: {}×{} pixels, smaller than the matchers' minimum of {MIN_IMAGE_SIDE_PX} a side",

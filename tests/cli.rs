@@ -476,6 +476,53 @@ fn match_refuses_images_under_the_minimum_size() {
     );
 }
 
+/// CRC-32 (PNG's, ISO-HDLC) of `bytes`.
+fn crc32(bytes: &[u8]) -> u32 {
+    !bytes.iter().fold(!0u32, |mut c, &b| {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 == 1 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+        c
+    })
+}
+
+#[test]
+fn match_refuses_a_png_declaring_a_huge_size_before_decoding_it() {
+    let dir = tmp_dir("huge-image");
+    let huge = dir.join("huge.png");
+    let mut bytes = Vec::new();
+    image::RgbImage::new(64, 64)
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
+        .unwrap();
+    // IHDR: 8-byte signature, length, "IHDR", width, height, …, CRC over type + data.
+    bytes[16..20].copy_from_slice(&100_000u32.to_be_bytes());
+    bytes[20..24].copy_from_slice(&100_000u32.to_be_bytes());
+    let crc = crc32(&bytes[12..29]);
+    bytes[29..33].copy_from_slice(&crc.to_be_bytes());
+    std::fs::write(&huge, &bytes).unwrap();
+    let mut cmd = ieve();
+    cmd.arg("match")
+        .arg(&huge)
+        .arg("agent/tests/fixtures/matching/a.png");
+    let (code, _, stderr) = output(cmd);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "{}: 100000×100000 pixels, larger than",
+            huge.display()
+        )),
+        "{stderr}"
+    );
+}
+
 #[test]
 fn run_refuses_a_config_that_is_not_an_object() {
     let dir = tmp_dir("array-config");
