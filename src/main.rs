@@ -35,6 +35,7 @@ use glam::Vec3;
 use ieve_agent::matching::MatcherSpec;
 use ieve_bench::agents::AgentSpec;
 use ieve_scenes::Split;
+use ieve_sim::physics::STRETCH_CAMERA_HEIGHT_M;
 use ieve_sim::render::{BenchOptions, CameraSpec, Renderer, RendererOptions, camera_pose};
 use values::{
     ExploreArg, MatcherArg, PerceptionArg, PrecisionArg, RuntimeArg, SplitArg, SwitchArg,
@@ -664,9 +665,6 @@ fn generate(split: Split, out: Option<PathBuf>, limit: Option<u32>) -> Result<()
     Ok(())
 }
 
-/// Camera height of the Stretch head camera above the floor, metres.
-const CAMERA_HEIGHT_M: f32 = 1.31;
-
 fn render(a: RenderArgs) -> Result<()> {
     let scene = ieve_scenes::load_scene(&a.scene)?;
     let camera = CameraSpec {
@@ -682,14 +680,14 @@ fn render(a: RenderArgs) -> Result<()> {
         Some(p) => (p, a.yaw.unwrap_or(0.0).to_radians()),
         None => match scene.annotation.default_view() {
             Some((p, yaw)) => (
-                Vec3::new(p.x, CAMERA_HEIGHT_M, p.y),
+                Vec3::new(p.x, STRETCH_CAMERA_HEIGHT_M, p.y),
                 a.yaw.map(f32::to_radians).unwrap_or(yaw),
             ),
             None => {
                 let b = scene.bounds();
                 let c = b.center();
                 (
-                    Vec3::new(c.x, b.min.y + CAMERA_HEIGHT_M, c.z),
+                    Vec3::new(c.x, b.min.y + STRETCH_CAMERA_HEIGHT_M, c.z),
                     a.yaw.unwrap_or(0.0).to_radians(),
                 )
             }
@@ -821,7 +819,7 @@ fn bench_poses(scene: &ieve_scenes::Scene) -> Vec<glam::Mat4> {
         let b = scene.bounds();
         vec![Vec3::new(
             b.center().x,
-            b.min.y + CAMERA_HEIGHT_M,
+            b.min.y + STRETCH_CAMERA_HEIGHT_M,
             b.center().z,
         )]
     } else {
@@ -829,7 +827,7 @@ fn bench_poses(scene: &ieve_scenes::Scene) -> Vec<glam::Mat4> {
             .iter()
             .map(|r| {
                 let (p, _) = a.standing_spot(r);
-                Vec3::new(p.x, r.floor_y_m + CAMERA_HEIGHT_M, p.y)
+                Vec3::new(p.x, r.floor_y_m + STRETCH_CAMERA_HEIGHT_M, p.y)
             })
             .collect()
     };

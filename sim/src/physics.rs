@@ -48,12 +48,15 @@ pub struct EmbodimentSpec {
     pub sliding: bool,
 }
 
+/// The Stretch head camera's height above the floor, metres (the one place it is written).
+pub const STRETCH_CAMERA_HEIGHT_M: f32 = 1.31;
+
 impl Default for EmbodimentSpec {
     fn default() -> Self {
         EmbodimentSpec {
             height_m: 1.41,
             radius_m: 0.17,
-            camera_height_m: 1.31,
+            camera_height_m: STRETCH_CAMERA_HEIGHT_M,
             max_climb_m: 0.10,
             max_linear_m_per_step: 0.35,
             max_angular_deg_per_step: 60.0,

@@ -96,7 +96,7 @@ impl Default for SamplingSpec {
             view_point_cell_m: 0.1,
             view_point_max_m: 1.0,
             view_point_pitches_deg: vec![-30.0, 0.0, 30.0],
-            camera_height_m: 1.31,
+            camera_height_m: crate::physics::STRETCH_CAMERA_HEIGHT_M,
             agent_hfov_deg: 42.0,
             visibility_px: [96, 128],
             goal_radii_m: vec![0.5, 1.0, 1.5, 2.0],
