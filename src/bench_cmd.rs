@@ -1,4 +1,4 @@
-//! The `run`, `bench run` and `bench merge` commands: parsed arguments → validated options →
+//! The `run`, `bench run`, `bench merge` and `bench report` commands: parsed arguments → validated options →
 //! the harness's runner ([`ieve_bench::runner`]) → report, with progress on stderr
 //! ([`crate::progress`]).
 
@@ -179,6 +179,13 @@ pub fn merge(out: PathBuf, shards: &[PathBuf]) -> Result<()> {
         plan.suite.variants.len(),
         plan.episode_keys.len()
     );
+    outln!("{}", out.join("report.md").display());
+    Ok(())
+}
+
+/// `ieve bench report`: rewrites a run folder's report from its plan and records.
+pub fn report(out: PathBuf) -> Result<()> {
+    report::write_report(&out)?;
     outln!("{}", out.join("report.md").display());
     Ok(())
 }

@@ -498,6 +498,13 @@ enum BenchCommand {
         #[arg(required = true)]
         shards: Vec<PathBuf>,
     },
+    /// Rewrite a run folder's report.md, results.json and plots from its plan.json and records.
+    #[command(after_help = "Example:\n  ieve bench report --out runs/smoke")]
+    Report {
+        /// The run folder (plan.json, <variant>/episodes.jsonl); its report is rewritten.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
@@ -620,6 +627,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Bench {
             command: BenchCommand::Merge { out, shards },
         } => bench_cmd::merge(out, &shards),
+        Command::Bench {
+            command: BenchCommand::Report { out },
+        } => bench_cmd::report(out),
     }
 }
 
