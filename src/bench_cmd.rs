@@ -12,27 +12,56 @@ use ieve_bench::record::Layout;
 use ieve_bench::report;
 use ieve_bench::runner::{self, Outputs, Progress, RunOptions, RunOutcome};
 use ieve_bench::shard::Shard;
-use ieve_bench::suite::{SUITE_FORMAT, Suite, Variant};
+use ieve_bench::suite::{SUITE_FORMAT, Suite, SuiteRef, Variant};
 
 use crate::progress;
 
+/// `ieve bench run`'s arguments.
+#[derive(clap::Args)]
+pub struct BenchRunArgs {
+    /// smoke, table1, table2, eve (built in), or a suite FILE.json.
+    #[arg(long)]
+    pub suite: SuiteRef,
+    /// A split folder or its `<split>.json.gz` (default: the suite's).
+    #[arg(long)]
+    pub episodes: Option<PathBuf>,
+    /// Folder holding the scenes (default: each episode's scene_id as a path).
+    #[arg(long)]
+    pub scenes: Option<PathBuf>,
+    /// Run N episodes, evenly spaced through the (scene_id, episode_id) order (default:
+    /// all of them).
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Run shard I of N (0-based): the episodes at positions ≡ I mod N.
+    #[arg(long, default_value = "0/1")]
+    pub shard: Shard,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run only these variants of the suite (comma-separated names; the plan is the suite
+    /// cut down to them, and its orderings between them).
+    #[arg(long, value_delimiter = ',')]
+    pub variants: Vec<String>,
+    /// Run folder: plan.json, <variant>/episodes.jsonl, report.md; a folder with results
+    /// of the same plan already in it is resumed.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
 /// `ieve bench run`.
-pub fn run(
-    suite: Suite,
-    episodes: Option<PathBuf>,
-    scenes: Option<PathBuf>,
-    limit: Option<usize>,
-    shard: Shard,
-    threads: Option<usize>,
-    out: PathBuf,
-) -> Result<()> {
+pub fn run(a: BenchRunArgs) -> Result<()> {
+    let mut suite = a.suite.load()?;
+    if !a.variants.is_empty() {
+        suite = suite.only(&a.variants)?;
+    }
+    let out = a.out;
     let opts = RunOptions {
         suite,
-        episodes,
-        scenes,
-        limit,
-        shard,
-        threads,
+        episodes: a.episodes,
+        scenes: a.scenes,
+        limit: a.limit,
+        shard: a.shard,
+        threads: a.threads,
         out: out.clone(),
         layout: Layout::Suite,
         outputs: Outputs::default(),

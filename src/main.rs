@@ -457,35 +457,7 @@ enum BenchCommand {
         after_help = "Examples:\n  ieve bench run --suite smoke --out runs/smoke\n  ieve \
                             bench run --suite table1 --shard 0/4 --out runs/table1-0"
     )]
-    Run {
-        /// smoke, table1, table2, eve (built in), or a suite FILE.json.
-        #[arg(long)]
-        suite: ieve_bench::suite::SuiteRef,
-        /// A split folder or its `<split>.json.gz` (default: the suite's).
-        #[arg(long)]
-        episodes: Option<PathBuf>,
-        /// Folder holding the scenes (default: each episode's scene_id as a path).
-        #[arg(long)]
-        scenes: Option<PathBuf>,
-        /// Run N episodes, evenly spaced through the (scene_id, episode_id) order (default:
-        /// all of them).
-        #[arg(long)]
-        limit: Option<usize>,
-        /// Run shard I of N (0-based): the episodes at positions ≡ I mod N.
-        #[arg(long, default_value = "0/1")]
-        shard: ieve_bench::shard::Shard,
-        /// Worker threads (default: one per core).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Run only these variants of the suite (comma-separated names; the plan is the suite
-        /// cut down to them, and its orderings between them).
-        #[arg(long, value_delimiter = ',')]
-        variants: Vec<String>,
-        /// Run folder: plan.json, <variant>/episodes.jsonl, report.md; a folder with results
-        /// of the same plan already in it is resumed.
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Run(bench_cmd::BenchRunArgs),
     /// Merge the folders of `bench run --shard I/N` (all N) into one run folder and report.
     #[command(
         after_help = "Example:\n  ieve bench merge --out runs/table1 runs/table1-0 \
@@ -607,24 +579,8 @@ fn run(cli: Cli) -> Result<()> {
             command: BenchCommand::Sim(a),
         } => bench_sim(&a.episodes, a.steps, a.out.as_deref()),
         Command::Bench {
-            command:
-                BenchCommand::Run {
-                    suite,
-                    episodes,
-                    scenes,
-                    limit,
-                    shard,
-                    threads,
-                    variants,
-                    out,
-                },
-        } => {
-            let mut suite = suite.load()?;
-            if !variants.is_empty() {
-                suite = suite.only(&variants)?;
-            }
-            bench_cmd::run(suite, episodes, scenes, limit, shard, threads, out)
-        }
+            command: BenchCommand::Run(a),
+        } => bench_cmd::run(a),
         Command::Bench {
             command: BenchCommand::Merge { out, shards },
         } => bench_cmd::merge(out, &shards),

@@ -92,53 +92,49 @@ fn committed_smoke_episodes_validate_against_their_scenes() {
     assert_eq!(scenes.len(), 3, "every smoke house has episodes");
 }
 
+/// `ieve run --agent random --episodes EPISODES [--scenes SCENES]` that must fail; its stderr.
+fn random_run_fails(episodes: &Path, scenes: Option<&Path>, out: &Path) -> String {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_ieve"));
+    cmd.current_dir(repo())
+        .args(["run", "--agent", "random", "--episodes"])
+        .arg(episodes);
+    if let Some(s) = scenes {
+        cmd.arg("--scenes").arg(s);
+    }
+    let out = cmd.arg("--out").arg(out).output().unwrap();
+    assert!(!out.status.success());
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// `ieve run --agent shortest-path` over the smoke episodes (`limit` of them) into `out`, and
+/// the summary it wrote.
+fn run_follower(out: &Path, limit: Option<usize>) -> Summary {
+    let limit = limit.map(|n| n.to_string());
+    let mut args = vec!["run", "--agent", "shortest-path", "--episodes", SMOKE];
+    if let Some(n) = &limit {
+        args.extend(["--limit", n]);
+    }
+    args.extend(["--out", out.to_str().unwrap()]);
+    ieve(&args);
+    serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap()
+}
+
 #[test]
 fn shortest_path_follower_solves_the_smoke_episodes_and_resume_equals_one_run() {
-    let whole = tmp_dir("whole");
-    ieve(&[
-        "run",
-        "--agent",
-        "shortest-path",
-        "--episodes",
-        SMOKE,
-        "--out",
-        whole.to_str().unwrap(),
-    ]);
-    let summary: Summary =
-        serde_json::from_slice(&std::fs::read(whole.join("summary.json")).unwrap()).unwrap();
+    let summary = run_follower(&tmp_dir("whole"), None);
     assert_eq!(summary.errors, 0);
     assert!(summary.success >= 0.99, "{summary:?}");
     assert!(summary.spl >= 0.9, "{summary:?}");
 
     // Interrupted after 5 episodes (and a torn last line), then resumed.
     let parts = tmp_dir("parts");
-    ieve(&[
-        "run",
-        "--agent",
-        "shortest-path",
-        "--episodes",
-        SMOKE,
-        "--limit",
-        "5",
-        "--out",
-        parts.to_str().unwrap(),
-    ]);
+    run_follower(&parts, Some(5));
     let log = parts.join("episodes.jsonl");
     let mut text = std::fs::read_to_string(&log).unwrap();
     assert_eq!(text.lines().count(), 5);
     text.push_str("{\"episode_id\": \"9");
     std::fs::write(&log, text).unwrap();
-    ieve(&[
-        "run",
-        "--agent",
-        "shortest-path",
-        "--episodes",
-        SMOKE,
-        "--out",
-        parts.to_str().unwrap(),
-    ]);
-    let resumed: Summary =
-        serde_json::from_slice(&std::fs::read(parts.join("summary.json")).unwrap()).unwrap();
+    let resumed = run_follower(&parts, None);
     let strip = |s: Summary| Summary {
         mean_wall_secs: 0.0,
         ..s
@@ -150,16 +146,7 @@ fn shortest_path_follower_solves_the_smoke_episodes_and_resume_equals_one_run() 
 fn run_reports_bad_episode_files_by_name() {
     let dir = tmp_dir("bad");
     std::fs::create_dir_all(dir.join("x")).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_ieve"))
-        .current_dir(repo())
-        .args(["run", "--agent", "random", "--episodes"])
-        .arg(dir.join("x"))
-        .arg("--out")
-        .arg(dir.join("out"))
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = random_run_fails(&dir.join("x"), None, &dir.join("out"));
     assert!(
         err.contains("x.json.gz") || err.contains(&*dir.join("x").to_string_lossy()),
         "{err}"
@@ -188,16 +175,7 @@ fn run_rejects_episodes_whose_goal_object_is_not_in_the_scene() {
         .unwrap()
         .retain(|i| i["id"].as_u64() != Some(id));
     std::fs::write(&ann_path, serde_json::to_vec(&ann).unwrap()).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_ieve"))
-        .current_dir(repo())
-        .args(["run", "--agent", "random", "--episodes", SMOKE, "--scenes"])
-        .arg(&dir)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = random_run_fails(Path::new(SMOKE), Some(&dir), &dir.join("out"));
     assert!(
         err.contains(&e.goal_object_id) && err.contains("smoke"),
         "{err}"

@@ -200,24 +200,9 @@ impl IeveAgent {
         self.ep.as_ref().map(|e| &e.report)
     }
 
-    /// The mode the last action was decided in.
-    pub fn last_mode(&self) -> Option<Mode> {
-        self.ep.as_ref().and_then(|e| e.last_mode)
-    }
-
-    /// Where this episode's time went so far.
-    pub fn cost(&self) -> AgentCost {
-        self.ep.as_ref().map(|e| e.cost).unwrap_or_default()
-    }
-
     /// Where this episode's time went so far, stage by stage.
     pub fn stage_secs(&self) -> StageSecs {
         self.ep.as_ref().map(|e| e.stages).unwrap_or_default()
-    }
-
-    /// What the last step decided, about which object (for the harness's taxonomy).
-    pub fn last_decision(&self) -> Option<StepDecision> {
-        self.ep.as_ref().and_then(|e| e.last_decision)
     }
 
     /// The last episode's map, for pictures.
@@ -385,10 +370,12 @@ impl Agent for IeveAgent {
     }
 
     fn status(&self) -> AgentStatus {
-        AgentStatus {
-            mode: self.last_mode(),
-            decision: self.last_decision(),
-            cost: self.cost(),
-        }
+        self.ep
+            .as_ref()
+            .map_or_else(AgentStatus::default, |e| AgentStatus {
+                mode: e.last_mode,
+                decision: e.last_decision,
+                cost: e.cost,
+            })
     }
 }

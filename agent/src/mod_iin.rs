@@ -156,23 +156,6 @@ impl ModIinAgent {
         &self.config
     }
 
-    /// The mode the last action was decided in (explore, exploit, or unstuck).
-    pub fn last_mode(&self) -> Option<Mode> {
-        self.ep.as_ref().and_then(|e| e.last_mode)
-    }
-
-    /// Where this episode's time went so far (perception is always 0: Mod-IIN segments
-    /// nothing).
-    pub fn cost(&self) -> AgentCost {
-        self.ep.as_ref().map(|e| e.cost).unwrap_or_default()
-    }
-
-    /// What the last step decided (the step the goal is found: `ExploitCandidate` with the
-    /// summed confidences as ω), for the harness's taxonomy.
-    pub fn last_decision(&self) -> Option<StepDecision> {
-        self.ep.as_ref().and_then(|e| e.last_decision)
-    }
-
     /// The step at which the goal was found, if it was.
     pub fn found_at_step(&self) -> Option<u32> {
         self.ep.as_ref().and_then(|e| e.found_at_step)
@@ -424,12 +407,17 @@ impl Agent for ModIinAgent {
         self.step(obs)
     }
 
+    /// The mode (explore, exploit or recover), the decision (on the step the goal is found:
+    /// `ExploitCandidate` with the summed confidences as ω) and the cost (perception is always
+    /// 0: Mod-IIN segments nothing).
     fn status(&self) -> AgentStatus {
-        AgentStatus {
-            mode: self.last_mode(),
-            decision: self.last_decision(),
-            cost: self.cost(),
-        }
+        self.ep
+            .as_ref()
+            .map_or_else(AgentStatus::default, |e| AgentStatus {
+                mode: e.last_mode,
+                decision: e.last_decision,
+                cost: e.cost,
+            })
     }
 }
 

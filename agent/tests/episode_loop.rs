@@ -156,12 +156,7 @@ fn the_random_agent_depends_only_on_the_episode() {
         ..EnvSpec::default()
     };
     let strip = |rs: Vec<EpisodeResult>| -> Vec<EpisodeResult> {
-        rs.into_iter()
-            .map(|r| EpisodeResult {
-                wall_secs: 0.0,
-                ..r
-            })
-            .collect()
+        rs.iter().map(EpisodeResult::without_wall_clock).collect()
     };
     let a = strip(run_smoke_000(
         &spec,

@@ -9,6 +9,7 @@
 //!   decisions) and the frames; [`outputs`] writes IEVE's traces and maps; [`renderers`] keeps
 //!   one renderer per worker thread.
 //! - [`shard`] / [`merge`]: `--shard I/N` slices, `merge` puts them back together.
+//! - [`check`]: an episode file's stored start geodesics against the current grid.
 //! - [`taxonomy`]: each episode's decisive event (confirmed a look-alike, rejected the goal,
 //!   never saw it, …) from the agent's decisions and the harness's ground truth.
 //! - [`report`]: `report.md`, `results.json`, plots ([`plots`], SVG) from a run folder, with
@@ -18,6 +19,7 @@
 //! the records, apart from its last, wall-clock section).
 
 pub mod agents;
+pub mod check;
 pub mod merge;
 pub mod observers;
 pub mod outputs;

@@ -15,17 +15,10 @@ use ieve_bench::runner::{self, Outputs, RunOptions, episodes_file};
 use ieve_bench::shard::Shard;
 use ieve_bench::suite::{BuiltinSuite, Suite};
 
-/// A scratch folder; every test starts here, which also moves the process to the repository
-/// root (suites and episode files name their scenes relative to it).
+mod common;
+
 fn scratch(name: &str) -> PathBuf {
-    static ROOT: std::sync::Once = std::sync::Once::new();
-    ROOT.call_once(|| {
-        std::env::set_current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
-            .expect("the repository root")
-    });
-    let dir = std::env::temp_dir().join(format!("ieve-bench-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+    common::scratch("bench", name)
 }
 
 fn options(
@@ -260,11 +253,8 @@ fn reference_lines(dir: &Path, suite: &Suite) -> Vec<usize> {
         .collect()
 }
 
-#[test]
-fn a_house_that_fails_to_load_is_recorded_and_the_batch_goes_on() {
-    // The smoke houses, one of them corrupt: its episodes are recorded as errored, naming the
-    // file; the other houses' episodes run.
-    let dir = scratch("broken-house");
+/// The smoke scenes copied to `dir/scenes`, with `smoke-001.glb` corrupt.
+fn smoke_scenes_with_a_broken_house(dir: &Path) -> PathBuf {
     let scenes = dir.join("scenes");
     std::fs::create_dir_all(&scenes).unwrap();
     for entry in std::fs::read_dir("scenes/smoke").unwrap() {
@@ -274,6 +264,15 @@ fn a_house_that_fails_to_load_is_recorded_and_the_batch_goes_on() {
         }
     }
     std::fs::write(scenes.join("smoke-001.glb"), b"not a glb").unwrap();
+    scenes
+}
+
+#[test]
+fn a_house_that_fails_to_load_is_recorded_and_the_batch_goes_on() {
+    // The smoke houses, one of them corrupt: its episodes are recorded as errored, naming the
+    // file; the other houses' episodes run.
+    let dir = scratch("broken-house");
+    let scenes = smoke_scenes_with_a_broken_house(&dir);
     let mut suite = BuiltinSuite::Smoke.suite().unwrap();
     suite.variants.retain(|v| v.name == "shortest-path");
     let out = dir.join("run");
@@ -307,15 +306,7 @@ fn errored_episodes_are_retried_on_resume() {
     // smoke-001 corrupt: its 4 episodes are recorded as errored; repaired, a resumed run
     // runs them again and their new records win.
     let dir = scratch("retry");
-    let scenes = dir.join("scenes");
-    std::fs::create_dir_all(&scenes).unwrap();
-    for entry in std::fs::read_dir("scenes/smoke").unwrap() {
-        let p = entry.unwrap().path();
-        if p.is_file() {
-            std::fs::copy(&p, scenes.join(p.file_name().unwrap())).unwrap();
-        }
-    }
-    std::fs::write(scenes.join("smoke-001.glb"), b"not a glb").unwrap();
+    let scenes = smoke_scenes_with_a_broken_house(&dir);
     let mut opts = options(shortest_path_suite(), None, Shard::ALL, 2, &dir.join("run"));
     opts.scenes = Some(scenes.clone());
     let first = runner::run(&opts, &|_| {}).unwrap();

@@ -12,15 +12,10 @@ use ieve_bench::runner::{self, Outputs, RunOptions};
 use ieve_bench::shard::Shard;
 use ieve_bench::suite::{SUITE_FORMAT, Suite, Variant};
 
+mod common;
+
 fn scratch(name: &str) -> PathBuf {
-    static ROOT: std::sync::Once = std::sync::Once::new();
-    ROOT.call_once(|| {
-        std::env::set_current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
-            .expect("the repository root")
-    });
-    let dir = std::env::temp_dir().join(format!("ieve-single-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+    common::scratch("single", name)
 }
 
 fn single(

@@ -36,18 +36,24 @@ pub(crate) fn parse_at<T: DeserializeOwned>(
     Ok(value)
 }
 
-fn json_error(
-    origin: &Path,
-    e: &serde_json::Error,
-    field: Option<String>,
-    lines_before: usize,
-) -> Error {
+/// serde_json's error as (line, column, message without its " at line L column C" suffix).
+pub fn located(e: &serde_json::Error) -> (usize, usize, String) {
     let (line, column) = (e.line(), e.column());
     let full = e.to_string();
     let message = full
         .strip_suffix(&format!(" at line {line} column {column}"))
         .unwrap_or(&full)
         .to_string();
+    (line, column, message)
+}
+
+fn json_error(
+    origin: &Path,
+    e: &serde_json::Error,
+    field: Option<String>,
+    lines_before: usize,
+) -> Error {
+    let (line, column, message) = located(e);
     Error::new(
         origin,
         ErrorKind::Json {

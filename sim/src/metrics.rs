@@ -215,6 +215,14 @@ pub struct EpisodeResult {
 }
 
 impl EpisodeResult {
+    /// The result without its wall-clock field (what must be equal between runs).
+    pub fn without_wall_clock(&self) -> EpisodeResult {
+        EpisodeResult {
+            wall_secs: 0.0,
+            ..self.clone()
+        }
+    }
+
     /// A result for an episode that could not run: zero measures, `error` set.
     pub fn errored(
         episode_id: impl Into<String>,

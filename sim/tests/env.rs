@@ -159,12 +159,7 @@ fn driving_the_geodesic_solves_the_episodes() {
 #[test]
 fn runs_do_not_depend_on_the_thread_count() {
     let strip = |rs: Vec<EpisodeResult>| -> Vec<EpisodeResult> {
-        rs.into_iter()
-            .map(|r| EpisodeResult {
-                wall_secs: 0.0,
-                ..r
-            })
-            .collect()
+        rs.iter().map(EpisodeResult::without_wall_clock).collect()
     };
     assert_eq!(strip(run_all(1, false)), strip(run_all(2, false)));
 }

@@ -357,12 +357,7 @@ fn json_error(
     e: &serde_json::Error,
     location: Option<Location>,
 ) -> EpisodeError {
-    let (line, column) = (e.line(), e.column());
-    let full = e.to_string();
-    let message = full
-        .strip_suffix(&format!(" at line {line} column {column}"))
-        .unwrap_or(&full)
-        .to_string();
+    let (line, column, message) = ieve_io::json::located(e);
     let (location, field) = match location {
         Some(loc) => attribute(text, loc),
         None => (None, None),
