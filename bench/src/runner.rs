@@ -11,11 +11,9 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
-
-use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
 use ieve_agent::episode_loop::run_episode;
@@ -39,7 +37,7 @@ use crate::taxonomy::{self, Outcome, Tracer, Truth};
 /// Most worker threads a run takes (`--threads`).
 pub const MAX_THREADS: usize = 1024;
 
-/// What `bench run` was asked to do.
+/// What a run (`bench run`, or `ieve run` as a one-variant plan) was asked to do.
 #[derive(Clone, Debug)]
 pub struct RunOptions {
     pub suite: Suite,
@@ -68,6 +66,7 @@ pub struct Outputs {
     /// Every step's colour frame, `frames/<scene>__<episode>/<step:04>.png`.
     pub frames: bool,
 }
+
 /// Progress of a run, for the caller's progress bar.
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
