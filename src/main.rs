@@ -761,12 +761,13 @@ fn bench_sim(episodes: &Path, steps: u32, out: Option<&Path>) -> Result<()> {
     )?);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut figures = Vec::new();
-    for threads in [1, cores] {
-        let b = ieve_sim::env::bench_steps(&world, &spec, episode, goal, threads, steps)?;
-        let label = if threads == 1 {
-            "1 env".to_string()
-        } else {
-            format!("{threads} envs (one per core)")
+    let runs = [(1, false), (cores, false), (cores, true)];
+    for (threads, lockstep) in runs.into_iter().take(if cores > 1 { 3 } else { 1 }) {
+        let b = ieve_sim::env::bench_steps(&world, &spec, episode, goal, threads, steps, lockstep)?;
+        let label = match (threads, lockstep) {
+            (1, _) => "1 env".to_string(),
+            (_, false) => format!("{threads} envs (one per core)"),
+            (_, true) => format!("{threads} envs in lockstep (as a vector env steps)"),
         };
         outln!("sim steps, {label}: {:.1} steps/s", b.steps_per_s);
         figures.push(b);

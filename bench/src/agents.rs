@@ -1,16 +1,23 @@
 //! The agents a suite can name ([`AgentSpec`], plain data: the one spelling of "which agent"),
 //! what the agents of a variant share over a run ([`Prepared`]), and one episode's agent
-//! ([`BuiltAgent`]).
+//! ([`BuiltAgent`]). An [`AgentSpec::External`] agent is not built here: its caller supplies it
+//! ([`ExternalAgents`]: `ieve.evaluate`'s Python policy), or a suite shows the records another
+//! run folder holds.
 
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use ieve_agent::matching::{Matcher, MatcherSpec};
 use ieve_agent::mod_iin::{ModIinAgent, ModIinConfig};
-use ieve_agent::policy::{Agent, AgentError};
+use ieve_agent::policy::{Agent, AgentError, Privileges};
 use ieve_agent::reference::{RandomAgent, ShortestPathFollower};
 use ieve_agent::segmenter::Segmenter;
 use ieve_agent::{IeveAgent, IeveConfig};
+use ieve_sim::env::EnvSpec;
 use serde::{Deserialize, Serialize};
+
+use crate::record::{self, EpisodeKey, EpisodeRecord, RunPlan};
 
 /// Closed set of agents a variant runs, with their settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -31,7 +38,25 @@ pub enum AgentSpec {
         #[serde(default)]
         config: ModIinConfig,
     },
+    /// An agent from outside: a user's policy, run by `ieve.evaluate` (Python), which supplies
+    /// one agent per episode ([`ExternalAgents`]); or, with `records`, the records of such a
+    /// run shown as a row of this suite (its episodes are read, never run).
+    External {
+        /// The user's name for the agent.
+        name: String,
+        /// What it was granted beyond its sensors.
+        #[serde(default)]
+        privileges: Privileges,
+        /// A single-agent run folder (`ieve.evaluate(out=…)`, `ieve run --out`) whose
+        /// `episodes.jsonl` this variant shows; its environment must be this suite's.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        records: Option<PathBuf>,
+    },
 }
+
+/// Makes one episode's agent for [`AgentSpec::External`] variants without `records` (called on
+/// the worker thread that runs the episode).
+pub type ExternalAgents = dyn Fn() -> Result<Box<dyn Agent>, AgentError> + Sync;
 
 /// What the agents of one variant share over a run (loaded once: the matcher's models, the
 /// `onnx` perception's segmenter).
@@ -39,6 +64,8 @@ pub enum AgentSpec {
 pub struct Prepared {
     pub matcher: Option<Arc<Matcher>>,
     pub segmenter: Option<Arc<Segmenter>>,
+    /// [`AgentSpec::External`] with `records`: the records of that folder, and the folder.
+    pub imported: Option<(PathBuf, Arc<BTreeMap<EpisodeKey, EpisodeRecord>>)>,
 }
 
 impl AgentSpec {
@@ -46,6 +73,10 @@ impl AgentSpec {
     pub fn validate(&self) -> anyhow::Result<()> {
         match self {
             AgentSpec::ShortestPath | AgentSpec::Random => Ok(()),
+            AgentSpec::External { name, .. } if name.trim().is_empty() => {
+                anyhow::bail!("external agent: name is empty")
+            }
+            AgentSpec::External { .. } => Ok(()),
             AgentSpec::Ieve { config } => Ok(config.validate("config")?),
             AgentSpec::ModIin { config } => config
                 .validate()
@@ -62,9 +93,18 @@ impl AgentSpec {
         }
     }
 
-    /// Loads what the variant's agents share (once per run); the error becomes every
-    /// episode's of the variant.
-    pub fn prepare(&self) -> Result<Prepared, String> {
+    /// Loads what the variant's agents share (once per run, in the environment `env`); the
+    /// error becomes every episode's of the variant.
+    pub fn prepare(&self, env: &EnvSpec) -> Result<Prepared, String> {
+        if let AgentSpec::External {
+            records: Some(dir), ..
+        } = self
+        {
+            return Ok(Prepared {
+                imported: Some((dir.clone(), Arc::new(import_records(dir, env)?))),
+                ..Prepared::default()
+            });
+        }
         let matcher = match self.matcher_spec() {
             Some(spec) => {
                 Some(Arc::new(Matcher::new(spec).map_err(|e| {
@@ -84,12 +124,30 @@ impl AgentSpec {
                 .map_err(|e| format!("loading the onnx perception's segmentation model: {e}"))?,
             _ => None,
         };
-        Ok(Prepared { matcher, segmenter })
+        Ok(Prepared {
+            matcher,
+            segmenter,
+            imported: None,
+        })
     }
 
-    /// A fresh agent for one episode (agents seed themselves from the episode's start).
-    pub fn build(&self, prepared: &Prepared) -> Result<BuiltAgent, AgentError> {
+    /// A fresh agent for one episode (agents seed themselves from the episode's start);
+    /// `external` supplies [`AgentSpec::External`] agents.
+    pub fn build(
+        &self,
+        prepared: &Prepared,
+        external: Option<&ExternalAgents>,
+    ) -> Result<BuiltAgent, AgentError> {
         Ok(match self {
+            AgentSpec::External { name, .. } => match external {
+                Some(make) => BuiltAgent::Reference(make()?),
+                None => {
+                    return Err(AgentError(format!(
+                        "external agent {name}: no policy to run it (evaluate it with \
+                         ieve.evaluate from Python, or name its run folder in `records`)"
+                    )));
+                }
+            },
             AgentSpec::ShortestPath => {
                 BuiltAgent::Reference(Box::new(ShortestPathFollower::default()))
             }
@@ -116,6 +174,7 @@ impl AgentSpec {
             AgentSpec::Random => "random",
             AgentSpec::Ieve { .. } => "ieve",
             AgentSpec::ModIin { .. } => "mod-iin",
+            AgentSpec::External { .. } => "external",
         }
     }
 
@@ -140,4 +199,29 @@ impl BuiltAgent {
             BuiltAgent::ModIin(a) => a.as_mut(),
         }
     }
+}
+
+/// The records of the single-agent run folder `dir` for an [`AgentSpec::External`] row, after
+/// checking that it ran in the environment `env`.
+fn import_records(
+    dir: &Path,
+    env: &EnvSpec,
+) -> Result<BTreeMap<EpisodeKey, EpisodeRecord>, String> {
+    let plan_path = dir.join("plan.json");
+    let plan = RunPlan::read(&plan_path).map_err(|e| format!("records: {e:#}"))?;
+    if plan.layout.is_suite() {
+        return Err(format!(
+            "records: {} is a suite's run folder; name one variant's single-agent folder",
+            dir.display()
+        ));
+    }
+    if plan.suite.env != *env {
+        return Err(format!(
+            "records: {} ran in another environment than this suite's (its plan.json's \
+             suite.env differs)",
+            plan_path.display()
+        ));
+    }
+    record::read_records(&plan.layout.episodes_file(dir, &plan.suite.variants[0].name))
+        .map_err(|e| format!("records: {e:#}"))
 }

@@ -22,7 +22,7 @@ use ieve_sim::episode::{Checks, Episode, EpisodeDataset, Goal};
 use ieve_sim::metrics::{EpisodeResult, Summary};
 use rayon::prelude::*;
 
-use crate::agents::{BuiltAgent, Prepared};
+use crate::agents::{BuiltAgent, ExternalAgents, Prepared};
 use crate::observers::{Both, FrameWriter, RecordObserver};
 use crate::outputs;
 use crate::record::{
@@ -167,6 +167,16 @@ impl Layout {
 /// Runs a suite (see the module docs); the report is written separately
 /// ([`crate::report::write_report`]).
 pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<RunOutcome> {
+    run_with(opts, None, progress)
+}
+
+/// [`run`], with `external` making the agents of [`crate::agents::AgentSpec::External`]
+/// variants (`ieve.evaluate`'s Python policy).
+pub fn run_with(
+    opts: &RunOptions,
+    external: Option<&ExternalAgents>,
+    progress: &(dyn Fn(&Progress) + Sync),
+) -> Result<RunOutcome> {
     let started = Instant::now();
     let started_unix_secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -296,7 +306,7 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
         .enumerate()
         .map(|(vi, v)| {
             if needed.contains(&vi) {
-                v.agent.prepare()
+                v.agent.prepare(&plan.suite.env)
             } else {
                 Ok(Prepared::default())
             }
@@ -319,6 +329,7 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
                     e,
                     variant,
                     &prepared[vi],
+                    external,
                     &opts.outputs,
                     &dir,
                 );
@@ -454,6 +465,7 @@ fn run_one(
     e: &Episode,
     variant: &Variant,
     prepared: &Result<Prepared, String>,
+    external: Option<&ExternalAgents>,
     outputs: &Outputs,
     dir: &Path,
 ) -> EpisodeRecord {
@@ -486,8 +498,22 @@ fn run_one(
         Ok(p) => p,
         Err(msg) => return errored(msg.clone()),
     };
+    if let Some((from, records)) = &prepared.imported {
+        return match records.get(&(e.scene_id.clone(), e.episode_id.clone())) {
+            Some(r) => EpisodeRecord {
+                variant: variant.name.clone(),
+                ..r.clone()
+            },
+            None => errored(format!(
+                "no record of this episode in {}: evaluate it there first (ieve.evaluate(..., \
+                 out=\"{}\"))",
+                from.join("episodes.jsonl").display(),
+                from.display()
+            )),
+        };
+    }
     let attempt = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let mut agent = match variant.agent.build(prepared) {
+        let mut agent = match variant.agent.build(prepared, external) {
             Ok(a) => a,
             Err(err) => return Err(format!("building agent {}: {err}", variant.name)),
         };

@@ -143,3 +143,110 @@ fn ieve_writes_its_traces_summary_and_frames_beside_the_records() {
         r.result.steps
     );
 }
+
+fn external(records: Option<PathBuf>) -> AgentSpec {
+    AgentSpec::External {
+        name: "follower".into(),
+        privileges: ieve_agent::policy::Privileges {
+            geodesic_oracle: true,
+            ..Default::default()
+        },
+        records,
+    }
+}
+
+fn follower() -> Result<Box<dyn ieve_agent::Agent>, ieve_agent::policy::AgentError> {
+    Ok(Box::new(
+        ieve_agent::reference::ShortestPathFollower::default(),
+    ))
+}
+
+/// Records without what differs between any two runs (wall clock, cost), the variant name and
+/// the failure taxonomy (kept for navigation agents, not for references).
+fn comparable(path: &Path) -> Vec<(record::EpisodeKey, serde_json::Value)> {
+    record::read_records(path)
+        .unwrap()
+        .into_iter()
+        .map(|(k, r)| {
+            let mut r = r.without_wall_clock();
+            r.variant.clear();
+            r.trace = None;
+            r.outcome = None;
+            (k, serde_json::to_value(r).unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn an_external_agent_runs_through_its_caller_and_a_suite_shows_its_records() {
+    let sp = scratch("ext-sp");
+    runner::run(
+        &single(AgentSpec::ShortestPath, 300, 2, &sp, Outputs::default()),
+        &|_| {},
+    )
+    .unwrap();
+    // The caller's agents (ieve.evaluate's policy) run in the same loop as the built-in ones.
+    let ext = scratch("ext");
+    let opts = single(external(None), 300, 2, &ext, Outputs::default());
+    let done = runner::run_with(&opts, Some(&follower), &|_| {}).unwrap();
+    assert_eq!((done.ran, done.errors), (2, 0));
+    assert_eq!(
+        comparable(&ext.join("episodes.jsonl")),
+        comparable(&sp.join("episodes.jsonl"))
+    );
+    // Without a caller to supply it, an external agent's episodes fail, naming why.
+    let orphan = scratch("ext-orphan");
+    let failed = runner::run(
+        &single(external(None), 300, 1, &orphan, Outputs::default()),
+        &|_| {},
+    )
+    .unwrap();
+    let recs = record::read_records(&orphan.join("episodes.jsonl")).unwrap();
+    assert_eq!(failed.errors, 1);
+    let err = recs.values().next().unwrap().result.error.clone().unwrap();
+    assert!(err.contains("no policy to run it"), "{err}");
+
+    // A suite row reads the external run's records: the two it has, and says which are missing.
+    let suite_out = scratch("ext-suite");
+    let mut opts = single(
+        external(Some(ext.clone())),
+        300,
+        4,
+        &suite_out,
+        Outputs::default(),
+    );
+    opts.layout = Layout::Suite;
+    opts.suite.variants[0].name = "mine".into();
+    let shown = runner::run(&opts, &|_| {}).unwrap();
+    assert_eq!((shown.ran, shown.errors), (4, 2));
+    let recs = record::read_records(&suite_out.join("mine").join("episodes.jsonl")).unwrap();
+    let imported = comparable(&ext.join("episodes.jsonl"));
+    for (k, v) in &imported {
+        let mut r = recs[k].without_wall_clock();
+        assert_eq!(r.variant, "mine");
+        r.variant.clear();
+        r.trace = None;
+        r.outcome = None;
+        assert_eq!(&serde_json::to_value(r).unwrap(), v);
+    }
+    let missing: Vec<_> = recs
+        .values()
+        .filter_map(|r| r.result.error.as_deref())
+        .collect();
+    assert_eq!(missing.len(), 2);
+    assert!(
+        missing[0].contains("no record of this episode in"),
+        "{}",
+        missing[0]
+    );
+    ieve_bench::report::write_report(&suite_out).unwrap();
+
+    // Records of another environment are refused.
+    let other = scratch("ext-other-env");
+    let mut opts = single(external(Some(ext)), 200, 1, &other, Outputs::default());
+    opts.layout = Layout::Suite;
+    runner::run(&opts, &|_| {}).unwrap();
+    let recs = record::read_records(&other.join("external").join("episodes.jsonl")).unwrap();
+    let err = recs.values().next().unwrap().result.error.clone().unwrap();
+    assert!(err.contains("ran in another environment"), "{err}");
+}

@@ -374,16 +374,22 @@ impl Env {
         self.timings.get()
     }
 
-    /// Ends the episode and scores it.
-    pub fn finish(self) -> EpisodeResult {
+    /// The episode's measures as if it ended now (Habitat's per-step `info`): success only once
+    /// stop was called.
+    pub fn measures(&self) -> EpisodeResult {
         let d = self.distance_to_goal_m();
         let wall = self.started.elapsed().as_secs_f64();
-        let result = self.metrics.finish(self.stopped, d, wall);
+        let result = self.metrics.clone().finish(self.stopped, d, wall);
         EpisodeResult {
             clipped_actions: self.clipped_total,
             ..result
         }
-        .for_episode(self.episode_id, self.scene_id)
+        .for_episode(self.episode_id.clone(), self.scene_id.clone())
+    }
+
+    /// Ends the episode and scores it.
+    pub fn finish(self) -> EpisodeResult {
+        self.measures()
     }
 }
 
@@ -395,11 +401,17 @@ pub struct StepBench {
     pub steps_per_thread: u32,
     /// Steps per second of all threads together (each its own renderer), RGB + depth + ids.
     pub steps_per_s: f64,
+    /// The threads waited for each other after every step (as a vector environment steps).
+    #[serde(default)]
+    pub lockstep: bool,
 }
 
 /// Steps `threads` environments side by side, each for `steps` random-velocity steps over
-/// `episode` (restarting it when it ends), rendering colour, depth and ids every step; returns
-/// all steps over the wall time, all threads started together.
+/// `episode` (restarting it when it ends; thread `t` draws from `SplitMix64::new(t + 1)`),
+/// rendering colour, depth and ids every step; returns all steps over the wall time, all
+/// threads started together. With `lockstep` every step starts when all threads finished the
+/// previous one (how a vector environment steps: free-running threads overlap one's CPU work
+/// with another's rasterising, a batch step cannot).
 pub fn bench_steps(
     world: &Arc<World>,
     spec: &EnvSpec,
@@ -407,6 +419,7 @@ pub fn bench_steps(
     goal: &Goal,
     threads: usize,
     steps: u32,
+    lockstep: bool,
 ) -> Result<StepBench, EnvError> {
     let barrier = std::sync::Barrier::new(threads);
     let results: Vec<Result<f64, EnvError>> = std::thread::scope(|s| {
@@ -427,6 +440,9 @@ pub fn bench_steps(
                     let (mut env, _, _) =
                         Env::reset(world, &gpu, spec, &mut renderer, episode, goal)?;
                     for _ in 0..steps {
+                        if lockstep {
+                            barrier.wait();
+                        }
                         if env.is_done() {
                             env = Env::reset(world, &gpu, spec, &mut renderer, episode, goal)?.0;
                         }
@@ -463,5 +479,6 @@ pub fn bench_steps(
         threads,
         steps_per_thread: steps,
         steps_per_s: (threads as f64 * steps as f64) / wall.max(1e-9),
+        lockstep,
     })
 }
