@@ -110,6 +110,8 @@ class IINEnv(gymnasium.Env):
             is among them (or ``render_mode="rgb_array"``).
         privileged: grant ground truth (:data:`PRIVILEGED_KEYS`, :meth:`geodesic_distance`,
             :meth:`shortest_path_action`, :meth:`agent_state`).
+        scene_id, episode_id: keep only the episodes of that scene, or that one episode (one
+            scene + episode: every ``reset()`` starts it).
         max_steps: the step limit (default 1,000, the challenge's).
         env_spec: any other field of the simulator's ``EnvSpec`` (camera, embodiment,
             metrics, nav), as a dict.
@@ -136,6 +138,8 @@ class IINEnv(gymnasium.Env):
         max_steps: Optional[int] = None,
         env_spec: Optional[dict] = None,
         render_mode: Optional[str] = None,
+        scene_id: Optional[str] = None,
+        episode_id: Optional[str] = None,
     ):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode {render_mode!r}: must be None or 'rgb_array'")
@@ -154,7 +158,17 @@ class IINEnv(gymnasium.Env):
         self.episodes = self._sim.episodes()
         self.observation_space = observation_space(self.env_spec, self.obs_keys)
         self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
-        self._order = list(range(len(self.episodes)))
+        self._episodes = [
+            i
+            for i, (scene, episode) in enumerate(self.episodes)
+            if scene_id in (None, scene) and (episode_id is None or str(episode_id) == episode)
+        ]
+        self._order = list(self._episodes)
+        if not self._order:
+            raise ValueError(
+                f"scene_id = {scene_id!r}, episode_id = {episode_id!r}: no such episode in "
+                f"{episodes or default_episodes()}"
+            )
         self._cursor = 0
         self._goal = None
         self._last_rgb = None
@@ -168,16 +182,18 @@ class IINEnv(gymnasium.Env):
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         super().reset(seed=seed)
         options = options or {}
-        n = len(self.episodes)
+        n = len(self._order)
         if "episode_id" in options:
             index = self._sim.find(str(options["episode_id"]), options.get("scene_id"))
         elif "episode_index" in options:
             index = int(options["episode_index"])
-            if not 0 <= index < n:
-                raise ValueError(f"options['episode_index'] = {index}: out of range (0..{n})")
+            if not 0 <= index < len(self.episodes):
+                raise ValueError(
+                    f"options['episode_index'] = {index}: out of range (0..{len(self.episodes)})"
+                )
         else:
             if seed is not None:
-                self._order = [int(i) for i in self.np_random.permutation(n)]
+                self._order = [self._episodes[int(i)] for i in self.np_random.permutation(n)]
                 self._cursor = 0
             index = self._order[self._cursor % n]
             self._cursor += 1

@@ -65,6 +65,12 @@ def test_reset_picks_episodes_in_order_by_id_and_by_seed():
     assert (info["scene_id"], info["episode_id"]) == (scene, episode)
     with pytest.raises(ValueError, match="no such episode"):
         env.reset(options={"episode_id": "nope"})
+    # One scene + episode: every reset starts it.
+    one = ieve.IINEnv(SMOKE, obs_keys=("gps",), scene_id=scene, episode_id=episode)
+    assert {one.reset()[1]["episode_id"] for _ in range(2)} | {
+        one.reset(seed=3)[1]["episode_id"]} == {episode}
+    with pytest.raises(ValueError, match="no such episode"):
+        ieve.IINEnv(SMOKE, scene_id="nowhere.glb")
     a = [env.reset(seed=7)[1]["episode_index"]] + [env.reset()[1]["episode_index"] for _ in range(3)]
     b = [env.reset(seed=7)[1]["episode_index"]] + [env.reset()[1]["episode_index"] for _ in range(3)]
     assert a == b and len(set(a)) == 4
