@@ -1,13 +1,16 @@
 """Python overhead: environment steps/s from Python (ieve.IINEnv at N = 1, ieve.VectorIINEnv at
-N = 1, 2) against the Rust `ieve perf sim` figures of the same machine, in one run.
+N = 1, 2) against Rust's `ieve perf sim` measurement (`ieve_sim::env::bench_steps`) run in the
+same process, paired round by round (this machine's speed drifts by 20-40% over minutes, so
+separate runs cannot be compared): each round runs every series once in a shuffled order, and
+the overhead is 1 − the median over rounds of Python / Rust within a round.
 
 Both step the same random velocities (environment t draws from SplitMix64 seeded t + 1, as
 `ieve perf sim` does, so both render the same views: a frame's cost depends on what it sees),
 with RGB + depth + instance ids rendered, on the first episode of the smoke split
-(scenes/smoke/smoke-000.glb); each timing includes one reset. Writes
-runs/bench/python-throughput.{json,md}.
+(scenes/smoke/smoke-000.glb); each timing includes one reset and excludes making the renderer and loading the scene.
+A vector env steps in lockstep (each step waits for all), so its Rust baseline does too. Writes runs/bench/python-throughput.{json,md}.
 
-    python python/benchmarks/throughput.py [--steps 300] [--bin target/release/ieve]
+    python python/benchmarks/throughput.py [--steps 100] [--rounds 20] [--bin target/release/ieve]
 """
 
 import argparse
@@ -21,6 +24,7 @@ import time
 import numpy as np
 
 import ieve
+from ieve import _ieve
 
 SMOKE = "scenes/smoke/episodes/smoke"
 
@@ -62,6 +66,7 @@ KEYS = ("rgb", "depth", "gps", "compass")
 def python_single(steps: int, index: int) -> float:
     env = ieve.IINEnv(SMOKE, obs_keys=KEYS)
     actions = splitmix_actions(1, steps)
+    env.reset(options={"episode_index": index})  # loads the scene: not timed (nor in Rust)
     t = time.perf_counter()
     env.reset(options={"episode_index": index})
     for a in actions:
@@ -72,6 +77,7 @@ def python_single(steps: int, index: int) -> float:
 def python_vector(n: int, steps: int, index: int) -> float:
     venv = ieve.VectorIINEnv(n, SMOKE, obs_keys=KEYS)
     actions = np.stack([splitmix_actions(t + 1, steps) for t in range(n)], axis=1)
+    venv.reset(options={"episode_indices": [index] * n})  # loads the scene: not timed
     t = time.perf_counter()
     venv.reset(options={"episode_indices": [index] * n})
     for a in actions:
@@ -79,82 +85,100 @@ def python_vector(n: int, steps: int, index: int) -> float:
     return n * steps / (time.perf_counter() - t)
 
 
-def rust(bin_path: str, steps: int) -> dict:
+def rust(steps: int, threads: int, lockstep: bool) -> float:
+    """Rust's steps/s (`ieve perf sim`'s function, in this process)."""
+    return _ieve.bench_steps(SMOKE, threads, steps, lockstep)
+
+
+def cli(bin_path: str, steps: int) -> list:
+    """`ieve perf sim`'s own figures (a separate process; for reference)."""
     with tempfile.TemporaryDirectory() as d:
         out = os.path.join(d, "sim.json")
         subprocess.run([bin_path, "perf", "sim", "--steps", str(steps), "--out", out],
                        check=True, capture_output=True)
-        return {(b["threads"], b["lockstep"]): b["steps_per_s"] for b in json.load(open(out))}
+        return json.load(open(out))
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--steps", type=int, default=300)
-    p.add_argument("--repeats", type=int, default=5,
-                   help="interleaved repetitions; the table shows medians (this machine's "
-                        "steps/s vary by 20%% from run to run)")
+    p.add_argument("--steps", type=int, default=100, help="steps per env per round")
+    p.add_argument("--rounds", type=int, default=20)
     p.add_argument("--bin", default="target/release/ieve")
     p.add_argument("--out", default="runs/bench/python-throughput")
     args = p.parse_args()
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
     index = first_episode_index(ieve.IINEnv(SMOKE, obs_keys=("gps",)))
     cores = os.cpu_count() or 1
-    samples = {k: [] for k in ("rust", "single", "vector1", "vector")}
-    for _ in range(args.repeats):
-        samples["rust"].append(rust(args.bin, args.steps))
-        samples["single"].append(python_single(args.steps, index))
-        samples["vector1"].append(python_vector(1, args.steps, index))
-        if cores > 1:
-            samples["vector"].append(python_vector(cores, args.steps, index))
-    med = lambda xs: float(np.median(xs))  # noqa: E731
-    r = {k: med([s[k] for s in samples["rust"]]) for k in samples["rust"][0]}
-    # A vector env steps its environments in lockstep: its Rust baseline does too.
-    rows = [
-        ("IINEnv", 1, med(samples["single"]), r[(1, False)]),
-        ("VectorIINEnv", 1, med(samples["vector1"]), r[(1, False)]),
-    ]
-    if cores > 1:
-        rows.append(("VectorIINEnv", cores, med(samples["vector"]), r[(cores, True)]))
+    n = min(cores, 2)
+    # Each round runs every series once, in a shuffled order (no series always runs first);
+    # a Python figure is compared with the Rust one of its own round.
+    keys = ["rust1", "single", "vector1"] + (["rustN", "vectorN"] if n > 1 else [])
+    runs = {
+        "rust1": lambda: rust(args.steps, 1, False),
+        "single": lambda: python_single(args.steps, index),
+        "vector1": lambda: python_vector(1, args.steps, index),
+        "rustN": lambda: rust(args.steps, n, True),
+        "vectorN": lambda: python_vector(n, args.steps, index),
+    }
+    rounds = []
+    order = np.random.default_rng(0)
+    for _ in range(args.rounds):
+        r = {}
+        for k in order.permutation(keys):
+            r[str(k)] = runs[str(k)]()
+        rounds.append(r)
+
+    def series(py_key, rust_key, envs):
+        py = [r[py_key] for r in rounds]
+        rs = [r[rust_key] for r in rounds]
+        ratio = np.array(py) / np.array(rs)
+        q1, q3 = np.percentile(ratio, [25, 75])
+        # Pooled rates: all steps over all time of the series.
+        pooled = lambda xs: len(xs) / sum(1 / x for x in xs)  # noqa: E731
+        return {"envs": envs, "python_steps_per_s": pooled(py), "rust_steps_per_s": pooled(rs),
+                "overhead": 1 - float(np.median(ratio)),
+                "overhead_iqr": [1 - float(q3), 1 - float(q1)]}
+
+    rows = [("IINEnv", series("single", "rust1", 1)), ("VectorIINEnv", series("vector1", "rust1", 1))]
+    if n > 1:
+        rows.append(("VectorIINEnv", series("vectorN", "rustN", n)))
+    reference = cli(args.bin, 300) if os.path.exists(args.bin) else []
     result = {
-        "steps_per_env": args.steps,
-        "repeats": args.repeats,
-        "samples": {
-            "rust": [{f"{t}{' lockstep' if l else ''}": v for (t, l), v in x.items()}
-                     for x in samples["rust"]],
-            **{k: v for k, v in samples.items() if k != "rust"},
-        },
+        "steps_per_env_per_round": args.steps,
+        "rounds": args.rounds,
         "cores": cores,
         "python": sys.version.split()[0],
-        "rust_free_running_steps_per_s": r.get((cores, False)),
-        "rows": [
-            {"api": api, "envs": n, "python_steps_per_s": py, "rust_steps_per_s": rs,
-             "overhead": 1 - py / rs}
-            for api, n, py, rs in rows
-        ],
+        "rows": [{"api": api, **row} for api, row in rows],
+        "per_round": rounds,
+        "ieve_perf_sim": reference,
     }
     lines = [
         "# Python vs Rust environment throughput",
         "",
-        f"`python python/benchmarks/throughput.py --steps {args.steps} --repeats "
-        f"{args.repeats}` on this machine ({cores} cores; Python {result['python']}); Rust = "
-        "`ieve perf sim` in the same run, interleaved; medians of the repeats.",
-        "The same random velocities in both, RGB + depth + instance ids rendered every step,",
-        "first smoke episode (smoke-000); each figure includes one reset.",
-        "",
-        "Rust baseline: one env, or the same number of envs in lockstep (each step waits for",
-        "all: what a vector env's `step` is); Rust's free-running threads are listed below.",
+        f"`python python/benchmarks/throughput.py --steps {args.steps} --rounds {args.rounds}` "
+        f"on this machine ({cores} cores; Python {result['python']}).",
+        "Rust = `ieve perf sim`'s measurement (`ieve_sim::env::bench_steps`) in the same process;",
+        "every round runs each series once in a shuffled order; the same random velocities in",
+        "both, RGB + depth + instance ids rendered every step, first smoke episode (smoke-000).",
+        "A vector env steps in lockstep, so its Rust baseline does too. Steps/s: all steps over",
+        "all time of a series. Overhead: 1 − the median over rounds of Python / Rust in the same",
+        "round (interquartile range in brackets).",
         "",
         "| API | envs | Python steps/s | Rust steps/s | Python overhead |",
         "|---|---|---|---|---|",
     ]
     for row in result["rows"]:
+        lo, hi = row["overhead_iqr"]
         lines.append(
             f"| {row['api']} | {row['envs']} | {row['python_steps_per_s']:.1f} | "
-            f"{row['rust_steps_per_s']:.1f} | {100 * row['overhead']:+.1f}% |"
+            f"{row['rust_steps_per_s']:.1f} | {100 * row['overhead']:+.1f}% "
+            f"[{100 * lo:+.1f}%, {100 * hi:+.1f}%] |"
         )
-    if cores > 1:
-        lines += ["", f"Rust, {cores} free-running envs (`ieve perf sim`): "
-                  f"{r[(cores, False)]:.1f} steps/s."]
+    if reference:
+        lines += ["", "`ieve perf sim --steps 300` in its own process, after the rounds: " + ", ".join(
+            f"{b['threads']} env{'s' if b['threads'] > 1 else ''}"
+            f"{' in lockstep' if b.get('lockstep') else ''} {b['steps_per_s']:.1f} steps/s"
+            for b in reference) + "."]
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     for ext, text in (("json", json.dumps(result, indent=2)), ("md", "\n".join(lines) + "\n")):
         tmp = f"{args.out}.{ext}.tmp"

@@ -27,7 +27,7 @@ use rayon::prelude::*;
 
 use ieve_sim::env::EnvSpec;
 
-use crate::convert::{Keys, batch_dict, image, measures_dict, obs_dict};
+use crate::convert::{Batch, Keys, Rows, image, measures_dict, obs_dict};
 use crate::core::{Core, Source, Started, Stepped, Wants, Worlds};
 
 /// An error as a Python `ValueError` (bad input is what most errors here are: a file, a field,
@@ -272,32 +272,53 @@ impl VecSim {
                 resets.len()
             )));
         }
-        let rows: Vec<[f32; 4]> = (0..n)
+        let rows_in: Vec<[f32; 4]> = (0..n)
             .map(|i| [a[[i, 0]], a[[i, 1]], a[[i, 2]], a[[i, 3]]])
             .collect();
         enum Out {
             Reset(Started),
             Step(Stepped),
         }
-        // One rayon task per environment (each holds its own renderer); the GIL is released.
-        let one = |i: usize| -> Result<Out, String> {
+        let cam = lock(&self.cores[0])?.source.spec.camera;
+        let mut batch = Batch::new(
+            py,
+            n,
+            cam.height_px as usize,
+            cam.width_px as usize,
+            self.keys,
+        )?;
+        // One rayon task per environment (each holds its own renderer), writing its rows of
+        // the batch; the GIL is released.
+        let one = |(i, mut rows): (usize, Rows<'_>)| -> Result<Out, String> {
             let mut core = self.cores[i]
                 .lock()
                 .map_err(|_| format!("environment {i} panicked earlier"))?;
-            match resets[i] {
+            let out = match resets[i] {
                 Some(index) => core.reset(index).map(Out::Reset),
-                None => core.step(rows[i]).map(Out::Step),
+                None => core.step(rows_in[i]).map(Out::Step),
             }
-            .map_err(|e| format!("environment {i}: {e:#}"))
+            .map_err(|e| format!("environment {i}: {e:#}"))?;
+            let observed = match &out {
+                Out::Reset(s) => &s.observed,
+                Out::Step(s) => &s.observed,
+            };
+            rows.fill(observed)
+                .map_err(|e| format!("environment {i}: {e}"))?;
+            Ok(out)
         };
+        let rows = batch.rows();
         let outs: Vec<Result<Out, String>> = py.detach(|| {
             if n == 1 {
-                vec![one(0)]
+                // One environment on this thread.
+                rows.into_iter().enumerate().map(one).collect()
             } else {
-                (0..n).into_par_iter().with_max_len(1).map(one).collect()
+                rows.into_par_iter()
+                    .enumerate()
+                    .with_max_len(1)
+                    .map(one)
+                    .collect()
             }
         });
-        let mut observed = Vec::with_capacity(n);
         let goals = PyList::empty(py);
         let infos = PyList::empty(py);
         let (mut reward, mut terminated, mut truncated) = (Vec::new(), Vec::new(), Vec::new());
@@ -307,7 +328,6 @@ impl VecSim {
                 Out::Reset(s) => {
                     infos.append(started_info(py, &core, &s)?)?;
                     goals.append(goal_array(py, &core, s.goal_rgb)?)?;
-                    observed.push(s.observed);
                     reward.push(0.0f32);
                     terminated.push(false);
                     truncated.push(false);
@@ -317,7 +337,6 @@ impl VecSim {
                     info.set_item("collided", s.collided)?;
                     infos.append(info)?;
                     goals.append(py.None())?;
-                    observed.push(s.observed);
                     reward.push(s.reward);
                     terminated.push(s.terminated);
                     truncated.push(s.truncated);
@@ -325,7 +344,7 @@ impl VecSim {
             }
         }
         Ok((
-            batch_dict(py, observed, self.keys, true)?,
+            batch.finish()?,
             goals,
             PyArray1::from_vec(py, reward).into_any(),
             PyArray1::from_vec(py, terminated).into_any(),
@@ -335,8 +354,36 @@ impl VecSim {
     }
 }
 
+/// `ieve perf sim`'s measurement (`ieve_sim::env::bench_steps`) in this process: steps/s of
+/// `threads` environments on the split's first episode, free-running or in lockstep (the
+/// Rust baseline of `python/benchmarks/throughput.py`).
+#[pyfunction]
+fn bench_steps(
+    py: Python<'_>,
+    episodes: PathBuf,
+    threads: usize,
+    steps: u32,
+    lockstep: bool,
+) -> PyResult<f64> {
+    py.detach(|| -> anyhow::Result<f64> {
+        let dataset = ieve_sim::episode::EpisodeDataset::read(&episodes)?;
+        let e = dataset
+            .episodes
+            .first()
+            .ok_or_else(|| anyhow::anyhow!("no episodes"))?;
+        let goal = dataset.goal(e).ok_or_else(|| anyhow::anyhow!("no goal"))?;
+        let spec = EnvSpec::default();
+        let scene = ieve_scenes::load_scene(std::path::Path::new(&e.scene_id))?;
+        let world = Arc::new(ieve_sim::env::World::new(scene, &spec)?);
+        let b = ieve_sim::env::bench_steps(&world, &spec, e, goal, threads, steps, lockstep)?;
+        Ok(b.steps_per_s)
+    })
+    .map_err(err)
+}
+
 #[pymodule]
 fn _ieve(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(bench_steps, m)?)?;
     m.add_class::<Sim>()?;
     m.add_class::<VecSim>()?;
     m.add_function(wrap_pyfunction!(policy::evaluate, m)?)?;

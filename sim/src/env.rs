@@ -408,10 +408,11 @@ pub struct StepBench {
 
 /// Steps `threads` environments side by side, each for `steps` random-velocity steps over
 /// `episode` (restarting it when it ends; thread `t` draws from `SplitMix64::new(t + 1)`),
-/// rendering colour, depth and ids every step; returns all steps over the wall time, all
-/// threads started together. With `lockstep` every step starts when all threads finished the
-/// previous one (how a vector environment steps: free-running threads overlap one's CPU work
-/// with another's rasterising, a batch step cannot).
+/// rendering colour, depth and ids every step; returns all steps (and one reset) over the wall
+/// time, all threads started together after an untimed warm-up reset. With `lockstep` every
+/// step starts when all threads finished the previous one (how a vector environment steps:
+/// free-running threads overlap one's CPU work with another's rasterising, a batch step
+/// cannot).
 pub fn bench_steps(
     world: &Arc<World>,
     spec: &EnvSpec,
@@ -431,10 +432,17 @@ pub fn bench_steps(
                         episode: episode.episode_id.clone(),
                         error: source,
                     };
+                    // A fresh renderer, the scene uploaded and one untimed reset (the driver
+                    // compiles its shader variants on the first frames): steady state is timed.
                     let setup = Renderer::new(&crate::render::RendererOptions::default())
-                        .and_then(|r| r.upload(&world.scene).map(|g| (r, Arc::new(g))));
+                        .and_then(|r| r.upload(&world.scene).map(|g| (r, Arc::new(g))))
+                        .map_err(render_err)
+                        .and_then(|(mut r, g)| {
+                            Env::reset(world, &g, spec, &mut r, episode, goal)?;
+                            Ok((r, g))
+                        });
                     barrier.wait();
-                    let (mut renderer, gpu) = setup.map_err(render_err)?;
+                    let (mut renderer, gpu) = setup?;
                     let mut rng = crate::nav::SplitMix64::new(t as u64 + 1);
                     let started = Instant::now();
                     let (mut env, _, _) =
