@@ -136,6 +136,12 @@ def main(out):
             if agent.get("kind") == "ieve":
                 cfg = json.dumps(agent.get("config", {}), indent=2).encode()
                 put(out, "agent_config", os.path.basename(p)[:-5] + "-" + v["name"] + ".json", cfg)
+    # HM3D: a `.semantic.txt`, NUL, a textured `.semantic.glb` whose texels (the gradient of
+    # png(): texel (x, y) = (7x + 3y, +1, +2)) carry the instance colours of the table.
+    table = ("HM3D Semantic Annotations\n"
+             '1,000102,"chair",0\n2,070809,"bed",1\n3,030405,"sofa",1\n4,0A0B0C,"plant",2\n')
+    put(out, "hm3d", "quad.semantic", table.encode() + b"\0" + small_glb(True, True))
+    put(out, "hm3d", "quad-untextured.semantic", table.encode() + b"\0" + small_glb(False, False))
     for p in sorted(glob.glob(os.path.join(ROOT, "scenes/smoke/*.floorplan.png"))):
         put(out, "match_png", os.path.basename(p), read(p))
     for name, (w, h, ct, bd) in {"rgb": (64, 64, 2, 8), "rgba": (64, 72, 6, 8), "gray": (80, 64, 0, 8),

@@ -17,7 +17,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../fuzz"
 minutes=${1:-5}
 shift || true
-all=(scene_annotation scene_glb episodes agent_config thresholds suite match_png)
+all=(scene_annotation scene_glb hm3d episodes agent_config thresholds suite match_png)
 targets=("${@:-${all[@]}}")
 triple=$(rustc -vV | sed -n 's/^host: //p')
 # Outside the repository's target/: instrumented objects must not mix with CI's.

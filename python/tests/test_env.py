@@ -1,6 +1,7 @@
 """``ieve.IINEnv``: gymnasium's checker, the observation and action contract, bad actions,
 the privileged helpers."""
 
+import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -12,6 +13,12 @@ from conftest import SMOKE
 def test_check_env_passes():
     env = ieve.IINEnv(SMOKE, max_steps=50, render_mode="rgb_array")
     check_env(env, skip_render_check=False)
+    # Registered with gymnasium too (with its checker and order-enforcing wrappers).
+    made = gymnasium.make("ieve/IIN-v0", episodes=SMOKE, max_steps=50, render_mode="rgb_array")
+    check_env(made.unwrapped)
+    obs, _ = made.reset(seed=1)
+    assert made.observation_space.contains(obs)
+    assert made.render().shape == (640, 480, 3)
 
 
 def test_observations_match_the_space_and_colour_is_rendered_only_when_asked():
