@@ -12,7 +12,7 @@ use ieve_bench::record::Layout;
 use ieve_bench::report;
 use ieve_bench::runner::{self, Outputs, Progress, RunOptions, RunOutcome};
 use ieve_bench::shard::Shard;
-use ieve_bench::suite::{SUITE_FORMAT, Suite, SuiteRef, Variant};
+use ieve_bench::suite::{Suite, SuiteRef};
 
 use crate::progress;
 
@@ -99,32 +99,16 @@ pub fn run_single(
     outputs: Outputs,
 ) -> Result<()> {
     let name = agent.kind_name().to_string();
-    let suite = Suite {
-        format: SUITE_FORMAT.into(),
-        name: name.clone(),
-        description: format!("ieve run --agent {name}"),
-        default_episodes: episodes.clone(),
-        env: Default::default(),
-        variants: vec![Variant {
-            name: name.clone(),
-            label: name.clone(),
-            agent,
-            paper: None,
-        }],
-        orderings: Vec::new(),
-    };
-    suite.validate()?;
-    let opts = RunOptions {
-        suite,
-        episodes: Some(episodes),
-        scenes,
-        limit,
-        shard: Shard::ALL,
-        threads,
-        out: out.clone(),
-        layout: Layout::Single,
-        outputs,
-    };
+    let description = format!("ieve run --agent {name}");
+    let suite = Suite::single(
+        &name,
+        &name,
+        description,
+        &episodes,
+        Default::default(),
+        agent,
+    )?;
+    let opts = RunOptions::single(suite, scenes, limit, threads, out.clone(), outputs);
     let outcome = run_with_progress(&opts, name.clone())?;
     eprintln!(
         "ran {} episodes of {name}, {} already done, in {}",

@@ -55,6 +55,31 @@ pub struct RunOptions {
     pub outputs: Outputs,
 }
 
+impl RunOptions {
+    /// A single-folder run of a one-variant suite ([`Suite::single`]) over its default
+    /// episodes, all shards, into `out`.
+    pub fn single(
+        suite: Suite,
+        scenes: Option<PathBuf>,
+        limit: Option<usize>,
+        threads: Option<usize>,
+        out: PathBuf,
+        outputs: Outputs,
+    ) -> RunOptions {
+        RunOptions {
+            episodes: Some(suite.default_episodes.clone()),
+            suite,
+            scenes,
+            limit,
+            shard: Shard::ALL,
+            threads,
+            out,
+            layout: Layout::Single,
+            outputs,
+        }
+    }
+}
+
 /// Per-episode files beyond the records (`ieve run`'s flags); `bench run` writes none.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Outputs {

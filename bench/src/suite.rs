@@ -120,6 +120,35 @@ pub struct OrderingClaim {
 }
 
 impl Suite {
+    /// The one-variant suite of a single-folder run (`ieve run`, `ieve.evaluate`): `agent`
+    /// named `name` (the variant's name, as [`Suite::validate`] wants it) and shown as `label`,
+    /// over `episodes` in `env`; checked.
+    pub fn single(
+        name: &str,
+        label: &str,
+        description: String,
+        episodes: &Path,
+        env: EnvSpec,
+        agent: AgentSpec,
+    ) -> Result<Suite> {
+        let suite = Suite {
+            format: SUITE_FORMAT.into(),
+            name: name.into(),
+            description,
+            default_episodes: episodes.to_path_buf(),
+            env,
+            variants: vec![Variant {
+                name: name.into(),
+                label: label.into(),
+                agent,
+                paper: None,
+            }],
+            orderings: Vec::new(),
+        };
+        suite.validate()?;
+        Ok(suite)
+    }
+
     /// The suite cut down to `names` (in the suite's order), with the orderings between them.
     pub fn only(mut self, names: &[String]) -> Result<Suite> {
         if let Some(n) = names.iter().find(|n| self.variant(n).is_none()) {

@@ -9,8 +9,7 @@ use ieve_agent::PerceptionKind;
 use ieve_bench::agents::AgentSpec;
 use ieve_bench::record::{self, Layout};
 use ieve_bench::runner::{self, Outputs, RunOptions};
-use ieve_bench::shard::Shard;
-use ieve_bench::suite::{SUITE_FORMAT, Suite, Variant};
+use ieve_bench::suite::Suite;
 
 mod common;
 
@@ -26,33 +25,20 @@ fn single(
     outputs: Outputs,
 ) -> RunOptions {
     let name = agent.kind_name().to_string();
-    let mut suite = Suite {
-        format: SUITE_FORMAT.into(),
-        name: name.clone(),
-        description: "test".into(),
-        default_episodes: "scenes/smoke/episodes/smoke".into(),
-        env: Default::default(),
-        variants: vec![Variant {
-            name: name.clone(),
-            label: name,
-            agent,
-            paper: None,
-        }],
-        orderings: Vec::new(),
+    let env = ieve_sim::env::EnvSpec {
+        max_steps,
+        ..Default::default()
     };
-    suite.env.max_steps = max_steps;
-    suite.validate().unwrap();
-    RunOptions {
+    let episodes = Path::new("scenes/smoke/episodes/smoke");
+    let suite = Suite::single(&name, &name, "test".into(), episodes, env, agent).unwrap();
+    RunOptions::single(
         suite,
-        episodes: None,
-        scenes: None,
-        limit: Some(limit),
-        shard: Shard::ALL,
-        threads: Some(2),
-        out: out.to_path_buf(),
-        layout: Layout::Single,
+        None,
+        Some(limit),
+        Some(2),
+        out.to_path_buf(),
         outputs,
-    }
+    )
 }
 
 #[test]

@@ -8,10 +8,8 @@ use std::sync::Arc;
 use ieve_agent::policy::{Agent, AgentError, EpisodeStart, Granted, Privileges};
 use ieve_agent::reference::ShortestPathFollower;
 use ieve_bench::agents::AgentSpec;
-use ieve_bench::record::Layout;
 use ieve_bench::runner::{Outputs, RunOptions};
-use ieve_bench::shard::Shard;
-use ieve_bench::suite::{SUITE_FORMAT, Suite, Variant};
+use ieve_bench::suite::Suite;
 use ieve_scenes::Category;
 use ieve_sim::env::Observations;
 use ieve_sim::metrics::distance_to_goal;
@@ -184,32 +182,17 @@ pub fn evaluate(
         privileges: privileges(keys),
         records: None,
     };
-    let suite = Suite {
-        format: SUITE_FORMAT.into(),
-        name: slug(&name),
-        description: format!("ieve.evaluate: {name}"),
-        default_episodes: episodes.clone(),
-        env,
-        variants: vec![Variant {
-            name: slug(&name),
-            label: name.clone(),
-            agent,
-            paper: None,
-        }],
-        orderings: Vec::new(),
-    };
-    suite.validate().map_err(crate::err)?;
-    let opts = RunOptions {
+    let description = format!("ieve.evaluate: {name}");
+    let suite = Suite::single(&slug(&name), &name, description, &episodes, env, agent)
+        .map_err(crate::err)?;
+    let opts = RunOptions::single(
         suite,
-        episodes: Some(episodes),
         scenes,
         limit,
-        shard: Shard::ALL,
         threads,
-        out: out.clone(),
-        layout: Layout::Single,
-        outputs: Outputs::default(),
-    };
+        out.clone(),
+        Outputs::default(),
+    );
     let make = Arc::new(make);
     let factory = {
         let make = Arc::clone(&make);
