@@ -291,22 +291,7 @@ impl Suite {
                 }
             }
         }
-        self.env
-            .embodiment
-            .validate()
-            .map_err(|e| anyhow::anyhow!("env.embodiment: {e}"))?;
-        self.env
-            .camera
-            .validate()
-            .map_err(|e| anyhow::anyhow!("env.camera: {e}"))?;
-        self.env
-            .metrics
-            .validate()
-            .map_err(|e| anyhow::anyhow!("env.metrics: {e}"))?;
-        if self.env.max_steps == 0 {
-            bail!("env.max_steps = 0: must be at least 1");
-        }
-        Ok(())
+        self.env.validate().map_err(|e| anyhow::anyhow!("env.{e}"))
     }
 
     pub fn variant(&self, name: &str) -> Option<&Variant> {

@@ -28,15 +28,7 @@ pub struct Source {
 impl Source {
     /// Reads and checks `episodes` (a split folder or file), resolving scenes in `scenes`.
     pub fn read(episodes: &Path, scenes: Option<&Path>, spec: EnvSpec) -> Result<Source> {
-        spec.metrics
-            .validate()
-            .map_err(|e| anyhow!("env_spec: {e}"))?;
-        spec.camera
-            .validate()
-            .map_err(|e| anyhow!("env_spec.camera: {e}"))?;
-        if spec.max_steps == 0 {
-            bail!("env_spec.max_steps: must be at least 1");
-        }
+        spec.validate().map_err(|e| anyhow!("env_spec.{e}"))?;
         let dataset = ieve_bench::runner::read_dataset(episodes, scenes)?;
         let selected = ieve_bench::runner::select_episodes(&dataset, None);
         if selected.is_empty() {

@@ -112,5 +112,7 @@ def test_bad_construction_names_the_problem():
         ieve.IINEnv("no-such-folder")
     with pytest.raises(ValueError, match="max_stepz"):
         ieve.IINEnv(SMOKE, env_spec={"max_stepz": 3})
+    with pytest.raises(ValueError, match=r"env_spec.embodiment: .*radius_m"):
+        ieve.IINEnv(SMOKE, env_spec={"embodiment": {"radius_m": -1.0}})
     with pytest.raises(ValueError, match="render_mode"):
         ieve.IINEnv(SMOKE, render_mode="human")

@@ -55,6 +55,24 @@ impl Default for EnvSpec {
     }
 }
 
+impl EnvSpec {
+    /// Checks the embodiment, the camera, the metrics and the step limit; the error names the
+    /// field (`camera: …`).
+    pub fn validate(&self) -> Result<(), String> {
+        self.embodiment
+            .validate()
+            .map_err(|e| format!("embodiment: {e}"))?;
+        self.camera.validate().map_err(|e| format!("camera: {e}"))?;
+        self.metrics
+            .validate()
+            .map_err(|e| format!("metrics: {e}"))?;
+        if self.max_steps == 0 {
+            return Err("max_steps = 0: must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
 /// Errors of an episode; each names the scene and episode.
 #[derive(Debug, thiserror::Error)]
 pub enum EnvError {
