@@ -198,10 +198,14 @@ pub fn run_match(args: MatchArgs) -> Result<()> {
     let load_ms = ms(t);
     let (a, b) = (load_rgb(&args.a)?, load_rgb(&args.b)?);
     let t = Instant::now();
-    let fa = matcher.extract(a.as_raw(), a.width(), a.height())?;
+    let fa = matcher
+        .extract(a.as_raw(), a.width(), a.height())
+        .with_context(|| args.a.display().to_string())?;
     let extract_a = ms(t);
     let t = Instant::now();
-    let fb = matcher.extract(b.as_raw(), b.width(), b.height())?;
+    let fb = matcher
+        .extract(b.as_raw(), b.width(), b.height())
+        .with_context(|| args.b.display().to_string())?;
     let extract_b = ms(t);
     let t = Instant::now();
     let m = matcher.match_features(&fa, &fb)?;

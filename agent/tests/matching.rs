@@ -300,3 +300,29 @@ fn missing_models_name_the_setup_command() {
         "{text}"
     );
 }
+
+/// Found by probing `ieve match`'s ONNX stage: a 64 × 64 image at `input_scale` 0.1 reached the
+/// runtime, whose TopK then failed with "k argument [4096] should not be greater than …".
+#[test]
+fn input_under_the_extractors_keypoint_selection_is_refused_before_inference() {
+    let flat = vec![128u8; 64 * 64 * 3];
+    for kind in [MatcherKind::DiskLightglue, MatcherKind::XfeatLighterglue] {
+        let at = |input_scale: f32| {
+            let spec = MatcherSpec {
+                input_scale,
+                ..MatcherSpec::for_kind(kind)
+            };
+            Matcher::new(&spec).unwrap().extract(&flat, 64, 64)
+        };
+        let e = at(0.1).unwrap_err();
+        let text = e.to_string();
+        assert!(matches!(e, OnnxError::BadInput(_)), "{kind}: {text}");
+        assert!(
+            text.contains("64×64 image at input_scale 0.1") && text.contains("positions"),
+            "{kind}: {text}"
+        );
+        // The smallest image `ieve match` reads still runs, flat grey included.
+        let f = at(1.0).unwrap_or_else(|e| panic!("{kind}: {e}"));
+        assert_eq!(f.image_size, [64, 64], "{kind}");
+    }
+}

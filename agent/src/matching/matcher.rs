@@ -106,6 +106,16 @@ impl Matcher {
     pub fn extract(&self, rgb: &[u8], width: u32, height: u32) -> Result<Features, OnnxError> {
         let v = variant(self.spec.kind);
         let (iw, ih) = input_size(width, height, self.spec.input_scale, v.multiple)?;
+        // The exported extractor keeps its strongest `v.max_keypoints` positions (a TopK over
+        // every input pixel), so a smaller input fails inside the runtime.
+        if u64::from(iw) * u64::from(ih) < u64::from(v.max_keypoints) {
+            return Err(OnnxError::BadInput(format!(
+                "a {width}×{height} image at input_scale {} is a {iw}×{ih} input to {}, \
+                 fewer than the {} positions it selects keypoints from: use a larger image \
+                 or input_scale",
+                self.spec.input_scale, v.extractor, v.max_keypoints
+            )));
+        }
         let image = to_chw(rgb, width, height, iw, ih)?;
         let mut out = self.extractor.run(
             vec![("image", vec![1, 3, ih as usize, iw as usize], image)],
