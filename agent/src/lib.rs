@@ -12,6 +12,9 @@
 //! - [`switch`]: f_switch (eq. 3) as a pure function over explore / verify / exploit, and `ee`.
 //! - [`synthetic`]: ω drawn from a re-ID split's distributions instead of matched (the
 //!   experiment that separates the switch from the world's views).
+//! - [`global_policy`]: the release's learned global exploration policy: its input from the
+//!   map, and [`global_policy::MapEnv`], the map-level environment it is trained in (geometry
+//!   instead of rendering, the agent's planner and motion).
 //! - [`planner`]: traversible map, FMM distance field, short-term goal on a ring, frontier.
 //! - [`mod_iin`]: [`mod_iin::ModIinAgent`], the Mod-IIN baseline on the same map, planner and
 //!   matcher (frontier every step, summed match confidences, keypoint goal map).
@@ -40,6 +43,7 @@ pub mod agent;
 pub mod classify;
 pub mod config;
 pub mod episode_loop;
+pub mod global_policy;
 pub mod mapping;
 pub mod matching;
 pub mod mod_iin;

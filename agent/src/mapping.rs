@@ -198,7 +198,7 @@ impl SemanticMap {
         y * self.size + x
     }
 
-    fn touch(&mut self, x: usize, y: usize) {
+    pub(crate) fn touch(&mut self, x: usize, y: usize) {
         let b = &mut self.touched_box;
         b[0] = b[0].min(x);
         b[1] = b[1].min(y);

@@ -6,7 +6,7 @@
 
 use crate::policy::{AgentError, EpisodeStart};
 use ieve_sim::nav::SplitMix64;
-use ieve_sim::physics::{VelocityAction, wrap_angle};
+use ieve_sim::physics::{EmbodimentSpec, VelocityAction, wrap_angle};
 use ieve_sim::render::CameraSpec;
 
 use crate::mapping::{Pose, SemanticMap};
@@ -30,12 +30,17 @@ pub(crate) struct Motion {
 impl Motion {
     /// The episode's embodiment, nothing moved yet.
     pub fn new(start: &EpisodeStart) -> Motion {
+        Motion::for_embodiment(*start.camera, start.embodiment)
+    }
+
+    /// The same, from the camera and the embodiment alone.
+    pub fn for_embodiment(camera: CameraSpec, embodiment: &EmbodimentSpec) -> Motion {
         Motion {
-            camera: *start.camera,
-            camera_height_m: start.embodiment.camera_height_m,
-            max_linear_m: start.embodiment.max_linear_m_per_step,
-            max_turn_rad: start.embodiment.max_angular_deg_per_step.to_radians(),
-            max_pitch_rad: start.embodiment.max_pitch_deg_per_step.to_radians(),
+            camera,
+            camera_height_m: embodiment.camera_height_m,
+            max_linear_m: embodiment.max_linear_m_per_step,
+            max_turn_rad: embodiment.max_angular_deg_per_step.to_radians(),
+            max_pitch_rad: embodiment.max_pitch_deg_per_step.to_radians(),
             prev_pose: None,
             last_forward_m: 0.0,
             collisions_in_row: 0,

@@ -314,13 +314,32 @@ pub fn plan(
     blockers: Option<&[bool]>,
     spec: &PlannerSpec,
 ) -> Plan {
+    plan_field(
+        win, size, passable, agent_cell, goal_cells, dilation, blockers, spec,
+    )
+    .0
+}
+
+/// [`plan`], with the distance field it marched (settled up to the agent's distance, so it
+/// also serves the cells the agent walks down to; `None` when the agent is off the window).
+#[allow(clippy::too_many_arguments)]
+pub fn plan_field(
+    win: &Window,
+    size: usize,
+    passable: &[bool],
+    agent_cell: usize,
+    goal_cells: &[usize],
+    dilation: usize,
+    blockers: Option<&[bool]>,
+    spec: &PlannerSpec,
+) -> (Plan, Option<GridMarch>) {
     let none = Plan {
         short_term_goal: None,
         distance_at_agent_cells: None,
         at_goal: false,
     };
     let Some(agent) = win.local(size, agent_cell) else {
-        return none;
+        return (none, None);
     };
     let mut goal = vec![false; win.len()];
     let mut goal_xy: Vec<(isize, isize)> = Vec::new();
@@ -366,13 +385,32 @@ pub fn plan(
     // Marching stops once the agent's cell settles: every ring cell that improves on it is
     // settled by then (the rest read infinite and are never picked).
     let field = march_grid(win.w, win.h, passable, &sources, Some(agent));
+    (follow(&field, win, size, agent_cell, spec), Some(field))
+}
+
+/// The plan from `agent_cell` on a field [`plan_field`] marched for window `win`.
+pub fn follow(
+    field: &GridMarch,
+    win: &Window,
+    size: usize,
+    agent_cell: usize,
+    spec: &PlannerSpec,
+) -> Plan {
+    let none = Plan {
+        short_term_goal: None,
+        distance_at_agent_cells: None,
+        at_goal: false,
+    };
+    let Some(agent) = win.local(size, agent_cell) else {
+        return none;
+    };
     let d_agent = field.dist_cells[agent];
     if !d_agent.is_finite() {
         return none;
     }
     let at_goal = d_agent < spec.stop_distance_cells;
-    let stg = ring_goal(&field, agent, spec.step_ring_cells)
-        .or_else(|| ring_goal(&field, agent, 2.min(spec.step_ring_cells)));
+    let stg = ring_goal(field, agent, spec.step_ring_cells)
+        .or_else(|| ring_goal(field, agent, 2.min(spec.step_ring_cells)));
     Plan {
         short_term_goal: stg.map(|l| win.global(size, l)),
         distance_at_agent_cells: Some(d_agent),

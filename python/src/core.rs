@@ -73,7 +73,7 @@ pub struct Worlds {
 }
 
 impl Worlds {
-    fn get(&self, path: &Path, spec: &EnvSpec) -> Result<Arc<World>> {
+    pub fn get(&self, path: &Path, spec: &EnvSpec) -> Result<Arc<World>> {
         let mut loaded = self
             .loaded
             .lock()

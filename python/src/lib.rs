@@ -6,6 +6,8 @@
 //!   that own the renderer's buffers.
 //! - [`VecSim`]: N such environments stepped in parallel on rayon threads in one call, sharing
 //!   their scenes' worlds, each with its own renderer; observations stacked.
+//! - [`explore::MapExplore`], [`explore::MapExploreVec`]: the map-level exploration
+//!   environment (`ieve_agent::global_policy::MapEnv`) the global policy is trained in.
 //! - [`policy::evaluate`]: a Python policy run by the harness's runner (`ieve-bench`) as an
 //!   `External` agent: the same records, summary and report as `ieve bench run`.
 //!
@@ -14,6 +16,7 @@
 
 mod convert;
 mod core;
+mod explore;
 mod policy;
 
 use std::path::PathBuf;
@@ -386,6 +389,8 @@ fn _ieve(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(bench_steps, m)?)?;
     m.add_class::<Sim>()?;
     m.add_class::<VecSim>()?;
+    m.add_class::<explore::MapExplore>()?;
+    m.add_class::<explore::MapExploreVec>()?;
     m.add_function(wrap_pyfunction!(policy::evaluate, m)?)?;
     Ok(())
 }
