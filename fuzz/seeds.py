@@ -148,6 +148,12 @@ def main(out):
                                  "palette": (64, 64, 3, 8), "gray-alpha": (64, 64, 4, 8),
                                  "rgb16": (64, 64, 2, 16)}.items():
         put(out, "match_png", name + ".png", png(w, h, ct, bd))
+    # match_onnx: byte 0 picks the matcher (bit 0) and input scale (bits 1-2), byte 1 the
+    # keypoint budget; then a PNG of at most 256 px a side.
+    for pick in range(8):
+        for budget in range(2):
+            put(out, "match_onnx", f"rgb-{pick}-{budget}.png", bytes([pick, budget]) + png(96, 128, 2))
+        put(out, "match_onnx", f"gray-{pick}.png", bytes([pick, 3]) + png(64, 64, 0))
 
 
 if __name__ == "__main__":

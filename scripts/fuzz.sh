@@ -11,13 +11,14 @@
 # fuzz/artifacts/<target>/ (crash-*, timeout-*, oom-*), logs in fuzz/logs/<target>.log; all
 # three are git-ignored. Reproduce a finding with fuzz/target/x86_64-unknown-linux-gnu/release/
 # <target> fuzz/artifacts/<target>/<file>. Limits: FUZZ_TIMEOUT_S (10) per input,
-# FUZZ_RSS_MB (2048), FUZZ_MAX_LEN (65536 bytes), FUZZ_MAX_ALLOC_MB (1024, one allocation);
-# FUZZ_PARALLEL=1 runs the targets side by side.
+# FUZZ_RSS_MB (2048; 4096 for match_onnx, which holds 16 matchers' models), FUZZ_MAX_LEN
+# (65536 bytes), FUZZ_MAX_ALLOC_MB (1024, one allocation); FUZZ_PARALLEL=1 runs the targets
+# side by side. match_onnx loads the models of ./scripts/setup-models.sh.
 set -euo pipefail
 cd "$(dirname "$0")/../fuzz"
 minutes=${1:-5}
 shift || true
-all=(scene_annotation scene_glb hm3d episodes agent_config thresholds suite match_png)
+all=(scene_annotation scene_glb hm3d episodes agent_config thresholds suite match_png match_onnx)
 targets=("${@:-${all[@]}}")
 triple=$(rustc -vV | sed -n 's/^host: //p')
 # Outside the repository's target/: instrumented objects must not mix with CI's.
@@ -37,7 +38,7 @@ run() {
   # libFuzzer exits non-zero on a finding; the summary reports it.
   nice -n 15 "$bin/$t" "corpus/$t" "seeds/$t" \
     -max_total_time=$((minutes * 60)) -timeout="${FUZZ_TIMEOUT_S:-10}" \
-    -rss_limit_mb="${FUZZ_RSS_MB:-2048}" -max_len="${FUZZ_MAX_LEN:-65536}" \
+    -rss_limit_mb="${FUZZ_RSS_MB:-$([[ $t == match_onnx ]] && echo 4096 || echo 2048)}" -max_len="${FUZZ_MAX_LEN:-65536}" \
     -artifact_prefix="artifacts/$t/" -print_final_stats=1 >"logs/$t.log" 2>&1 || true
 }
 declare -A before
