@@ -57,8 +57,11 @@ impl std::str::FromStr for MatcherKind {
 }
 
 /// Matcher settings (plain data).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+///
+/// Read from JSON, a field left out takes the default of the spec's `kind`
+/// ([`MatcherSpec::for_kind`]): `{"kind": "xfeat-lighterglue"}` is XFeat's 1,024 keypoints
+/// without early stopping, not DISK's settings.
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MatcherSpec {
     pub kind: MatcherKind,
     /// Most keypoints kept per image.
@@ -90,6 +93,41 @@ pub struct MatcherSpec {
 impl Default for MatcherSpec {
     fn default() -> Self {
         MatcherSpec::for_kind(MatcherKind::DiskLightglue)
+    }
+}
+
+impl<'de> Deserialize<'de> for MatcherSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        /// The fields as given; the rest come from the kind's defaults.
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Given {
+            kind: Option<MatcherKind>,
+            max_keypoints: Option<u32>,
+            input_scale: Option<f32>,
+            filter_threshold: Option<f32>,
+            depth_confidence: Option<f32>,
+            width_confidence: Option<f32>,
+            threads: Option<usize>,
+            runtime: Option<Runtime>,
+            precision: Option<Precision>,
+            #[serde(default)]
+            models_dir: Option<PathBuf>,
+        }
+        let g = Given::deserialize(d)?;
+        let base = MatcherSpec::for_kind(g.kind.unwrap_or(MatcherKind::DiskLightglue));
+        Ok(MatcherSpec {
+            kind: base.kind,
+            max_keypoints: g.max_keypoints.unwrap_or(base.max_keypoints),
+            input_scale: g.input_scale.unwrap_or(base.input_scale),
+            filter_threshold: g.filter_threshold.unwrap_or(base.filter_threshold),
+            depth_confidence: g.depth_confidence.unwrap_or(base.depth_confidence),
+            width_confidence: g.width_confidence.unwrap_or(base.width_confidence),
+            threads: g.threads.unwrap_or(base.threads),
+            runtime: g.runtime.unwrap_or(base.runtime),
+            precision: g.precision.unwrap_or(base.precision),
+            models_dir: g.models_dir,
+        })
     }
 }
 
@@ -200,5 +238,33 @@ impl Matches {
     }
     pub fn is_empty(&self) -> bool {
         self.pairs.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The suites' `{"kind": "xfeat-lighterglue"}` ran XFeat with DISK's 2,048 keypoints and
+    /// LightGlue's early stopping (the fields left out came from `Default`, DISK's), while the
+    /// re-ID calibration of its thresholds ran `for_kind`'s 1,024.
+    #[test]
+    fn fields_left_out_take_the_kinds_defaults() {
+        let parse = |j: &str| serde_json::from_str::<MatcherSpec>(j);
+        let xfeat = MatcherSpec::for_kind(MatcherKind::XfeatLighterglue);
+        assert_eq!(parse(r#"{"kind": "xfeat-lighterglue"}"#).unwrap(), xfeat);
+        assert_eq!(
+            parse(r#"{"kind": "xfeat-lighterglue", "max_keypoints": 512, "threads": 1}"#).unwrap(),
+            MatcherSpec {
+                max_keypoints: 512,
+                threads: 1,
+                ..xfeat.clone()
+            }
+        );
+        assert_eq!(parse("{}").unwrap(), MatcherSpec::default());
+        let round = serde_json::to_string(&xfeat).unwrap();
+        assert_eq!(parse(&round).unwrap(), xfeat);
+        let e = parse(r#"{"kind": "xfeat-lighterglue", "max_keypointz": 5}"#).unwrap_err();
+        assert!(e.to_string().contains("max_keypointz"), "{e}");
     }
 }
