@@ -65,7 +65,15 @@ impl Matcher {
         }
         let dir = models_dir(spec.models_dir.as_deref());
         let (engine, fell_back) = spec.engine().for_this_cpu();
+        // Falling back from the kind's own default is the plan on such a CPU, not a surprise.
+        let default = spec.engine() == MatcherSpec::for_kind(spec.kind).engine();
         match &fell_back {
+            Some(why) if default => tracing::info!(
+                "matcher {}: {why}; running {} {}",
+                spec.kind,
+                engine.runtime,
+                engine.precision
+            ),
             Some(why) => tracing::warn!(
                 "matcher {}: {why}; running {} {}",
                 spec.kind,
