@@ -40,17 +40,6 @@ MAP_CHANNELS = (
 ORIENTATION_BINS = 72
 
 
-def map_spec_json(map_spec: Optional[dict], max_steps: Optional[int]) -> Optional[str]:
-    """The Rust ``MapEnvSpec`` as JSON: ``map_spec``'s fields (unknown ones are refused,
-    named), with ``max_steps`` on top."""
-    spec = dict(map_spec or {})
-    if max_steps is not None:
-        if int(max_steps) < 1:
-            raise ValueError(f"max_steps = {max_steps}: must be at least 1")
-        spec["max_steps"] = int(max_steps)
-    return json.dumps(spec) if spec else None
-
-
 def check_goal(action: Any, where: str = "action") -> tuple:
     """A long-term goal as 2 floats in [0, 1], or an exception naming the problem."""
     a = np.asarray(action)
@@ -108,7 +97,8 @@ class MapExploreEnv(gymnasium.Env):
             str(episodes or default_episodes()),
             None if scenes is None else str(scenes),
             env_spec_json(env_spec, None),
-            map_spec_json(map_spec, max_steps),
+            # (The same rule as an EnvSpec's: the fields given, max_steps on top.)
+            env_spec_json(map_spec, max_steps),
         )
         self.map_spec = json.loads(self._sim.spec())
         self.observation_space = _space(_side(self.map_spec))
@@ -175,7 +165,7 @@ class MapExploreVectorEnv(VectorEnv):
             self.num_envs,
             None if scenes is None else str(scenes),
             env_spec_json(env_spec, None),
-            map_spec_json(map_spec, max_steps),
+            env_spec_json(map_spec, max_steps),
         )
         self.map_spec = json.loads(self._sim.spec())
         self.single_observation_space = _space(_side(self.map_spec))

@@ -11,7 +11,7 @@ use ieve_agent::policy::{Agent, EpisodeStart, GeodesicOracle, Granted, episode_s
 use ieve_agent::reference::ShortestPathFollower;
 use ieve_scenes::Category;
 use ieve_sim::env::{Env, EnvSpec, Observations, World};
-use ieve_sim::episode::{Episode, EpisodeDataset};
+use ieve_sim::episode::{Episode, EpisodeDataset, Goal};
 use ieve_sim::metrics::EpisodeResult;
 use ieve_sim::physics::VelocityAction;
 use ieve_sim::render::{GpuScene, Renderer, RendererOptions};
@@ -40,6 +40,25 @@ impl Source {
             scenes: scenes.map(Path::to_path_buf),
             spec,
         })
+    }
+
+    /// Episode `index`, its goal and the path of its scene.
+    pub fn episode(&self, index: usize) -> Result<(&Episode, &Goal, PathBuf)> {
+        let e = self.episodes.get(index).ok_or_else(|| {
+            anyhow!(
+                "episode index {index} out of range ({} episodes)",
+                self.episodes.len()
+            )
+        })?;
+        let goal = self.dataset.goal(e).ok_or_else(|| {
+            anyhow!(
+                "episode {}: goal {} missing from the dataset",
+                e.episode_id,
+                e.goal_key()
+            )
+        })?;
+        let path = ieve_bench::runner::scene_path(&e.scene_id, self.scenes.as_deref());
+        Ok((e, goal, path))
     }
 
     /// The index of the episode `episode_id` (of `scene_id`, when given).
@@ -192,20 +211,7 @@ impl Core {
     /// Starts episode `index` of the source.
     pub fn reset(&mut self, index: usize) -> Result<Started> {
         let source = Arc::clone(&self.source);
-        let e = source.episodes.get(index).ok_or_else(|| {
-            anyhow!(
-                "episode index {index} out of range ({} episodes)",
-                source.episodes.len()
-            )
-        })?;
-        let goal = source.dataset.goal(e).ok_or_else(|| {
-            anyhow!(
-                "episode {}: goal {} missing from the dataset",
-                e.episode_id,
-                e.goal_key()
-            )
-        })?;
-        let path = ieve_bench::runner::scene_path(&e.scene_id, source.scenes.as_deref());
+        let (e, goal, path) = source.episode(index)?;
         if self.gpu.as_ref().is_none_or(|(p, _, _)| *p != path) {
             self.live = None;
             self.gpu = None;

@@ -30,23 +30,13 @@ struct MapCore {
 impl MapCore {
     fn reset(&mut self, index: usize) -> Result<MapStep> {
         let source = Arc::clone(&self.source);
-        let e = source.episodes.get(index).ok_or_else(|| {
-            anyhow!(
-                "episode index {index} out of range ({} episodes)",
-                source.episodes.len()
-            )
-        })?;
-        let goal = source
-            .dataset
-            .goal(e)
-            .with_context(|| format!("episode {}: goal missing", e.episode_id))?;
+        let (e, goal, path) = source.episode(index)?;
         let cat = Category::from_raw_name(&goal.object_category).with_context(|| {
             format!(
                 "episode {}: object_category {:?} is not a goal category",
                 e.episode_id, goal.object_category
             )
         })?;
-        let path = ieve_bench::runner::scene_path(&e.scene_id, source.scenes.as_deref());
         if self.env.as_ref().is_none_or(|(p, _)| *p != path) {
             self.env = None;
             let world = self.worlds.get(&path, &source.spec)?;
