@@ -37,6 +37,7 @@ use ieve_scenes::Category;
 use ieve_sim::env::{EnvSpec, World};
 use ieve_sim::episode::Episode;
 use ieve_sim::nav::GridMarch;
+use ieve_sim::physics::EmbodimentSpec;
 use ieve_sim::render::CameraSpec;
 use serde::{Deserialize, Serialize};
 
@@ -219,7 +220,7 @@ pub struct MapEnv {
     truth: Truth,
     spec: MapEnvSpec,
     camera: CameraSpec,
-    motion_template: (CameraSpec, ieve_sim::physics::EmbodimentSpec),
+    embodiment: EmbodimentSpec,
     /// Floor nearer than this is below the view (camera height over the tangent of the pitch
     /// plus half the vertical field of view), metres.
     near_floor_m: f32,
@@ -267,7 +268,7 @@ impl MapEnv {
             near_floor_m,
             spec,
             camera: env.camera,
-            motion_template: (env.camera, env.embodiment.clone()),
+            embodiment: env.embodiment.clone(),
             live: None,
         })
     }
@@ -285,22 +286,19 @@ impl MapEnv {
         let pose = Pose::default();
         let mut map = SemanticMap::new(&self.spec.map);
         map.mark_agent(None, pose);
-        let (camera, embodiment) = &self.motion_template;
-        let mut live = Live {
+        self.look(&mut map, pose, &frame);
+        let live = Live {
             frame,
             goal,
             input: policy_input(&map, pose, goal),
+            explored_cells: explored_cells(&map),
             map,
-            motion: Motion::for_embodiment(*camera, embodiment),
+            motion: Motion::for_embodiment(self.camera, &self.embodiment),
             pose,
             steps: 0,
             collisions: 0,
-            explored_cells: 0,
             field: None,
         };
-        self.look(&mut live);
-        live.explored_cells = explored_cells(&live.map);
-        live.input = policy_input(&live.map, live.pose, goal);
         let out = self.report(&live, 0.0);
         self.live = Some(live);
         out
@@ -439,12 +437,11 @@ impl MapEnv {
         };
         live.steps += 1;
         live.map.mark_agent(Some(prev), live.pose);
-        self.look(live);
+        self.look(&mut live.map, live.pose, &live.frame);
     }
 
-    /// Marks what the head camera sees from the agent's pose (see the module docs).
-    fn look(&self, live: &mut Live) {
-        let map = &mut live.map;
+    /// Marks in `map` what the head camera sees from `pose` (see the module docs).
+    fn look(&self, map: &mut SemanticMap, pose: Pose, frame: &Frame) {
         let cell_m = map.spec.cell_m;
         let range_m = map.spec.vision_range_cells as f32 * cell_m;
         let hfov = self.camera.hfov_deg.to_radians();
@@ -454,12 +451,12 @@ impl MapEnv {
         let nav = &self.world.nav;
         let t = &self.truth;
         for r in 0..=rays {
-            let a = live.pose.yaw_rad - 0.5 * hfov + hfov * r as f32 / rays as f32;
+            let a = pose.yaw_rad - 0.5 * hfov + hfov * r as f32 / rays as f32;
             let (s, c) = a.sin_cos();
             let mut last = usize::MAX;
             let mut d = 0.0;
             while d <= range_m {
-                let (x, y) = (live.pose.x_m + d * c, live.pose.y_m + d * s);
+                let (x, y) = (pose.x_m + d * c, pose.y_m + d * s);
                 d += step_m;
                 let Some((mx, my)) = map.cell_of(x, y) else {
                     break;
@@ -469,7 +466,7 @@ impl MapEnv {
                     continue;
                 }
                 last = k;
-                let Some((i, j)) = nav.cell_of(live.frame.world(x, y)) else {
+                let Some((i, j)) = nav.cell_of(frame.world(x, y)) else {
                     break;
                 };
                 let q = j * t.width + i;
