@@ -64,7 +64,7 @@ impl Matcher {
             )));
         }
         let dir = models_dir(spec.models_dir.as_deref());
-        let (engine, fell_back) = spec.engine().for_this_cpu();
+        let (mut engine, fell_back) = spec.engine().for_this_cpu();
         // Falling back from the kind's own default is the plan on such a CPU, not a surprise.
         let default = spec.engine() == MatcherSpec::for_kind(spec.kind).engine();
         match &fell_back {
@@ -89,7 +89,20 @@ impl Matcher {
                 crate::openvino::cpu_has_amx_bf16()
             ),
         }
-        let mut loader = Loader::new(&dir, engine)?;
+        // The default's OpenVINO missing (a models folder made without it): the next fastest
+        // path, ONNX Runtime f32. Asked for by name, it stays an error.
+        let mut loader = match Loader::new(&dir, engine) {
+            Err(OnnxError::MissingOpenvino { path }) if default => {
+                tracing::warn!(
+                    "matcher {}: OpenVINO not found at {path} (run {}); running onnxruntime f32",
+                    spec.kind,
+                    crate::onnx::SETUP_COMMAND
+                );
+                engine = crate::onnx::Engine::onnxruntime(engine.threads);
+                Loader::new(&dir, engine)?
+            }
+            loaded => loaded?,
+        };
         let extractor = loader.load(&dir.join(v.extractor))?;
         let glue = Glue::load(&mut loader, &dir, v.glue, v.layers, v.dim, v.heads)?;
         Ok(Matcher {
