@@ -256,11 +256,7 @@ impl ModIinAgent {
             planner::plan(
                 &win, size, &passable, agent_cell, goal, dilation, None, spec,
             )
-        };
-        let none = Plan {
-            short_term_goal: None,
-            distance_at_agent_cells: None,
-            at_goal: false,
+            .0
         };
         if ep.motion.stuck && ep.unstuck.is_none() {
             ep.unstuck =
@@ -279,7 +275,7 @@ impl ModIinAgent {
         } else {
             let f = planner::frontier(&ep.map, &win, spec.frontier_erosion_cells);
             let p = if f.is_empty() {
-                none.clone()
+                Plan::NONE
             } else {
                 plan_to(&f, cfg.frontier_goal_dilation_cells)
             };

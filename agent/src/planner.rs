@@ -298,11 +298,24 @@ pub struct Plan {
     pub at_goal: bool,
 }
 
+impl Plan {
+    /// No short-term goal, the goal unreachable.
+    pub const NONE: Plan = Plan {
+        short_term_goal: None,
+        distance_at_agent_cells: None,
+        at_goal: false,
+    };
+}
+
 /// Plans from `agent_cell` to `goal_cells` (map indices), dilated by `dilation` cells.
 ///
 /// With `blockers` (the window's undilated obstacle cells), a dilated cell is a source only if
 /// the straight line to its nearest goal cell crosses no blocker: the dilation of an object on a
 /// wall must not leak to the wall's other side.
+///
+/// Also returns the distance field it marched (settled up to the agent's distance, so it also
+/// serves the cells the agent walks down to, see [`follow`]; `None` when the agent is off the
+/// window).
 #[allow(clippy::too_many_arguments)]
 pub fn plan(
     win: &Window,
@@ -313,33 +326,9 @@ pub fn plan(
     dilation: usize,
     blockers: Option<&[bool]>,
     spec: &PlannerSpec,
-) -> Plan {
-    plan_field(
-        win, size, passable, agent_cell, goal_cells, dilation, blockers, spec,
-    )
-    .0
-}
-
-/// [`plan`], with the distance field it marched (settled up to the agent's distance, so it
-/// also serves the cells the agent walks down to; `None` when the agent is off the window).
-#[allow(clippy::too_many_arguments)]
-pub fn plan_field(
-    win: &Window,
-    size: usize,
-    passable: &[bool],
-    agent_cell: usize,
-    goal_cells: &[usize],
-    dilation: usize,
-    blockers: Option<&[bool]>,
-    spec: &PlannerSpec,
 ) -> (Plan, Option<GridMarch>) {
-    let none = Plan {
-        short_term_goal: None,
-        distance_at_agent_cells: None,
-        at_goal: false,
-    };
     let Some(agent) = win.local(size, agent_cell) else {
-        return (none, None);
+        return (Plan::NONE, None);
     };
     let mut goal = vec![false; win.len()];
     let mut goal_xy: Vec<(isize, isize)> = Vec::new();
@@ -388,7 +377,7 @@ pub fn plan_field(
     (follow(&field, win, size, agent_cell, spec), Some(field))
 }
 
-/// The plan from `agent_cell` on a field [`plan_field`] marched for window `win`.
+/// The plan from `agent_cell` on a field [`plan`] marched for window `win`.
 pub fn follow(
     field: &GridMarch,
     win: &Window,
@@ -396,17 +385,12 @@ pub fn follow(
     agent_cell: usize,
     spec: &PlannerSpec,
 ) -> Plan {
-    let none = Plan {
-        short_term_goal: None,
-        distance_at_agent_cells: None,
-        at_goal: false,
-    };
     let Some(agent) = win.local(size, agent_cell) else {
-        return none;
+        return Plan::NONE;
     };
     let d_agent = field.dist_cells[agent];
     if !d_agent.is_finite() {
-        return none;
+        return Plan::NONE;
     }
     let at_goal = d_agent < spec.stop_distance_cells;
     let stg = ring_goal(field, agent, spec.step_ring_cells)
@@ -567,7 +551,8 @@ mod tests {
             0,
             None,
             &PlannerSpec::default(),
-        );
+        )
+        .0;
         let stg = p.short_term_goal.unwrap();
         assert_eq!((stg % w, stg / w), (10, 20));
         assert!((p.distance_at_agent_cells.unwrap() - 30.0).abs() < 0.5);

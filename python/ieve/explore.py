@@ -67,6 +67,17 @@ def _side(spec: dict) -> int:
     return spec["map"]["size_cells"] // 3
 
 
+def _sim_args(episodes, scenes, env_spec, map_spec, max_steps) -> dict:
+    """The native environments' keyword arguments (a ``MapEnvSpec`` takes its fields and
+    ``max_steps`` by the same rule as an ``EnvSpec``)."""
+    return {
+        "episodes": str(episodes or default_episodes()),
+        "scenes": None if scenes is None else str(scenes),
+        "env_spec": env_spec_json(env_spec, None),
+        "map_spec": env_spec_json(map_spec, max_steps),
+    }
+
+
 class MapExploreEnv(gymnasium.Env):
     """The global policy's environment over an episode split (see the module docs).
 
@@ -93,13 +104,7 @@ class MapExploreEnv(gymnasium.Env):
         map_spec: Optional[dict] = None,
         env_spec: Optional[dict] = None,
     ):
-        self._sim = _ieve.MapExplore(
-            str(episodes or default_episodes()),
-            None if scenes is None else str(scenes),
-            env_spec_json(env_spec, None),
-            # (The same rule as an EnvSpec's: the fields given, max_steps on top.)
-            env_spec_json(map_spec, max_steps),
-        )
+        self._sim = _ieve.MapExplore(**_sim_args(episodes, scenes, env_spec, map_spec, max_steps))
         self.map_spec = json.loads(self._sim.spec())
         self.observation_space = _space(_side(self.map_spec))
         self.action_space = spaces.Box(0.0, 1.0, (2,), np.float32)
@@ -161,11 +166,7 @@ class MapExploreVectorEnv(VectorEnv):
     ):
         self.num_envs = int(num_envs)
         self._sim = _ieve.MapExploreVec(
-            str(episodes or default_episodes()),
-            self.num_envs,
-            None if scenes is None else str(scenes),
-            env_spec_json(env_spec, None),
-            env_spec_json(map_spec, max_steps),
+            n=self.num_envs, **_sim_args(episodes, scenes, env_spec, map_spec, max_steps)
         )
         self.map_spec = json.loads(self._sim.spec())
         self.single_observation_space = _space(_side(self.map_spec))

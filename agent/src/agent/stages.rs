@@ -131,7 +131,7 @@ impl StepState {
             matches: None,
             decision: Decision::Explore,
             mode: Mode::Explore,
-            plan: no_plan(),
+            plan: Plan::NONE,
             perception_s: 0.0,
             mapping_s: 0.0,
             matching_s: 0.0,
@@ -150,14 +150,6 @@ impl Lap {
         let s = now.duration_since(self.0).as_secs_f64();
         self.0 = now;
         s
-    }
-}
-
-fn no_plan() -> Plan {
-    Plan {
-        short_term_goal: None,
-        distance_at_agent_cells: None,
-        at_goal: false,
     }
 }
 
@@ -652,7 +644,7 @@ pub(super) fn plan(cfg: &IeveConfig, ep: &mut Episode, s: &mut StepState) {
         agent_l,
     } = &s.grid;
     let plan_to = |goal: &[usize], dilation: usize| -> Plan {
-        planner::plan(win, size, passable, agent_cell, goal, dilation, None, spec)
+        planner::plan(win, size, passable, agent_cell, goal, dilation, None, spec).0
     };
     let plan_to_object = |goal: &[usize]| -> Plan {
         let d = spec.exploit_goal_dilation_cells;
@@ -666,6 +658,7 @@ pub(super) fn plan(cfg: &IeveConfig, ep: &mut Episode, s: &mut StepState) {
             Some(obstacles),
             spec,
         )
+        .0
     };
     let as_usize = |v: &[u32]| v.iter().map(|&k| k as usize).collect::<Vec<_>>();
     let plan = match mode {
@@ -673,7 +666,7 @@ pub(super) fn plan(cfg: &IeveConfig, ep: &mut Episode, s: &mut StepState) {
         Mode::Verify => plan_to_object(&as_usize(ep.temp_goal.as_deref().unwrap_or(&[]))),
         Mode::Recover => match ep.unstuck {
             Some((k, _)) => plan_to(&[k], spec.unstuck_goal_dilation_cells),
-            None => no_plan(),
+            None => Plan::NONE,
         },
         Mode::Explore => {
             let mut p = None;
@@ -705,7 +698,7 @@ pub(super) fn plan(cfg: &IeveConfig, ep: &mut Episode, s: &mut StepState) {
                     .random_goal
                     .map(|(k, _)| plan_to(&[k], spec.explore_goal_dilation_cells));
             }
-            p.unwrap_or_else(no_plan)
+            p.unwrap_or(Plan::NONE)
         }
     };
     if mode == Mode::Recover

@@ -384,16 +384,12 @@ impl MapEnv {
         let collided = live.motion.collisions_in_row > collisions;
         let plan = match live.field.as_ref().filter(|_| !collided) {
             Some((win, Some(field))) => planner::follow(field, win, map.size, agent, spec),
-            Some((_, None)) => planner::Plan {
-                short_term_goal: None,
-                distance_at_agent_cells: None,
-                at_goal: false,
-            },
+            Some((_, None)) => planner::Plan::NONE,
             None => {
                 let win = Window::around(map, &[goal_cell], spec.plan_margin_cells);
                 let obstacles = planner::obstacles(map, &win);
                 let passable = planner::traversible(map, &win, &obstacles, agent, spec);
-                let (p, field) = planner::plan_field(
+                let (p, field) = planner::plan(
                     &win,
                     map.size,
                     &passable,
