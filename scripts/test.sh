@@ -2,7 +2,9 @@
 # The test command: set-up (see scripts/setup.sh), a check of the set-up's fresh-machine paths
 # (scripts/tests/setup-paths.sh, seconds), then the whole workspace's tests, release build (the
 # renderer and the generators are CPU-heavy; debug builds test far slower), then the Python
-# package's (built into a venv by scripts/setup-python.sh; pytest, python/tests/, ~30 s).
+# package's (built into a venv by scripts/setup-python.sh; pytest, python/tests/, ~30 s), then
+# the trainers' (python/train/tests/, in the training environment of scripts/setup-train.sh:
+# the export environment's torch; ~15 s).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/setup.sh
@@ -10,6 +12,8 @@ scripts/tests/setup-paths.sh
 cargo test --workspace --release --locked "$@"
 python=$(scripts/setup-python.sh)
 "$python" -m pytest -q -p no:cacheprovider python/tests
+train=$(IEVE_REUSE_WHEEL=1 scripts/setup-train.sh)
+"$train" -m pytest -q -p no:cacheprovider -W ignore::DeprecationWarning python/train/tests
 # CI (root, CI=true): the Slurm job array of scripts/slurm/bench.sbatch on a one-node cluster,
 # merged and compared with a single-machine run (about 4 minutes; by hand: see that script).
 if [[ "${CI:-}" == true && "$(id -u)" -eq 0 ]]; then

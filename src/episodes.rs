@@ -21,16 +21,20 @@ fn default_total(split: Split) -> usize {
     }
 }
 
-/// `ieve episodes generate`.
+/// `ieve episodes generate` (over the first `limit` houses when given).
 pub fn generate(
     split: Split,
     scenes: Option<PathBuf>,
     per_scene: Option<usize>,
+    limit: Option<u32>,
     out: Option<PathBuf>,
 ) -> Result<()> {
     let scenes_dir = scenes.unwrap_or_else(|| PathBuf::from("scenes").join(split.name()));
     let out = out.unwrap_or_else(|| scenes_dir.join("episodes"));
-    let houses = split.house_count() as usize;
+    if limit == Some(0) {
+        bail!("--limit 0: at least one house is needed");
+    }
+    let houses = limit.map_or(split.house_count(), |n| n.min(split.house_count())) as usize;
     let (per_scene, total) = match per_scene {
         Some(n) => (n, n * houses),
         None => (default_total(split).div_ceil(houses), default_total(split)),

@@ -130,9 +130,12 @@ enum EpisodesCommand {
         /// Folder of the split's houses (default: scenes/<split>).
         #[arg(long)]
         scenes: Option<PathBuf>,
-        /// Episodes per house (default: 1,000 over the split; 4 per smoke house).
+        /// Episodes per house (default: 1,000 over the split's houses; 4 per smoke house).
         #[arg(long)]
         per_scene: Option<usize>,
+        /// Only the first N houses of the split (those `ieve scenes generate --limit N` wrote).
+        #[arg(long)]
+        limit: Option<u32>,
         /// Output root; the split goes to <out>/<split>/ (default: <scenes>/episodes).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -212,6 +215,10 @@ struct RunArgs {
     /// IEVE: the exploration (default: the config's, frontier).
     #[arg(long, value_enum)]
     explore: Option<ExploreArg>,
+    /// IEVE, explore rl: the policy's ONNX file (default: the config's, else the committed
+    /// assets/policies/explore-rl.onnx).
+    #[arg(long)]
+    explore_policy: Option<PathBuf>,
     /// IEVE and Mod-IIN: the matcher, with that matcher's default settings (default: the
     /// config's, disk-lightglue).
     #[arg(long, value_enum)]
@@ -242,6 +249,7 @@ fn agent_choice(a: &RunArgs) -> Result<AgentSpec> {
         || a.class_map.is_some()
         || a.switch.is_some()
         || a.explore.is_some()
+        || a.explore_policy.is_some()
         || a.thresholds.is_some()
         || a.viz;
     let reference = match a.agent {
@@ -257,7 +265,7 @@ fn agent_choice(a: &RunArgs) -> Result<AgentSpec> {
             || a.matcher_precision.is_some()
         {
             bail!(
-                "--config, --perception, --seg-model, --class-map, --switch, --explore, --matcher, --matcher-runtime, --matcher-precision, --thresholds and --viz apply to --agent ieve only (--config and --matcher* to mod-iin too)"
+                "--config, --perception, --seg-model, --class-map, --switch, --explore, --explore-policy, --matcher, --matcher-runtime, --matcher-precision, --thresholds and --viz apply to --agent ieve only (--config and --matcher* to mod-iin too)"
             );
         }
         return Ok(spec);
@@ -265,7 +273,7 @@ fn agent_choice(a: &RunArgs) -> Result<AgentSpec> {
     if a.agent == AgentArg::ModIin {
         if ieve_only {
             bail!(
-                "--perception, --seg-model, --class-map, --switch, --explore, --thresholds and --viz apply to --agent ieve only"
+                "--perception, --seg-model, --class-map, --switch, --explore, --explore-policy, --thresholds and --viz apply to --agent ieve only"
             );
         }
         return mod_iin_choice(a);
@@ -295,6 +303,9 @@ fn agent_choice(a: &RunArgs) -> Result<AgentSpec> {
     }
     if let Some(s) = a.switch {
         config.switch = s.into();
+    }
+    if let Some(p) = &a.explore_policy {
+        config.explore_policy = Some(p.clone());
     }
     if let Some(e) = a.explore {
         config.explore = e.into();
@@ -544,9 +555,10 @@ fn run(cli: Cli) -> Result<()> {
                     split,
                     scenes,
                     per_scene,
+                    limit,
                     out,
                 },
-        } => episodes::generate(split.into(), scenes, per_scene, out),
+        } => episodes::generate(split.into(), scenes, per_scene, limit, out),
         Command::Episodes {
             command:
                 EpisodesCommand::Check {
@@ -891,7 +903,7 @@ mod tests {
                 "oracle gt-semantic noisy-semantic onnx",
             ),
             ("ieve run", "switch", "eve ee"),
-            ("ieve run", "explore", "frontier random"),
+            ("ieve run", "explore", "frontier random rl"),
             ("ieve run", "matcher", "disk-lightglue xfeat-lighterglue"),
             ("ieve scenes generate", "split", "smoke train val test"),
             ("ieve episodes generate", "split", "smoke train val test"),

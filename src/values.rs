@@ -75,6 +75,8 @@ value_enum! {
         Frontier,
         /// A random map cell, renewed now and then.
         Random,
+        /// The learned global policy (ONNX; `--explore-policy`).
+        Rl,
     }
 }
 

@@ -19,7 +19,8 @@ use ieve_sim::physics::VelocityAction;
 use serde::{Deserialize, Serialize};
 
 use crate::classify::{GoalClass, classify_goal};
-use crate::config::{IeveConfig, OmegaSource};
+use crate::config::{ExploreKind, IeveConfig, OmegaSource};
+use crate::global_policy::ExplorePolicy;
 use crate::mapping::SemanticMap;
 use crate::matching::{Features, Matcher};
 use crate::motion::{self, Motion};
@@ -93,6 +94,8 @@ struct Episode {
     omega_seed: u64,
     rejected: Vec<bool>,
     random_goal: Option<(usize, u32)>,
+    /// `rl`: the policy's long-term goal and the step it was asked.
+    rl_goal: Option<(usize, u32)>,
     want_rgb: bool,
     report: EpisodeReport,
     map_plan_total_ms: f64,
@@ -150,16 +153,19 @@ pub struct IeveAgent {
     /// The distributions of synthetic ω, when the config asks for them.
     omega: Option<Arc<OmegaDistributions>>,
     segmenter: Option<Arc<Segmenter>>,
+    explore: Option<Arc<ExplorePolicy>>,
     ep: Option<Box<Episode>>,
 }
 
 impl IeveAgent {
     /// `matcher` is required unless the perception is `oracle`; `segmenter`
-    /// ([`Segmenter::for_config`]) with perception `onnx`.
+    /// ([`Segmenter::for_config`]) with perception `onnx`; `explore`
+    /// ([`ExplorePolicy::for_config`]) with exploration `rl`.
     pub fn new(
         config: IeveConfig,
         matcher: Option<Arc<Matcher>>,
         segmenter: Option<Arc<Segmenter>>,
+        explore: Option<Arc<ExplorePolicy>>,
     ) -> Result<IeveAgent, AgentError> {
         config
             .validate("ieve config")
@@ -175,6 +181,11 @@ impl IeveAgent {
                 "perception onnx needs the segmentation model, which is not loaded".into(),
             ));
         }
+        if config.explore == ExploreKind::Rl && explore.is_none() {
+            return Err(AgentError(
+                "explore rl needs the exploration policy, which is not loaded".into(),
+            ));
+        }
         let omega = match &config.omega {
             OmegaSource::Matcher => None,
             OmegaSource::Synthetic { distributions } => Some(Arc::new(
@@ -187,6 +198,7 @@ impl IeveAgent {
             matcher,
             omega,
             segmenter,
+            explore,
             ep: None,
         })
     }
@@ -225,6 +237,7 @@ impl IeveAgent {
             cfg: &self.config,
             matcher: self.matcher.as_deref(),
             omega: self.omega.as_deref(),
+            explore: self.explore.as_deref(),
         };
         let cfg = parts.cfg;
         let ep = self
@@ -247,7 +260,7 @@ impl IeveAgent {
         s.secs.matching = lap.next();
         stages::switch(cfg, ep, &mut s);
         s.secs.switch = lap.next();
-        stages::plan(cfg, ep, &mut s);
+        stages::plan(parts, ep, &mut s)?;
         s.secs.plan = lap.next();
         let action = stages::act(parts, ep, obs, &mut s);
         s.secs.act = lap.next();
@@ -333,6 +346,7 @@ impl Agent for IeveAgent {
             omega_seed: seed ^ 0x0E6A_5EED,
             rejected: vec![false; n],
             random_goal: None,
+            rl_goal: None,
             want_rgb: false,
             report: EpisodeReport {
                 episode_id: start.episode_id.to_string(),

@@ -2,11 +2,12 @@
 //! `ieve run --agent ieve --config FILE`), with the released IEVE numbers scaled to our
 //! embodiment as defaults.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+use crate::global_policy::ExplorePolicy;
 use crate::mapping::MapSpec;
 use crate::matching::{MatcherKind, MatcherSpec};
 use crate::names::kebab_names;
@@ -29,8 +30,7 @@ pub enum SwitchKind {
     Ee,
 }
 
-/// How the agent explores while it has no candidate. (A learned `rl` policy belongs here as a
-/// third variant once a trained network exists.)
+/// How the agent explores while it has no candidate.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ExploreKind {
@@ -38,10 +38,14 @@ pub enum ExploreKind {
     Frontier,
     /// A random map cell, renewed every `random_goal_every_steps` steps.
     Random,
+    /// The learned global policy (the release's `RL_Policy`, [`crate::global_policy`]): a
+    /// long-term goal from the map every `random_goal_every_steps` steps (the release's
+    /// `num_local_steps`, 10); where the planner cannot reach it, the frontier's.
+    Rl,
 }
 
 kebab_names!(SwitchKind { Eve => "eve", Ee => "ee" });
-kebab_names!(ExploreKind { Frontier => "frontier", Random => "random" });
+kebab_names!(ExploreKind { Frontier => "frontier", Random => "random", Rl => "rl" });
 
 /// Instance classification of the goal image (the paper's second method, the release's rule).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -149,8 +153,12 @@ pub struct IeveConfig {
     /// `instance_discriminator_v1`: `if match_points > 100`, DISK at 2,048 keypoints).
     pub ee_threshold_matches: f32,
     pub explore: ExploreKind,
-    /// `random` exploration picks a new goal this often, steps.
+    /// `random` and `rl` exploration pick a new goal this often, steps.
     pub random_goal_every_steps: u32,
+    /// The ONNX file of `rl` (default: the committed policy,
+    /// [`crate::global_policy::default_policy_path`]; ignored by the others).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub explore_policy: Option<PathBuf>,
     pub matcher: MatcherSpec,
     pub classify: ClassifySpec,
     pub map: MapSpec,
@@ -173,6 +181,7 @@ impl Default for IeveConfig {
             ee_threshold_matches: 100.0,
             explore: ExploreKind::Frontier,
             random_goal_every_steps: 10,
+            explore_policy: None,
             matcher: MatcherSpec::for_kind(MatcherKind::DiskLightglue),
             classify: ClassifySpec::default(),
             map: MapSpec::default(),
@@ -295,6 +304,22 @@ impl Segmenter {
     }
 }
 
+impl ExplorePolicy {
+    /// The policy `config` needs: `None` unless it explores with `rl`. The runtime library
+    /// comes from the matcher's models folder.
+    pub fn for_config(config: &IeveConfig) -> Result<Option<Arc<ExplorePolicy>>, OnnxError> {
+        if config.explore != ExploreKind::Rl {
+            return Ok(None);
+        }
+        let path = config
+            .explore_policy
+            .clone()
+            .unwrap_or_else(crate::global_policy::default_policy_path);
+        let dir = models_dir(config.matcher.models_dir.as_deref());
+        ExplorePolicy::load(&path, &dir).map(|p| Some(Arc::new(p)))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -332,10 +357,19 @@ mod tests {
             serde_json::from_str(r#"{"deviations": {"retarget_temp_goal": true}}"#).unwrap();
         assert!(legacy.deviations.retarget_temp_goal && !legacy.deviations.candidate_by_area);
         assert_eq!("ee".parse::<SwitchKind>().unwrap(), SwitchKind::Ee);
+        assert_eq!("rl".parse::<ExploreKind>().unwrap(), ExploreKind::Rl);
         assert!(
-            "rl".parse::<ExploreKind>()
+            "learned"
+                .parse::<ExploreKind>()
                 .unwrap_err()
                 .contains("frontier")
+        );
+        // The policy's path is left out of a config that does not name one (run plans compare
+        // configs as written).
+        assert!(
+            !serde_json::to_string(&c)
+                .unwrap()
+                .contains("explore_policy")
         );
     }
 }

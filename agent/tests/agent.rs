@@ -5,8 +5,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use glam::{Vec2, Vec3};
+use ieve_agent::config::ExploreKind;
 use ieve_agent::config::{EveDeviations, IeveConfig, SwitchKind};
 use ieve_agent::episode_loop::{NoObserver, run_episode};
+use ieve_agent::global_policy::ExplorePolicy;
 use ieve_agent::mapping::{MapSpec, Pose, SemanticMap};
 use ieve_agent::matching::{MatcherKind, MatcherSpec};
 use ieve_agent::switch::{
@@ -475,6 +477,7 @@ fn run_smoke(
     s: &Smoke,
     config: &IeveConfig,
     matcher: Option<Arc<ieve_agent::matching::Matcher>>,
+    explore: Option<Arc<ExplorePolicy>>,
     n: usize,
     threads: usize,
 ) -> Vec<(EpisodeResult, Vec<ieve_agent::TraceStep>)> {
@@ -496,7 +499,8 @@ fn run_smoke(
                 let goal = s.dataset.goal(e).unwrap();
                 let mut r = renderer();
                 let gpu = Arc::new(r.upload(&world.scene).unwrap());
-                let mut agent = IeveAgent::new(config.clone(), matcher.clone(), None).unwrap();
+                let mut agent =
+                    IeveAgent::new(config.clone(), matcher.clone(), None, explore.clone()).unwrap();
                 let result = run_episode(
                     world,
                     &gpu,
@@ -519,13 +523,53 @@ fn run_smoke(
 }
 
 #[test]
+fn the_learned_explorer_drives_the_agent_the_same_way_for_any_thread_count() {
+    let s = smoke();
+    let config = IeveConfig {
+        perception: PerceptionKind::Oracle,
+        explore: ExploreKind::Rl,
+        ..IeveConfig::default()
+    };
+    // Without the policy loaded, the agent is refused, saying so.
+    let e = IeveAgent::new(config.clone(), None, None, None)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("explore rl") && e.contains("policy"), "{e}");
+    let policy = ExplorePolicy::for_config(&config)
+        .unwrap_or_else(|e| panic!("the committed policy: {e}"))
+        .unwrap();
+    let n = 3;
+    let one = run_smoke(&s, &config, None, Some(Arc::clone(&policy)), n, 1);
+    let two = run_smoke(&s, &config, None, Some(policy), n, 2);
+    assert_eq!(one.len(), n);
+    for ((a, ta), (b, tb)) in one.iter().zip(&two) {
+        assert_eq!(a.steps, b.steps);
+        assert_eq!(ta, tb, "the trace differs between 1 and 2 threads");
+    }
+    // The policy's goals, not the frontier's: some trajectory differs.
+    let frontier = IeveConfig {
+        explore: ExploreKind::Frontier,
+        ..config
+    };
+    let f = run_smoke(&s, &frontier, None, None, n, 2);
+    assert!(
+        one.iter().zip(&f).any(|((_, a), (_, b))| a
+            .iter()
+            .map(|t| (t.x_m, t.y_m))
+            .ne(b.iter().map(|t| (t.x_m, t.y_m)))),
+        "explore rl walked exactly as frontier"
+    );
+}
+
+#[test]
 fn oracle_succeeds_on_8_of_10_smoke_episodes_for_any_thread_count() {
     let s = smoke();
     let config = IeveConfig {
         perception: PerceptionKind::Oracle,
         ..IeveConfig::default()
     };
-    let one = run_smoke(&s, &config, None, 10, 1);
+    let one = run_smoke(&s, &config, None, None, 10, 1);
     assert_eq!(one.len(), 10);
     for (r, _) in &one {
         assert!(r.error.is_none(), "episode {}: {:?}", r.episode_id, r.error);
@@ -544,7 +588,7 @@ fn oracle_succeeds_on_8_of_10_smoke_episodes_for_any_thread_count() {
         .collect();
     assert!(wins >= 8, "oracle succeeded on {wins} of 10: {summary:?}");
     // Same episodes on two threads: identical trajectories and scores.
-    let two = run_smoke(&s, &config, None, 10, 2);
+    let two = run_smoke(&s, &config, None, None, 10, 2);
     for ((a, ta), (b, tb)) in one.iter().zip(&two) {
         assert_eq!(
             ta, tb,
@@ -589,7 +633,7 @@ fn gt_semantic_runs_every_smoke_episode_to_the_end() {
         ..s
     };
     let n = s.dataset.episodes.len();
-    let runs = run_smoke(&s, &config, Some(Arc::new(matcher)), n, 2);
+    let runs = run_smoke(&s, &config, Some(Arc::new(matcher)), None, n, 2);
     assert_eq!(runs.len(), n);
     let mut matcher_steps = 0;
     for (r, trace) in &runs {

@@ -407,7 +407,8 @@ fn the_agent_runs_smoke_episodes_on_the_model_without_ground_truth() {
     let gpu = Arc::new(renderer.upload(&world.scene).unwrap());
     let (mut matcher_steps, mut chairs) = (0, 0);
     for e in eps.iter().filter(|e| e.scene_id == first_scene).take(2) {
-        let inner = IeveAgent::new(config.clone(), matcher.clone(), segmenter.clone()).unwrap();
+        let inner =
+            IeveAgent::new(config.clone(), matcher.clone(), segmenter.clone(), None).unwrap();
         let mut agent = Witness {
             inner,
             privileges: None,

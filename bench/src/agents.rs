@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use ieve_agent::global_policy::ExplorePolicy;
 use ieve_agent::matching::{Matcher, MatcherSpec};
 use ieve_agent::mod_iin::{ModIinAgent, ModIinConfig};
 use ieve_agent::policy::{Agent, AgentError, Privileges};
@@ -59,11 +60,13 @@ pub enum AgentSpec {
 pub type ExternalAgents = dyn Fn() -> Result<Box<dyn Agent>, AgentError> + Sync;
 
 /// What the agents of one variant share over a run (loaded once: the matcher's models, the
-/// `onnx` perception's segmenter).
+/// `onnx` perception's segmenter, the `rl` exploration policy).
 #[derive(Clone, Debug, Default)]
 pub struct Prepared {
     pub matcher: Option<Arc<Matcher>>,
     pub segmenter: Option<Arc<Segmenter>>,
+    /// The learned exploration policy of `explore: rl`.
+    pub explore: Option<Arc<ExplorePolicy>>,
     /// [`AgentSpec::External`] with `records`: the records of that folder, and the folder.
     pub imported: Option<(PathBuf, Arc<BTreeMap<EpisodeKey, EpisodeRecord>>)>,
 }
@@ -124,9 +127,15 @@ impl AgentSpec {
                 .map_err(|e| format!("loading the onnx perception's segmentation model: {e}"))?,
             _ => None,
         };
+        let explore = match self {
+            AgentSpec::Ieve { config } => ExplorePolicy::for_config(config)
+                .map_err(|e| format!("loading the rl exploration policy: {e}"))?,
+            _ => None,
+        };
         Ok(Prepared {
             matcher,
             segmenter,
+            explore,
             imported: None,
         })
     }
@@ -156,6 +165,7 @@ impl AgentSpec {
                 config.clone(),
                 prepared.matcher.clone(),
                 prepared.segmenter.clone(),
+                prepared.explore.clone(),
             )?)),
             AgentSpec::ModIin { config } => {
                 let matcher = prepared

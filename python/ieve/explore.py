@@ -142,6 +142,17 @@ class MapExploreEnv(gymnasium.Env):
             self._started = False
         return obs, float(reward), False, bool(done), info
 
+    def step_frontier(self):
+        """One decision of the frontier explorer instead of a policy's (the agent's
+        ``explore: frontier``: walk to the nearest cell of the map's frontier), the baseline a
+        learned policy is measured against; returns what ``step`` returns."""
+        if not self._started:
+            raise RuntimeError("step before reset: call reset first")
+        obs, reward, done, info = self._obs(self._sim.step_frontier())
+        if done:
+            self._started = False
+        return obs, float(reward), False, bool(done), info
+
 
 class MapExploreVectorEnv(VectorEnv):
     """``num_envs`` map-level environments stepped in one call on rayon threads (the GIL
@@ -194,6 +205,13 @@ class MapExploreVectorEnv(VectorEnv):
         start = int((options or {}).get("start", 0))
         obs, _, _, infos = self._batch(self._sim.reset(start))
         return obs, infos
+
+    def frontier_goals(self) -> np.ndarray:
+        """Each environment's frontier explorer goal as an action, ``(num_envs, 2)`` float32:
+        the frontier cell nearest the agent along the planner's traversible cells, as ``[row,
+        col]`` of the local window (clamped to it); NaN where no frontier cell is reachable.
+        Labels for imitating the frontier explorer (``step`` them to act as it does)."""
+        return self._sim.frontier_goals()
 
     def step(self, actions):
         a = np.asarray(actions)

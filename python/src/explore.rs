@@ -48,12 +48,17 @@ impl MapCore {
         Ok(self.env.as_mut().context("env")?.1.reset(e, cat))
     }
 
-    fn step(&mut self, action: [f32; 2]) -> Result<MapStep> {
+    /// A decision towards `action`, or the frontier explorer's with `None`.
+    fn step(&mut self, action: Option<[f32; 2]>) -> Result<MapStep> {
         let (_, env) = self
             .env
             .as_mut()
             .context("step before reset: call reset first")?;
-        env.step(action).map_err(|m| anyhow!(m))
+        match action {
+            Some(a) => env.step(a),
+            None => env.step_frontier(),
+        }
+        .map_err(|m| anyhow!(m))
     }
 }
 
@@ -169,7 +174,15 @@ impl MapExplore {
     fn step<'py>(&self, py: Python<'py>, action: [f32; 2]) -> PyResult<Out<'py>> {
         let mut g = guard(&self.core)?;
         let c: &mut MapCore = &mut g;
-        let s = py.detach(|| c.step(action)).map_err(err)?;
+        let s = py.detach(|| c.step(Some(action))).map_err(err)?;
+        out(py, c, s)
+    }
+
+    /// One decision of the frontier explorer (`MapEnv::step_frontier`).
+    fn step_frontier<'py>(&self, py: Python<'py>) -> PyResult<Out<'py>> {
+        let mut g = guard(&self.core)?;
+        let c: &mut MapCore = &mut g;
+        let s = py.detach(|| c.step(None)).map_err(err)?;
         out(py, c, s)
     }
 }
@@ -303,6 +316,25 @@ impl MapExploreVec {
         vec_out(py, cores, steps)
     }
 
+    /// Each environment's frontier goal (`MapEnv::frontier_goal`), N × 2, NaN where none.
+    fn frontier_goals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let g = self.cores.lock().map_err(|_| poisoned())?;
+        let goals: Vec<[f32; 2]> = py.detach(|| {
+            g.par_iter()
+                .map(|c| {
+                    c.env
+                        .as_ref()
+                        .and_then(|(_, e)| e.frontier_goal())
+                        .unwrap_or([f32::NAN; 2])
+                })
+                .collect()
+        });
+        let flat: Vec<f32> = goals.iter().flatten().copied().collect();
+        Ok(PyArray1::from_vec(py, flat)
+            .reshape([goals.len(), 2])?
+            .into_any())
+    }
+
     /// One decision per environment (`actions`: N × 2); finished ones start the next episode.
     fn step<'py>(
         &self,
@@ -329,7 +361,7 @@ impl MapExploreVec {
                 cores
                     .par_iter_mut()
                     .zip(acts)
-                    .map(|(c, act)| c.step(act))
+                    .map(|(c, act)| c.step(Some(act)))
                     .collect::<Result<Vec<_>>>()
             })
             .map_err(err)?;

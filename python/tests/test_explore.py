@@ -88,3 +88,30 @@ def test_vector_map_env_autoresets_in_the_same_step_and_matches_single_envs():
     assert list(infos["episode_index"]) == [2, 3] and not terminated.any()
     with pytest.raises(ValueError, match=r"shape \(3, 2\)"):
         venv.step(np.zeros((3, 2), np.float32))
+
+
+def test_the_frontier_explorer_is_a_baseline_and_a_teacher():
+    # step_frontier walks to the map's frontier: it explores, deterministically.
+    def frontier_run():
+        env = ieve.MapExploreEnv(SMOKE, max_steps=200)
+        _, info = env.reset(options={"episode_index": 2})
+        areas = [info["explored_m2"]]
+        done = False
+        while not done:
+            _, _, _, done, info = env.step_frontier()
+            areas.append(info["explored_m2"])
+        return areas
+
+    a = frontier_run()
+    assert a == frontier_run() and len(a) == 21
+    assert a[-1] > 2 * a[0] and all(y >= x for x, y in zip(a, a[1:]))
+    # The vector env's frontier goals are actions (the teacher's labels): in the window, the
+    # same for the same state, and stepping them explores.
+    vec = ieve.MapExploreVectorEnv(2, SMOKE, max_steps=200)
+    vec.reset()
+    goals = vec.frontier_goals()
+    assert goals.shape == (2, 2) and goals.dtype == np.float32
+    assert np.isfinite(goals).all() and ((goals >= 0) & (goals <= 1)).all()
+    np.testing.assert_array_equal(goals, vec.frontier_goals())
+    _, reward, _, _, _ = vec.step(goals)
+    assert (reward > 0).all()

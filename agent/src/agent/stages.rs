@@ -25,6 +25,7 @@
 use std::time::Instant;
 
 use crate::policy::AgentError;
+use ieve_scenes::Category;
 use ieve_sim::env::Observations;
 use ieve_sim::nav::{GridMarch, SplitMix64, march_grid, march_grid_within};
 use ieve_sim::physics::VelocityAction;
@@ -32,6 +33,7 @@ use ieve_sim::physics::VelocityAction;
 use super::{Episode, StageSecs, TraceStep};
 use crate::classify::GoalClass;
 use crate::config::{ExploreKind, IeveConfig, SwitchKind};
+use crate::global_policy::{ExplorePolicy, policy_input};
 use crate::mapping::{Pose, SegmentCells, SemanticMap};
 use crate::matching::Matcher;
 use crate::motion;
@@ -50,6 +52,8 @@ pub(super) struct Parts<'a> {
     pub matcher: Option<&'a Matcher>,
     /// The distributions of synthetic ω, when the config asks for them.
     pub omega: Option<&'a OmegaDistributions>,
+    /// The learned exploration policy, with `explore: rl`.
+    pub explore: Option<&'a ExplorePolicy>,
 }
 
 /// The planning window of this step: built once (by [`measure_distance`]) and read by d and by
@@ -340,7 +344,7 @@ pub(super) fn distances(
 }
 
 /// Stage 5. The planning window (the map's touched box grown to hold the agent, the objects
-/// in play and the recovery or random goal), its obstacles and traversible cells; then d
+/// in play and the recovery, random or learned explorer's goal), its obstacles and traversible cells; then d
 /// ([`distances`]). A candidate often stands on or behind furniture: d reads the field up to
 /// the exploit goal's dilation away from its cells.
 pub(super) fn measure_distance(cfg: &IeveConfig, ep: &Episode, s: &mut StepState) {
@@ -360,6 +364,7 @@ pub(super) fn measure_distance(cfg: &IeveConfig, ep: &Episode, s: &mut StepState
     if let Some((k, _)) = ep.unstuck.or(ep.random_goal) {
         extra.push(k);
     }
+    extra.extend(ep.rl_goal.map(|(k, _)| k));
     let win = Window::around(&ep.map, &extra, spec.plan_margin_cells);
     let obstacles = planner::obstacles(&ep.map, &win);
     let passable = planner::traversible(&ep.map, &win, &obstacles, agent_cell, spec);
@@ -630,10 +635,12 @@ fn apply_decision(cfg: &IeveConfig, ep: &mut Episode, s: &StepState, decision: D
 
 /// Stage 8. The mode's goal map, then the plan on the step's window: exploit and verify plan to
 /// the object (dilated, through its obstacles), unstuck to the recovery goal, explore to the
-/// frontier or a random reachable cell (renewed when stale, an RNG draw; the frontier
+/// frontier, the learned policy's long-term goal (asked again when stale; unreachable: the
+/// frontier's) or a random reachable cell (renewed when stale, an RNG draw; the frontier
 /// exhausted: a cell away from the visited ones). Ends the recovery once reached, unplannable
 /// or overdue; marks a reached random goal stale.
-pub(super) fn plan(cfg: &IeveConfig, ep: &mut Episode, s: &mut StepState) {
+pub(super) fn plan(parts: Parts, ep: &mut Episode, s: &mut StepState) -> Result<(), AgentError> {
+    let cfg = parts.cfg;
     let spec = &cfg.planner;
     let size = ep.map.size;
     let (agent_cell, mode) = (s.agent_cell, s.mode);
@@ -670,13 +677,53 @@ pub(super) fn plan(cfg: &IeveConfig, ep: &mut Episode, s: &mut StepState) {
         },
         Mode::Explore => {
             let mut p = None;
-            if cfg.explore == ExploreKind::Frontier {
+            if cfg.explore == ExploreKind::Rl {
+                let stale = ep
+                    .rl_goal
+                    .is_none_or(|(_, at)| ep.step >= at + cfg.random_goal_every_steps);
+                if stale {
+                    let policy = parts.explore.ok_or_else(|| {
+                        AgentError("explore rl: the exploration policy is not loaded".into())
+                    })?;
+                    // Classification failed: the category the goal image was matched as is
+                    // unknown, the policy is told the first.
+                    let goal = match ep.goal_class {
+                        GoalClass::Category(c) => c,
+                        GoalClass::Any => Category::ALL[0],
+                    };
+                    let input = policy_input(&ep.map, s.pose, goal);
+                    let action = policy
+                        .goal(&input)
+                        .map_err(|e| AgentError(format!("explore rl: {e}")))?;
+                    ep.rl_goal = Some((input.goal_cell(action, size), ep.step));
+                }
+                // A goal asked this step may lie outside the step's window (from the next
+                // step on, the window holds it): plan it on a window that does.
+                let d = spec.explore_goal_dilation_cells;
+                p = ep
+                    .rl_goal
+                    .map(|(k, _)| match win.local(size, k) {
+                        Some(_) => plan_to(&[k], d),
+                        None => {
+                            let w =
+                                Window::around(&ep.map, &[agent_cell, k], spec.plan_margin_cells);
+                            let obstacles = planner::obstacles(&ep.map, &w);
+                            let passable =
+                                planner::traversible(&ep.map, &w, &obstacles, agent_cell, spec);
+                            planner::plan(&w, size, &passable, agent_cell, &[k], d, None, spec).0
+                        }
+                    })
+                    .filter(|p| p.short_term_goal.is_some());
+            }
+            if cfg.explore == ExploreKind::Frontier
+                || (cfg.explore == ExploreKind::Rl && p.is_none())
+            {
                 let f = planner::frontier(&ep.map, win, spec.frontier_erosion_cells);
                 if !f.is_empty() {
                     p = Some(plan_to(&f, spec.explore_goal_dilation_cells));
                 }
             }
-            let frontier_failed = cfg.explore == ExploreKind::Frontier
+            let frontier_failed = cfg.explore != ExploreKind::Random
                 && p.as_ref().is_none_or(|p| p.short_term_goal.is_none());
             if cfg.explore == ExploreKind::Random || frontier_failed {
                 let stale = ep
@@ -716,7 +763,15 @@ pub(super) fn plan(cfg: &IeveConfig, ep: &mut Episode, s: &mut StepState) {
     {
         ep.random_goal = Some((k, 0));
     }
+    if mode == Mode::Explore
+        && plan.at_goal
+        && let Some((k, _)) = ep.rl_goal
+        && cfg.explore == ExploreKind::Rl
+    {
+        ep.rl_goal = Some((k, 0));
+    }
     s.plan = plan;
+    Ok(())
 }
 
 /// Stage 9. Exploit stops at the goal, or early where the goal is near in a straight line but

@@ -36,7 +36,7 @@ use glam::{Vec2, Vec3, Vec3Swizzles};
 use ieve_scenes::Category;
 use ieve_sim::env::{EnvSpec, World};
 use ieve_sim::episode::Episode;
-use ieve_sim::nav::GridMarch;
+use ieve_sim::nav::{GridMarch, march_grid};
 use ieve_sim::physics::EmbodimentSpec;
 use ieve_sim::render::CameraSpec;
 use serde::{Deserialize, Serialize};
@@ -307,6 +307,70 @@ impl MapEnv {
     /// One decision: walk to the long-term goal `action` (`[row, col]` of the local window in
     /// [0, 1]², see [`PolicyInput::goal_cell`]) for `local_steps` steps or to the step limit.
     pub fn step(&mut self, action: [f32; 2]) -> Result<MapStep, String> {
+        self.decide(|live| vec![live.input.goal_cell(action, live.map.size)])
+    }
+
+    /// One decision of the frontier explorer (the agent's `explore: frontier`, the baseline a
+    /// learned policy is compared with): walk to the nearest cell of the map's frontier
+    /// ([`planner::frontier`], found once per decision) for `local_steps` steps. No frontier
+    /// left (everything reachable explored): the agent stays.
+    pub fn step_frontier(&mut self) -> Result<MapStep, String> {
+        let erosion = self.spec.planner.frontier_erosion_cells;
+        let margin = self.spec.planner.plan_margin_cells;
+        self.decide(move |live| {
+            let map = &live.map;
+            let win = Window::around(map, &[], margin);
+            let f = planner::frontier(map, &win, erosion);
+            if f.is_empty() {
+                map.cell_of(live.pose.x_m, live.pose.y_m)
+                    .map(|(x, y)| vec![map.index(x, y)])
+                    .unwrap_or_default()
+            } else {
+                f
+            }
+        })
+    }
+
+    /// The frontier explorer's long-term goal as an action: the frontier cell nearest the agent
+    /// along the planner's traversible cells (marched from the agent), as `[row, col]` of the
+    /// local window ([`PolicyInput::goal_cell`] reads it back as that cell; one outside the
+    /// window is clamped to its edge). `None` before a reset or when no frontier cell is
+    /// reachable. A label for imitating the frontier explorer.
+    pub fn frontier_goal(&self) -> Option<[f32; 2]> {
+        let live = self.live.as_ref()?;
+        let (map, spec) = (&live.map, &self.spec.planner);
+        let win = Window::around(map, &[], spec.plan_margin_cells);
+        let frontier = planner::frontier(map, &win, spec.frontier_erosion_cells);
+        let (ax, ay) = map.cell_of(live.pose.x_m, live.pose.y_m)?;
+        let agent = map.index(ax, ay);
+        let obstacles = planner::obstacles(map, &win);
+        let passable = planner::traversible(map, &win, &obstacles, agent, spec);
+        let field = march_grid(
+            win.w,
+            win.h,
+            &passable,
+            &[(win.local(map.size, agent)?, 0.0)],
+            None,
+        );
+        let (_, best) = frontier
+            .iter()
+            .filter_map(|&k| {
+                let d = field.dist_cells[win.local(map.size, k)?];
+                d.is_finite().then_some((d, k))
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))?;
+        let input = &live.input;
+        let at = |v: usize, origin: usize| {
+            ((v as f32 - origin as f32 + 0.5) / input.side as f32).clamp(0.0, 1.0)
+        };
+        Some([
+            at(best / map.size, input.origin[1]),
+            at(best % map.size, input.origin[0]),
+        ])
+    }
+
+    /// Walks to the goal cells `goals` picks for `local_steps` steps or to the step limit.
+    fn decide(&mut self, goals: impl FnOnce(&Live) -> Vec<usize>) -> Result<MapStep, String> {
         let mut live = self
             .live
             .take()
@@ -315,15 +379,14 @@ impl MapEnv {
             self.live = Some(live);
             return Err("the episode is over: call reset".into());
         }
-        let size = live.map.size;
-        let goal_cell = live.input.goal_cell(action, size);
+        let goal_cells = goals(&live);
         live.field = None;
         let mut path = Vec::new();
         for _ in 0..self.spec.local_steps {
             if live.steps >= self.spec.max_steps {
                 break;
             }
-            self.local_step(&mut live, goal_cell);
+            self.local_step(&mut live, &goal_cells);
             path.push(live.pose);
         }
         let now = explored_cells(&live.map);
@@ -369,7 +432,7 @@ impl MapEnv {
         }
     }
 
-    fn local_step(&self, live: &mut Live, goal_cell: usize) {
+    fn local_step(&self, live: &mut Live, goal_cells: &[usize]) {
         let spec = &self.spec.planner;
         let map = &mut live.map;
         let Some((ax, ay)) = map.cell_of(live.pose.x_m, live.pose.y_m) else {
@@ -386,7 +449,7 @@ impl MapEnv {
             Some((win, Some(field))) => planner::follow(field, win, map.size, agent, spec),
             Some((_, None)) => planner::Plan::NONE,
             None => {
-                let win = Window::around(map, &[goal_cell], spec.plan_margin_cells);
+                let win = Window::around(map, goal_cells, spec.plan_margin_cells);
                 let obstacles = planner::obstacles(map, &win);
                 let passable = planner::traversible(map, &win, &obstacles, agent, spec);
                 let (p, field) = planner::plan(
@@ -394,7 +457,7 @@ impl MapEnv {
                     map.size,
                     &passable,
                     agent,
-                    &[goal_cell],
+                    goal_cells,
                     spec.explore_goal_dilation_cells,
                     None,
                     spec,

@@ -11,9 +11,13 @@
 //!   would see), the agent's own planner and motion rules walk to each long-term goal, and the
 //!   reward is the area newly explored. No renderer, so thousands of decisions a minute per
 //!   core.
+//! - [`model`]: the trained policy (ONNX, exported by `python/train/explore_ppo.py`), which
+//!   the IEVE agent runs with `explore: rl`.
 
 pub mod input;
 pub mod map_env;
+pub mod model;
 
 pub use input::{CHANNELS, DOWNSCALING, ORIENTATION_BINS, PolicyInput, policy_input};
 pub use map_env::{MapEnv, MapEnvSpec, MapStep};
+pub use model::{ExplorePolicy, default_policy_path};
