@@ -377,6 +377,27 @@ pub fn plan(
     (follow(&field, win, size, agent_cell, spec), Some(field))
 }
 
+/// [`plan`] on a window of its own: the map's touched box grown to hold `goal_cells` (and the
+/// agent) by the planner's margin, with its obstacles and traversible cells (no blockers).
+/// Returns the window with the plan and the field.
+pub fn plan_around(
+    map: &SemanticMap,
+    agent_cell: usize,
+    goal_cells: &[usize],
+    dilation: usize,
+    spec: &PlannerSpec,
+) -> (Window, Plan, Option<GridMarch>) {
+    let mut extra = goal_cells.to_vec();
+    extra.push(agent_cell);
+    let win = Window::around(map, &extra, spec.plan_margin_cells);
+    let obstacles = obstacles(map, &win);
+    let passable = traversible(map, &win, &obstacles, agent_cell, spec);
+    let (p, field) = plan(
+        &win, map.size, &passable, agent_cell, goal_cells, dilation, None, spec,
+    );
+    (win, p, field)
+}
+
 /// The plan from `agent_cell` on a field [`plan`] marched for window `win`.
 pub fn follow(
     field: &GridMarch,

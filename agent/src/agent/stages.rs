@@ -704,14 +704,7 @@ pub(super) fn plan(parts: Parts, ep: &mut Episode, s: &mut StepState) -> Result<
                     .rl_goal
                     .map(|(k, _)| match win.local(size, k) {
                         Some(_) => plan_to(&[k], d),
-                        None => {
-                            let w =
-                                Window::around(&ep.map, &[agent_cell, k], spec.plan_margin_cells);
-                            let obstacles = planner::obstacles(&ep.map, &w);
-                            let passable =
-                                planner::traversible(&ep.map, &w, &obstacles, agent_cell, spec);
-                            planner::plan(&w, size, &passable, agent_cell, &[k], d, None, spec).0
-                        }
+                        None => planner::plan_around(&ep.map, agent_cell, &[k], d, spec).1,
                     })
                     .filter(|p| p.short_term_goal.is_some());
             }

@@ -110,6 +110,14 @@ pub struct MapStep {
     pub path: Vec<Pose>,
 }
 
+/// The frontier of the map's touched box (grown by the planner's margin), as the agent's
+/// `explore: frontier` finds it.
+fn frontier(map: &SemanticMap, spec: &PlannerSpec) -> (Window, Vec<usize>) {
+    let win = Window::around(map, &[], spec.plan_margin_cells);
+    let cells = planner::frontier(map, &win, spec.frontier_erosion_cells);
+    (win, cells)
+}
+
 /// The house as the map sees it, per navigation-grid cell.
 struct Truth {
     width: usize,
@@ -315,13 +323,11 @@ impl MapEnv {
     /// ([`planner::frontier`], found once per decision) for `local_steps` steps. No frontier
     /// left (everything reachable explored): the agent stays.
     pub fn step_frontier(&mut self) -> Result<MapStep, String> {
-        let erosion = self.spec.planner.frontier_erosion_cells;
-        let margin = self.spec.planner.plan_margin_cells;
+        let spec = self.spec.planner.clone();
         self.decide(move |live| {
-            let map = &live.map;
-            let win = Window::around(map, &[], margin);
-            let f = planner::frontier(map, &win, erosion);
+            let (_, f) = frontier(&live.map, &spec);
             if f.is_empty() {
+                let map = &live.map;
                 map.cell_of(live.pose.x_m, live.pose.y_m)
                     .map(|(x, y)| vec![map.index(x, y)])
                     .unwrap_or_default()
@@ -339,8 +345,7 @@ impl MapEnv {
     pub fn frontier_goal(&self) -> Option<[f32; 2]> {
         let live = self.live.as_ref()?;
         let (map, spec) = (&live.map, &self.spec.planner);
-        let win = Window::around(map, &[], spec.plan_margin_cells);
-        let frontier = planner::frontier(map, &win, spec.frontier_erosion_cells);
+        let (win, frontier) = frontier(map, spec);
         let (ax, ay) = map.cell_of(live.pose.x_m, live.pose.y_m)?;
         let agent = map.index(ax, ay);
         let obstacles = planner::obstacles(map, &win);
@@ -449,17 +454,11 @@ impl MapEnv {
             Some((win, Some(field))) => planner::follow(field, win, map.size, agent, spec),
             Some((_, None)) => planner::Plan::NONE,
             None => {
-                let win = Window::around(map, goal_cells, spec.plan_margin_cells);
-                let obstacles = planner::obstacles(map, &win);
-                let passable = planner::traversible(map, &win, &obstacles, agent, spec);
-                let (p, field) = planner::plan(
-                    &win,
-                    map.size,
-                    &passable,
+                let (win, p, field) = planner::plan_around(
+                    map,
                     agent,
                     goal_cells,
                     spec.explore_goal_dilation_cells,
-                    None,
                     spec,
                 );
                 live.field = Some((win, field));
