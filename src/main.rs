@@ -24,6 +24,7 @@ mod images;
 mod matching;
 mod progress;
 mod reid;
+mod seg;
 mod values;
 
 use std::path::{Path, PathBuf};
@@ -99,6 +100,11 @@ enum Command {
     Reid {
         #[command(subcommand)]
         command: reid::ReidCommand,
+    },
+    /// The onnx perception's segmenter measured on rendered frames with ground truth.
+    Seg {
+        #[command(subcommand)]
+        command: seg::SegCommand,
     },
 }
 
@@ -542,6 +548,7 @@ fn run(cli: Cli) -> Result<()> {
         } => generate(split.into(), out, limit),
         Command::Render(args) => render(args),
         Command::Reid { command } => reid::run(command),
+        Command::Seg { command } => seg::run(command),
         Command::Match(args) => matching::run_match(args),
         Command::Perf {
             command: PerfCommand::Match(args),

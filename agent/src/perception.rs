@@ -246,7 +246,7 @@ impl Perception {
                 detected = model
                     .instances(width, height, rgb)
                     .map_err(|e| PerceptionError::Model(e.to_string()))?;
-                (detected.0.as_slice(), detected.1.as_slice())
+                (detected.ids.as_slice(), detected.categories.as_slice())
             }
             None => (
                 instance.ok_or(PerceptionError::NoInstances { backend })?,

@@ -1,17 +1,24 @@
 //! The `onnx` perception backend's model: a user's instance-segmentation network, run through
 //! [`crate::onnx`], with a class map from its labels to our goal categories.
 //!
-//! Contract (torchvision Mask R-CNN's export convention):
-//! - input `input_name`: float32 `[1, 3, H, W]`, RGB at the frame's size, each channel
-//!   `(v / 255 − mean[c]) / std[c]` (defaults: RGB in [0, 1]);
-//! - outputs `labels_output` `[N]` (int64 or float), `scores_output` `[N]` float32 and
-//!   `masks_output` `[N, 1, H, W]` or `[N, H, W]` float32 probabilities at the input size. A mask
-//!   of another size than the frame, or shapes that disagree on N, is an error naming the model
-//!   file and the output.
+//! Input `input_name`: float32 `[1, 3, H, W]`, RGB at the frame's size, each channel
+//! `(v / 255 − mean[c]) / std[c]` (defaults: RGB in [0, 1]). Two kinds of outputs
+//! ([`SegOutputs`]); shapes that disagree with the frame or with each other are an error naming
+//! the model file and the output:
+//! - `instances` (torchvision Mask R-CNN's export convention, the default): `labels` `[N]`
+//!   (int64 or float), `scores` `[N]` float32 and `masks` `[N, 1, H, W]` or `[N, H, W]`
+//!   float32 probabilities at the input size. Detections scoring below `score_threshold`, or
+//!   whose label the class map does not name, are dropped; each pixel goes to the
+//!   highest-scoring remaining mask above `mask_threshold` (ties: the earlier detection); masks
+//!   left without pixels are dropped.
+//! - `semantic` (a semantic segmenter, such as `python/train/seg_train.py`'s): `probs`
+//!   `[1, C, H, W]` float32 class probabilities, the label of a class its channel index. A pixel
+//!   takes its most probable class (ties: the lower index) if the class map names it and its
+//!   probability exceeds `mask_threshold`; the instances are the 4-connected regions of one
+//!   class, scored by their mean probability, dropped below `min_area_px` pixels or below
+//!   `score_threshold`. Touching objects of one category are one instance.
 //!
-//! Detections scoring below `score_threshold`, or whose label the class map does not name, are
-//! dropped; each pixel goes to the highest-scoring remaining mask above `mask_threshold` (ties:
-//! the earlier detection); masks left without pixels are dropped.
+//! Either way, ids count the kept instances from 1, highest score first.
 //!
 //! The class map is a JSON file `{"format": "ieve-class-map/1", "classes": {"62": "chair",
 //! "63": "couch"}}`: integer label → category name (`chair`, `couch`, `plant`, `bed`, `toilet`,
@@ -43,12 +50,9 @@ pub struct OnnxSegSpec {
     pub class_map: PathBuf,
     #[serde(default = "names::image")]
     pub input_name: String,
-    #[serde(default = "names::labels")]
-    pub labels_output: String,
-    #[serde(default = "names::scores")]
-    pub scores_output: String,
-    #[serde(default = "names::masks")]
-    pub masks_output: String,
+    /// What the model outputs, and the names of its tensors.
+    #[serde(default)]
+    pub outputs: SegOutputs,
     /// Detections scoring below this are dropped.
     #[serde(default = "names::half")]
     pub score_threshold: f32,
@@ -65,6 +69,53 @@ pub struct OnnxSegSpec {
     pub threads: usize,
 }
 
+/// The kinds of segmentation outputs (see the module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum SegOutputs {
+    /// Per detection a label, a score and a mask (Mask R-CNN).
+    Instances {
+        #[serde(default = "names::labels")]
+        labels: String,
+        #[serde(default = "names::scores")]
+        scores: String,
+        #[serde(default = "names::masks")]
+        masks: String,
+    },
+    /// Per pixel the probability of each class; instances are connected regions of a class.
+    Semantic {
+        #[serde(default = "names::probs")]
+        probs: String,
+        /// Regions of fewer pixels are dropped.
+        #[serde(default = "names::min_area")]
+        min_area_px: u32,
+    },
+}
+
+impl Default for SegOutputs {
+    fn default() -> SegOutputs {
+        SegOutputs::Instances {
+            labels: names::labels(),
+            scores: names::scores(),
+            masks: names::masks(),
+        }
+    }
+}
+
+impl SegOutputs {
+    /// The output tensors' names, in the order the model is asked for them.
+    fn names(&self) -> Vec<&str> {
+        match self {
+            SegOutputs::Instances {
+                labels,
+                scores,
+                masks,
+            } => vec![labels, scores, masks],
+            SegOutputs::Semantic { probs, .. } => vec![probs],
+        }
+    }
+}
+
 mod names {
     pub fn image() -> String {
         "image".into()
@@ -77,6 +128,12 @@ mod names {
     }
     pub fn masks() -> String {
         "masks".into()
+    }
+    pub fn probs() -> String {
+        "probs".into()
+    }
+    pub fn min_area() -> u32 {
+        100
     }
     pub fn half() -> f32 {
         0.5
@@ -96,9 +153,7 @@ impl OnnxSegSpec {
             model,
             class_map,
             input_name: names::image(),
-            labels_output: names::labels(),
-            scores_output: names::scores(),
-            masks_output: names::masks(),
+            outputs: SegOutputs::default(),
             score_threshold: names::half(),
             mask_threshold: names::half(),
             mean: [0.0; 3],
@@ -115,15 +170,14 @@ impl OnnxSegSpec {
                 return Err(format!("{name}: empty path"));
             }
         }
-        for (name, v) in [
-            ("input_name", &self.input_name),
-            ("labels_output", &self.labels_output),
-            ("scores_output", &self.scores_output),
-            ("masks_output", &self.masks_output),
-        ] {
-            if v.is_empty() {
-                return Err(format!("{name}: empty"));
-            }
+        if self.input_name.is_empty() {
+            return Err("input_name: empty".into());
+        }
+        if self.outputs.names().iter().any(|n| n.is_empty()) {
+            return Err(format!(
+                "outputs: an empty tensor name in {:?}",
+                self.outputs
+            ));
         }
         for (name, v) in [
             ("score_threshold", self.score_threshold),
@@ -192,6 +246,15 @@ fn read_class_map(path: &Path) -> Result<BTreeMap<i64, Category>, OnnxError> {
         .collect()
 }
 
+/// A segmented frame: per pixel its instance id (0: none; ids count the kept instances from 1,
+/// highest score first), per id its category and score (entry 0, no instance: `None` and 0).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Detections {
+    pub ids: Vec<u32>,
+    pub categories: Vec<Option<Category>>,
+    pub scores: Vec<f32>,
+}
+
 /// The loaded model and class map. `Send + Sync`: the model runs one call at a time.
 pub struct Segmenter {
     spec: OnnxSegSpec,
@@ -221,14 +284,7 @@ impl Segmenter {
             });
         }
         let model = Model::load(runtime_dir, &spec.model, spec.threads)?;
-        model.check_names(
-            &[spec.input_name.as_str()],
-            &[
-                spec.labels_output.as_str(),
-                spec.scores_output.as_str(),
-                spec.masks_output.as_str(),
-            ],
-        )?;
+        model.check_names(&[spec.input_name.as_str()], &spec.outputs.names())?;
         Ok(Segmenter {
             spec: spec.clone(),
             classes,
@@ -236,15 +292,81 @@ impl Segmenter {
         })
     }
 
-    /// Segments an RGB8 frame (`width`×`height`, rows top to bottom): per pixel the id of its
-    /// detection (0: none; ids count the kept detections from 1, highest score first), and
-    /// id → category.
-    pub fn instances(
-        &self,
-        width: u32,
-        height: u32,
-        rgb: &[u8],
-    ) -> Result<(Vec<u32>, Vec<Option<Category>>), OnnxError> {
+    /// The `semantic` outputs' instances (`probs`: `[1, C, h, w]`): the 4-connected regions
+    /// of one class (see the module docs).
+    fn regions(&self, w: usize, h: usize, probs: &[f32], min_area_px: u32) -> Detections {
+        const NONE: u32 = u32::MAX;
+        let plane = w * h;
+        let classes = probs.len() / plane;
+        let mut class = vec![NONE; plane];
+        let mut conf = vec![0f32; plane];
+        for i in 0..plane {
+            let (mut best, mut p) = (0, probs[i]);
+            for c in 1..classes {
+                let q = probs[c * plane + i];
+                if q > p {
+                    (best, p) = (c, q);
+                }
+            }
+            if p > self.spec.mask_threshold && self.classes.contains_key(&(best as i64)) {
+                class[i] = best as u32;
+                conf[i] = p;
+            }
+        }
+        // (mean probability, first pixel, category, pixels) per region, in scan order.
+        let mut regions: Vec<(f32, usize, Category, Vec<usize>)> = Vec::new();
+        let mut seen = vec![false; plane];
+        let mut stack = Vec::new();
+        for start in 0..plane {
+            let c = class[start];
+            if c == NONE || seen[start] {
+                continue;
+            }
+            seen[start] = true;
+            stack.push(start);
+            let (mut pixels, mut sum) = (Vec::new(), 0f64);
+            while let Some(i) = stack.pop() {
+                pixels.push(i);
+                sum += conf[i] as f64;
+                let (x, y) = (i % w, i / w);
+                let neighbours = [
+                    (x > 0).then(|| i - 1),
+                    (x + 1 < w).then(|| i + 1),
+                    (y > 0).then(|| i - w),
+                    (y + 1 < h).then(|| i + w),
+                ];
+                for j in neighbours.into_iter().flatten() {
+                    if !seen[j] && class[j] == c {
+                        seen[j] = true;
+                        stack.push(j);
+                    }
+                }
+            }
+            let score = (sum / pixels.len() as f64) as f32;
+            if pixels.len() >= min_area_px as usize && score >= self.spec.score_threshold {
+                regions.push((score, start, self.classes[&(c as i64)], pixels));
+            }
+        }
+        regions.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        let mut ids = vec![0u32; plane];
+        for (rank, (_, _, _, pixels)) in regions.iter().enumerate() {
+            for &i in pixels {
+                ids[i] = rank as u32 + 1;
+            }
+        }
+        Detections {
+            ids,
+            categories: std::iter::once(None)
+                .chain(regions.iter().map(|r| Some(r.2)))
+                .collect(),
+            scores: std::iter::once(0.0)
+                .chain(regions.iter().map(|r| r.0))
+                .collect(),
+        }
+    }
+
+    /// Segments an RGB8 frame (`width`×`height`, rows top to bottom).
+    pub fn instances(&self, width: u32, height: u32, rgb: &[u8]) -> Result<Detections, OnnxError> {
         let s = &self.spec;
         let (w, h) = (width as usize, height as usize);
         let plane = w * h;
@@ -263,36 +385,53 @@ impl Segmenter {
         }
         let mut out = self.model.run(
             vec![(s.input_name.as_str(), vec![1, 3, h, w], image)],
-            &[
-                s.labels_output.as_str(),
-                s.scores_output.as_str(),
-                s.masks_output.as_str(),
-            ],
+            &s.outputs.names(),
         )?;
-        let (mask_shape, masks) = out.pop().expect("three outputs");
-        let (score_shape, scores) = out.pop().expect("three outputs");
-        let (label_shape, labels) = out.pop().expect("three outputs");
         let bad = |output: &str, message: String| OnnxError::BadOutput {
             model: s.model.display().to_string(),
             output: output.into(),
             message,
         };
+        let (labels_name, scores_name, masks_name) = match &s.outputs {
+            SegOutputs::Instances {
+                labels,
+                scores,
+                masks,
+            } => (labels, scores, masks),
+            SegOutputs::Semantic { probs, min_area_px } => {
+                let (shape, p) = out.pop().expect("one output");
+                let c = shape.get(1).copied().unwrap_or(0);
+                if shape.len() != 4 || shape[0] != 1 || c < 2 || shape[2..] != [h, w] {
+                    return Err(bad(
+                        probs,
+                        format!(
+                            "shape {shape:?}, expected [1, C, {h}, {w}] with C ≥ 2 \
+                             (class probabilities at the frame's size)"
+                        ),
+                    ));
+                }
+                return Ok(self.regions(w, h, &p, *min_area_px));
+            }
+        };
+        let (mask_shape, masks) = out.pop().expect("three outputs");
+        let (score_shape, scores) = out.pop().expect("three outputs");
+        let (label_shape, labels) = out.pop().expect("three outputs");
         let n = scores.len();
         if score_shape != [n] {
             return Err(bad(
-                &s.scores_output,
+                scores_name,
                 format!("shape {score_shape:?}, expected [N]"),
             ));
         }
         if label_shape != [n] {
             return Err(bad(
-                &s.labels_output,
+                labels_name,
                 format!("shape {label_shape:?}, expected [{n}] (one label per score)"),
             ));
         }
         if mask_shape != [n, 1, h, w] && mask_shape != [n, h, w] {
             return Err(bad(
-                &s.masks_output,
+                masks_name,
                 format!(
                     "shape {mask_shape:?}, expected [{n}, 1, {h}, {w}] or [{n}, {h}, {w}] \
                      (one mask per score at the frame's size)"
@@ -316,9 +455,14 @@ impl Segmenter {
                 }
             }
         }
-        let table = std::iter::once(None)
-            .chain(kept.iter().map(|&(_, c)| Some(c)))
-            .collect();
-        Ok((ids, table))
+        Ok(Detections {
+            ids,
+            categories: std::iter::once(None)
+                .chain(kept.iter().map(|&(_, c)| Some(c)))
+                .collect(),
+            scores: std::iter::once(0.0)
+                .chain(kept.iter().map(|&(k, _)| scores[k]))
+                .collect(),
+        })
     }
 }

@@ -12,7 +12,7 @@ use ieve_agent::matching::{Matcher, MatcherKind, MatcherSpec};
 use ieve_agent::onnx::{SETUP_COMMAND, models_dir};
 use ieve_agent::perception::{NoiseSpec, Perception};
 use ieve_agent::policy::{Agent, AgentError, EpisodeStart, Granted, Privileges};
-use ieve_agent::segmenter::{OnnxSegSpec, Segmenter};
+use ieve_agent::segmenter::{OnnxSegSpec, SegOutputs, Segmenter};
 use ieve_agent::{IeveAgent, IeveConfig, PerceptionKind};
 use ieve_scenes::Category;
 use ieve_sim::env::{EnvSpec, Observations, World};
@@ -20,172 +20,27 @@ use ieve_sim::episode::EpisodeDataset;
 use ieve_sim::physics::VelocityAction;
 use ieve_sim::{Renderer, RendererOptions};
 
-// ---------------------------------------------------------------------------------------------
-// A minimal protobuf writer and the ONNX messages the model needs (field numbers from onnx.proto)
-
-fn varint(out: &mut Vec<u8>, mut v: u64) {
-    while v >= 0x80 {
-        out.push(v as u8 | 0x80);
-        v >>= 7;
-    }
-    out.push(v as u8);
-}
-
-/// A message under construction: fields appended in order.
-#[derive(Default)]
-struct Msg(Vec<u8>);
-
-impl Msg {
-    fn int(mut self, field: u32, v: i64) -> Msg {
-        varint(&mut self.0, (field as u64) << 3);
-        varint(&mut self.0, v as u64);
-        self
-    }
-    fn bytes(mut self, field: u32, b: &[u8]) -> Msg {
-        varint(&mut self.0, (field as u64) << 3 | 2);
-        varint(&mut self.0, b.len() as u64);
-        self.0.extend_from_slice(b);
-        self
-    }
-    fn str(self, field: u32, s: &str) -> Msg {
-        self.bytes(field, s.as_bytes())
-    }
-    fn msg(self, field: u32, m: Msg) -> Msg {
-        self.bytes(field, &m.0)
-    }
-}
-
-const FLOAT: i64 = 1;
-const INT64: i64 = 7;
-
-/// TensorProto: dims 1, data_type 2, name 8, raw_data 9 (little-endian).
-fn tensor(name: &str, data_type: i64, dims: &[i64], raw: &[u8]) -> Msg {
-    let mut m = Msg::default();
-    for &d in dims {
-        m = m.int(1, d);
-    }
-    m.int(2, data_type).str(8, name).bytes(9, raw)
-}
-
-fn i64s(v: &[i64]) -> Vec<u8> {
-    v.iter().flat_map(|x| x.to_le_bytes()).collect()
-}
-
-fn f32s(v: &[f32]) -> Vec<u8> {
-    v.iter().flat_map(|x| x.to_le_bytes()).collect()
-}
-
-/// ValueInfoProto { name 1, type 2: TypeProto { tensor_type 1: { elem_type 1, shape 2 } } };
-/// dims are numbers or symbolic names.
-fn value_info(name: &str, elem_type: i64, dims: &[&str]) -> Msg {
-    let mut shape = Msg::default();
-    for d in dims {
-        let dim = match d.parse::<i64>() {
-            Ok(v) => Msg::default().int(1, v),
-            Err(_) => Msg::default().str(2, d),
-        };
-        shape = shape.msg(1, dim);
-    }
-    let tensor_type = Msg::default().int(1, elem_type).msg(2, shape);
-    Msg::default()
-        .str(1, name)
-        .msg(2, Msg::default().msg(1, tensor_type))
-}
-
-/// NodeProto: input 1, output 2, op_type 4, attribute 5.
-fn node(op: &str, inputs: &[&str], outputs: &[&str], attributes: Vec<Msg>) -> Msg {
-    let mut m = Msg::default();
-    for i in inputs {
-        m = m.str(1, i);
-    }
-    for o in outputs {
-        m = m.str(2, o);
-    }
-    m = m.str(4, op);
-    for a in attributes {
-        m = m.msg(5, a);
-    }
-    m
-}
-
-/// AttributeProto: name 1, i 3, t 5, type 20 (INT = 2, TENSOR = 4).
-fn attr_int(name: &str, v: i64) -> Msg {
-    Msg::default().str(1, name).int(3, v).int(20, 2)
-}
-
-fn attr_tensor(name: &str, t: Msg) -> Msg {
-    Msg::default().str(1, name).msg(5, t).int(20, 4)
-}
-
-/// The tiny segmenter: every pixel whose red channel exceeds 0.5 is one detection of each label
-/// in `labels`, all scoring 0.9 (`labels` of another length than one disagrees with `scores`).
-fn tiny_model(labels: &[i64]) -> Vec<u8> {
-    let n = labels.len() as i64;
-    let graph = Msg::default()
-        .msg(
-            1,
-            node(
-                "Slice",
-                &["image", "starts", "ends", "axes"],
-                &["red"],
-                vec![],
-            ),
-        )
-        .msg(1, node("Greater", &["red", "half"], &["lit"], vec![]))
-        .msg(
-            1,
-            node("Cast", &["lit"], &["masks"], vec![attr_int("to", FLOAT)]),
-        )
-        .msg(
-            1,
-            node(
-                "Constant",
-                &[],
-                &["labels"],
-                vec![attr_tensor("value", tensor("", INT64, &[n], &i64s(labels)))],
-            ),
-        )
-        .msg(
-            1,
-            node(
-                "Constant",
-                &[],
-                &["scores"],
-                vec![attr_tensor("value", tensor("", FLOAT, &[1], &f32s(&[0.9])))],
-            ),
-        )
-        .str(2, "tiny-segmenter")
-        .msg(5, tensor("starts", INT64, &[1], &i64s(&[0])))
-        .msg(5, tensor("ends", INT64, &[1], &i64s(&[1])))
-        .msg(5, tensor("axes", INT64, &[1], &i64s(&[1])))
-        .msg(5, tensor("half", FLOAT, &[], &f32s(&[0.5])))
-        .msg(11, value_info("image", FLOAT, &["1", "3", "H", "W"]))
-        .msg(12, value_info("labels", INT64, &[&n.to_string()]))
-        .msg(12, value_info("scores", FLOAT, &["1"]))
-        .msg(12, value_info("masks", FLOAT, &["1", "1", "H", "W"]));
-    // ModelProto: ir_version 1, producer_name 2, graph 7, opset_import 8 { domain 1, version 2 }.
-    Msg::default()
-        .int(1, 8)
-        .str(2, "ieve-tests")
-        .msg(7, graph)
-        .msg(8, Msg::default().str(1, "").int(2, 17))
-        .0
-}
+#[path = "support/tiny_onnx.rs"]
+mod tiny_onnx;
+use tiny_onnx::{tiny_model, tiny_semantic_model};
 
 // ---------------------------------------------------------------------------------------------
 // Fixtures
 
 /// A fresh folder holding `tiny.onnx` (label 62), `mismatch.onnx` (labels 62 and 63 for one
-/// score) and the class maps `chair.json` ({62: chair}) and `couch.json` ({63: couch}).
+/// score), `semantic.onnx` and the class maps `chair.json` ({62: chair}), `couch.json`
+/// ({63: couch}) and `class1.json` ({1: chair}).
 fn fixtures(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("ieve-onnx-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     std::fs::write(d.join("tiny.onnx"), tiny_model(&[62])).unwrap();
     std::fs::write(d.join("mismatch.onnx"), tiny_model(&[62, 63])).unwrap();
+    std::fs::write(d.join("semantic.onnx"), tiny_semantic_model()).unwrap();
     let map = |classes: &str| format!(r#"{{"format": "ieve-class-map/1", "classes": {classes}}}"#);
     std::fs::write(d.join("chair.json"), map(r#"{"62": "chair"}"#)).unwrap();
     std::fs::write(d.join("couch.json"), map(r#"{"63": "couch"}"#)).unwrap();
+    std::fs::write(d.join("class1.json"), map(r#"{"1": "chair"}"#)).unwrap();
     d
 }
 
@@ -257,6 +112,91 @@ fn the_model_segments_the_red_rectangle_as_one_chair() {
         ..spec
     };
     assert_eq!(segment(load(&lenient)).segments.len(), 1);
+}
+
+fn semantic(spec: &OnnxSegSpec, min_area_px: u32) -> OnnxSegSpec {
+    OnnxSegSpec {
+        outputs: SegOutputs::Semantic {
+            probs: "probs".into(),
+            min_area_px,
+        },
+        ..spec.clone()
+    }
+}
+
+#[test]
+fn a_semantic_model_gives_one_instance_per_connected_region() {
+    let d = fixtures("semantic");
+    let spec = semantic(
+        &OnnxSegSpec::new(d.join("semantic.onnx"), d.join("class1.json")),
+        0,
+    );
+    // The frame's red rectangle (10 × 12) and a separate red 3 × 3 square.
+    let (w, h, mut rgb, _) = frame();
+    for row in 2..5 {
+        for col in 30..33 {
+            let k = ((row * w + col) * 3) as usize;
+            rgb[k..k + 3].copy_from_slice(&[220, 30, 30]);
+        }
+    }
+    let s = load(&spec);
+    let det = s.instances(w, h, &rgb).unwrap();
+    assert_eq!(
+        det.categories,
+        [None, Some(Category::Chair), Some(Category::Chair)]
+    );
+    assert_eq!(det.scores.len(), 3);
+    assert!(
+        det.scores[1..].iter().all(|&p| (p - 0.9).abs() < 1e-6),
+        "{:?}",
+        det.scores
+    );
+    // Equal scores: scan order, so the square (rows 2..5) is instance 1.
+    let count = |id: u32| det.ids.iter().filter(|&&i| i == id).count();
+    assert_eq!((count(1), count(2)), (9, 120));
+    assert_eq!(det.ids[(2 * w + 30) as usize], 1);
+    assert_eq!(det.ids[(8 * w + 5) as usize], 2);
+
+    // Regions under min_area_px go; a score threshold above 0.9 leaves none; a class map
+    // without label 1 leaves none.
+    let det = load(&semantic(&spec, 100)).instances(w, h, &rgb).unwrap();
+    assert_eq!(det.categories, [None, Some(Category::Chair)]);
+    assert_eq!(det.ids.iter().filter(|&&i| i == 1).count(), 120);
+    let strict = OnnxSegSpec {
+        score_threshold: 0.95,
+        ..spec.clone()
+    };
+    assert_eq!(
+        load(&strict).instances(w, h, &rgb).unwrap().categories,
+        [None]
+    );
+    let unmapped = OnnxSegSpec {
+        class_map: d.join("couch.json"),
+        ..spec.clone()
+    };
+    assert_eq!(
+        load(&unmapped).instances(w, h, &rgb).unwrap().categories,
+        [None]
+    );
+    // Through the perception backend: the segments the agent maps.
+    let seg = segment(load(&semantic(&spec, 100)));
+    assert_eq!(seg.segments.len(), 1);
+    assert_eq!(seg.segments[0].bbox_px, [5, 8, 14, 19]);
+
+    // A probability tensor of one class is an error naming the model and the output.
+    let e = Segmenter::load(
+        &semantic(
+            &OnnxSegSpec::new(d.join("tiny.onnx"), d.join("class1.json")),
+            0,
+        ),
+        &models_dir(None),
+    )
+    .map(|s| s.instances(w, h, &rgb));
+    let e = match e {
+        Ok(r) => r.unwrap_err().to_string(),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("tiny.onnx") && e.contains("probs"), "{e}");
 }
 
 #[test]

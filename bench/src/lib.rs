@@ -12,6 +12,8 @@
 //! - [`check`]: an episode file's stored start geodesics against the current grid.
 //! - [`taxonomy`]: each episode's decisive event (confirmed a look-alike, rejected the goal,
 //!   never saw it, …) from the agent's decisions and the harness's ground truth.
+//! - [`segmentation`]: a segmenter's mask AP, time per frame and goal-image classification on
+//!   rendered frames with ground truth (`ieve seg evaluate`).
 //! - [`report`]: `report.md`, `results.json`, plots ([`plots`], SVG) from a run folder, with
 //!   95% intervals ([`stats`]).
 //!
@@ -28,6 +30,7 @@ pub mod record;
 pub mod renderers;
 pub mod report;
 pub mod runner;
+pub mod segmentation;
 pub mod shard;
 pub mod stats;
 pub mod suite;

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 import ieve
-from explore_ppo import save_figure
+from common import save_figure
 
 EXPLORERS = ("rl", "frontier", "random")
 

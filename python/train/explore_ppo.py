@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import argparse
 import warnings
-import json
 import math
 import os
 import shlex
@@ -61,6 +60,8 @@ import torch.nn as nn
 import ieve
 from ieve.env import CATEGORIES as CATEGORY_NAMES
 from ieve.explore import MAP_CHANNELS, ORIENTATION_BINS
+
+from common import has_amx, save_figure, store_half, write_json
 
 CATEGORIES = len(CATEGORY_NAMES)
 CHANNELS = len(MAP_CHANNELS)
@@ -127,9 +128,6 @@ def extras_of(obs: dict) -> np.ndarray:
 
 def export_onnx(policy: Policy, path: Path, side: int) -> None:
     """Writes the policy's ONNX file with float16 weights (cast to float32 in the graph)."""
-    import onnx
-    from onnx import helper, numpy_helper
-
     tmp = path.with_suffix(".f32.onnx")
     exported = Exported(policy).eval()
     maps = torch.zeros(1, CHANNELS, side, side)
@@ -140,30 +138,7 @@ def export_onnx(policy: Policy, path: Path, side: int) -> None:
         input_names=["map", "extras"], output_names=["goal"],
         dynamic_axes={"map": {0: "batch"}, "extras": {0: "batch"}, "goal": {0: "batch"}},
     )
-    model = onnx.load(tmp)
-    graph = model.graph
-    casts = []
-    for init in list(graph.initializer):
-        w = numpy_helper.to_array(init)
-        if w.dtype != np.float32 or w.size < 64:
-            continue
-        name = init.name
-        graph.initializer.remove(init)
-        graph.initializer.append(numpy_helper.from_array(w.astype(np.float16), name + "_f16"))
-        casts.append(helper.make_node("Cast", [name + "_f16"], [name], to=onnx.TensorProto.FLOAT))
-    for node in reversed(casts):
-        graph.node.insert(0, node)
-    onnx.checker.check_model(model)
-    part = path.with_suffix(".onnx.part")
-    onnx.save(model, part)
-    os.replace(part, path)
-    tmp.unlink()
-
-
-def write_json(path: Path, value) -> None:
-    part = path.with_suffix(path.suffix + ".part")
-    part.write_text(json.dumps(value, indent=1) + "\n")
-    os.replace(part, path)
+    store_half(tmp, path)
 
 
 def plot_curve(curve: list, path: Path, window: int) -> None:
@@ -188,26 +163,6 @@ def plot_curve(curve: list, path: Path, window: int) -> None:
     ax.set_ylabel("explored area at episode end, m²")
     ax.set_title("RL exploration policy: PPO in the map-level environment (train houses)")
     save_figure(fig, ax, path)
-
-
-def save_figure(fig, ax, path: Path) -> None:
-    """Grid, legend, layout; written atomically as PNG."""
-    import matplotlib.pyplot as plt
-
-    ax.grid(alpha=0.3)
-    ax.legend(loc="lower right")
-    fig.tight_layout()
-    part = path.with_suffix(".part.png")
-    fig.savefig(part)
-    os.replace(part, path)
-    plt.close(fig)
-
-
-def has_amx() -> bool:
-    try:
-        return "amx_bf16" in Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return False
 
 
 def parse_args(argv=None) -> argparse.Namespace:
