@@ -99,11 +99,11 @@ pub fn attr_tensor(name: &str, t: Msg) -> Msg {
     Msg::default().str(1, name).msg(5, t).int(20, 4)
 }
 
-/// The tiny segmenter: every pixel whose red channel exceeds 0.5 is one detection of each label
-/// in `labels`, all scoring 0.9 (`labels` of another length than one disagrees with `scores`).
-pub fn tiny_model(labels: &[i64]) -> Vec<u8> {
-    let n = labels.len() as i64;
-    let graph = Msg::default()
+/// A graph's start: `out` = Cast(Greater(red channel of `image`, 0.5)) as float, with the
+/// initializers it needs and the input `image [1, 3, H, W]` (protobuf reads repeated fields in
+/// any order, so the rest of the graph can follow).
+fn red_mask(out: &str) -> Msg {
+    Msg::default()
         .msg(
             1,
             node(
@@ -116,8 +116,30 @@ pub fn tiny_model(labels: &[i64]) -> Vec<u8> {
         .msg(1, node("Greater", &["red", "half"], &["lit"], vec![]))
         .msg(
             1,
-            node("Cast", &["lit"], &["masks"], vec![attr_int("to", FLOAT)]),
+            node("Cast", &["lit"], &[out], vec![attr_int("to", FLOAT)]),
         )
+        .msg(5, tensor("starts", INT64, &[1], &i64s(&[0])))
+        .msg(5, tensor("ends", INT64, &[1], &i64s(&[1])))
+        .msg(5, tensor("axes", INT64, &[1], &i64s(&[1])))
+        .msg(5, tensor("half", FLOAT, &[], &f32s(&[0.5])))
+        .msg(11, value_info("image", FLOAT, &["1", "3", "H", "W"]))
+}
+
+/// ModelProto: ir_version 1, producer_name 2, graph 7, opset_import 8 { domain 1, version 2 }.
+fn model(graph: Msg) -> Vec<u8> {
+    Msg::default()
+        .int(1, 8)
+        .str(2, "ieve-tests")
+        .msg(7, graph)
+        .msg(8, Msg::default().str(1, "").int(2, 17))
+        .0
+}
+
+/// The tiny segmenter: every pixel whose red channel exceeds 0.5 is one detection of each label
+/// in `labels`, all scoring 0.9 (`labels` of another length than one disagrees with `scores`).
+pub fn tiny_model(labels: &[i64]) -> Vec<u8> {
+    let n = labels.len() as i64;
+    let graph = red_mask("masks")
         .msg(
             1,
             node(
@@ -137,41 +159,16 @@ pub fn tiny_model(labels: &[i64]) -> Vec<u8> {
             ),
         )
         .str(2, "tiny-segmenter")
-        .msg(5, tensor("starts", INT64, &[1], &i64s(&[0])))
-        .msg(5, tensor("ends", INT64, &[1], &i64s(&[1])))
-        .msg(5, tensor("axes", INT64, &[1], &i64s(&[1])))
-        .msg(5, tensor("half", FLOAT, &[], &f32s(&[0.5])))
-        .msg(11, value_info("image", FLOAT, &["1", "3", "H", "W"]))
         .msg(12, value_info("labels", INT64, &[&n.to_string()]))
         .msg(12, value_info("scores", FLOAT, &["1"]))
         .msg(12, value_info("masks", FLOAT, &["1", "1", "H", "W"]));
-    // ModelProto: ir_version 1, producer_name 2, graph 7, opset_import 8 { domain 1, version 2 }.
-    Msg::default()
-        .int(1, 8)
-        .str(2, "ieve-tests")
-        .msg(7, graph)
-        .msg(8, Msg::default().str(1, "").int(2, 17))
-        .0
+    model(graph)
 }
 
 /// The tiny semantic segmenter: `probs [1, 2, H, W]`, class 1 at 0.9 wherever the red channel
 /// exceeds 0.5 (background 0.1 there), background 1.0 elsewhere.
 pub fn tiny_semantic_model() -> Vec<u8> {
-    let graph = Msg::default()
-        .msg(
-            1,
-            node(
-                "Slice",
-                &["image", "starts", "ends", "axes"],
-                &["red"],
-                vec![],
-            ),
-        )
-        .msg(1, node("Greater", &["red", "half"], &["lit"], vec![]))
-        .msg(
-            1,
-            node("Cast", &["lit"], &["litf"], vec![attr_int("to", FLOAT)]),
-        )
+    let graph = red_mask("litf")
         .msg(1, node("Mul", &["litf", "nine"], &["chair"], vec![]))
         .msg(1, node("Sub", &["one", "chair"], &["background"], vec![]))
         .msg(
@@ -184,18 +181,8 @@ pub fn tiny_semantic_model() -> Vec<u8> {
             ),
         )
         .str(2, "tiny-semantic-segmenter")
-        .msg(5, tensor("starts", INT64, &[1], &i64s(&[0])))
-        .msg(5, tensor("ends", INT64, &[1], &i64s(&[1])))
-        .msg(5, tensor("axes", INT64, &[1], &i64s(&[1])))
-        .msg(5, tensor("half", FLOAT, &[], &f32s(&[0.5])))
         .msg(5, tensor("nine", FLOAT, &[], &f32s(&[0.9])))
         .msg(5, tensor("one", FLOAT, &[], &f32s(&[1.0])))
-        .msg(11, value_info("image", FLOAT, &["1", "3", "H", "W"]))
         .msg(12, value_info("probs", FLOAT, &["1", "2", "H", "W"]));
-    Msg::default()
-        .int(1, 8)
-        .str(2, "ieve-tests")
-        .msg(7, graph)
-        .msg(8, Msg::default().str(1, "").int(2, 17))
-        .0
+    model(graph)
 }
