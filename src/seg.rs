@@ -17,7 +17,7 @@ pub enum SegCommand {
     /// config's `onnx` segmenter on a dataset of `python/train/seg_data.py`.
     #[command(
         after_help = "Example:\n  ieve seg evaluate --data runs/seg/val --config \
-                      assets/segmenter/agent.json --out runs/bench/segmenter"
+                      runs/train/segmenter/agent.json --out runs/train/segmenter/eval-val"
     )]
     Evaluate {
         /// The dataset folder (index.jsonl, frames/, goals.jsonl).
