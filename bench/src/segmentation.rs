@@ -76,49 +76,30 @@ impl FrameOverlap {
             truth[k].area_px += 1;
             pixel_truth[i] = k;
         }
-        let mut detections: Vec<Instance> = det_categories
-            .iter()
-            .zip(det_scores)
-            .skip(1)
-            .map(|(c, &score)| Instance {
-                category: c.unwrap_or(Category::Chair),
-                area_px: 0,
-                score,
-            })
-            .collect();
+        // Detection id → its index among the detections with a category (the segmenter gives
+        // every kept id one; entry 0 is "none").
+        let mut det_index = vec![usize::MAX; det_categories.len()];
+        let mut detections = Vec::new();
+        for (id, (c, &score)) in det_categories.iter().zip(det_scores).enumerate().skip(1) {
+            if let Some(category) = *c {
+                det_index[id] = detections.len();
+                detections.push(Instance {
+                    category,
+                    area_px: 0,
+                    score,
+                });
+            }
+        }
         let mut inter = vec![vec![0u32; detections.len()]; truth.len()];
         for (i, &d) in det_ids.iter().enumerate() {
-            if d == 0 || d as usize > detections.len() {
+            let Some(&d) = det_index.get(d as usize).filter(|&&k| k != usize::MAX) else {
                 continue;
-            }
-            let d = d as usize - 1;
+            };
             detections[d].area_px += 1;
             if pixel_truth[i] != usize::MAX {
                 inter[pixel_truth[i]][d] += 1;
             }
         }
-        let keep: Vec<bool> = det_categories
-            .iter()
-            .skip(1)
-            .zip(&detections)
-            .map(|(c, d)| c.is_some() && d.area_px > 0)
-            .collect();
-        let detections: Vec<Instance> = detections
-            .into_iter()
-            .zip(&keep)
-            .filter(|(_, k)| **k)
-            .map(|(d, _)| d)
-            .collect();
-        let inter = inter
-            .into_iter()
-            .map(|row| {
-                row.into_iter()
-                    .zip(&keep)
-                    .filter(|(_, k)| **k)
-                    .map(|(v, _)| v)
-                    .collect()
-            })
-            .collect();
         FrameOverlap {
             truth,
             detections,

@@ -1,4 +1,5 @@
-"""What the trainers share: atomic outputs, figures, the AMX check and float16 ONNX weights."""
+"""What the trainers share: episode selection, atomic outputs, figures, the AMX check and float16
+ONNX weights."""
 
 from __future__ import annotations
 
@@ -7,6 +8,13 @@ import os
 from pathlib import Path
 
 import numpy as np
+
+
+def evenly_spread(n: int, limit) -> list:
+    """``limit`` indices of ``range(n)``, evenly spaced (all of them when ``limit`` is None)."""
+    if limit is None or limit >= n:
+        return list(range(n))
+    return sorted({int(i * n / limit) for i in range(limit)})
 
 
 def write_json(path: Path, value) -> None:

@@ -27,15 +27,9 @@ from pathlib import Path
 import numpy as np
 
 import ieve
-from common import save_figure
+from common import evenly_spread, save_figure
 
 EXPLORERS = ("rl", "frontier", "random")
-
-
-def evenly_spread(n: int, limit) -> list:
-    if limit is None or limit >= n:
-        return list(range(n))
-    return sorted({int(i * n / limit) for i in range(limit)})
 
 
 def run_episode(env, index: int, explorer: str, session, rng) -> list:

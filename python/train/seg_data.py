@@ -34,13 +34,9 @@ from PIL import Image
 import ieve
 from ieve.env import CATEGORIES
 
+from common import evenly_spread
+
 FORMAT = "ieve-seg-dataset/1"
-
-
-def evenly_spread(n: int, limit) -> list:
-    if limit is None or limit >= n:
-        return list(range(n))
-    return sorted({int(i * n / limit) for i in range(limit)})
 
 
 def walk_action(env, rng, follow: float) -> np.ndarray:
