@@ -25,6 +25,7 @@ mod matching;
 mod progress;
 mod reid;
 mod seg;
+mod sheet;
 mod values;
 
 use std::path::{Path, PathBuf};
@@ -122,6 +123,27 @@ enum ScenesCommand {
         /// Only the first N houses of the split (default: all of them).
         #[arg(long)]
         limit: Option<u32>,
+    },
+    /// Write a contact sheet PNG of a house's goal instances: goal images near to far and an
+    /// agent view per instance, look-alikes one above the other.
+    #[command(
+        after_help = "Example:\n  ieve scenes sheet --scene scenes/smoke/smoke-001.glb \
+                      --episodes scenes/smoke/episodes/smoke --out runs/sheet-smoke-001.png"
+    )]
+    Sheet {
+        /// The house (`.glb` with its annotation beside it).
+        #[arg(long)]
+        scene: PathBuf,
+        /// An episode folder with the house's goals (default: goals sampled as `ieve episodes
+        /// generate` samples them).
+        #[arg(long)]
+        episodes: Option<PathBuf>,
+        /// Goal images per instance.
+        #[arg(long, default_value_t = 3)]
+        views: usize,
+        /// The PNG to write.
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -546,6 +568,27 @@ fn run(cli: Cli) -> Result<()> {
         Command::Scenes {
             command: ScenesCommand::Generate { split, out, limit },
         } => generate(split.into(), out, limit),
+        Command::Scenes {
+            command:
+                ScenesCommand::Sheet {
+                    scene,
+                    episodes,
+                    views,
+                    out,
+                },
+        } => {
+            if views == 0 {
+                bail!("--views: 0; a sheet shows at least one goal image per instance");
+            }
+            let rows = sheet::sheet(&sheet::SheetRequest {
+                scene,
+                episodes,
+                views,
+                out: out.clone(),
+            })?;
+            outln!("{rows} instances -> {}", out.display());
+            Ok(())
+        }
         Command::Render(args) => render(args),
         Command::Reid { command } => reid::run(command),
         Command::Seg { command } => seg::run(command),
@@ -623,11 +666,13 @@ fn generate(split: Split, out: Option<PathBuf>, limit: Option<u32>) -> Result<()
     );
     for i in 0..count {
         let name = split.house_name(i);
+        let house_started = Instant::now();
         let w = ieve_scenes::splits::write_house(&dir, &name, split.seed(i), &spec)
             .with_context(|| format!("house {name}"))?;
+        let seconds = house_started.elapsed().as_secs_f64();
         display.suspend(|| -> Result<()> {
             outln!(
-                "{}: seed {}, {} rooms, {} instances, {} triangles, {:.2} MB -> {}",
+                "{}: seed {}, {} rooms, {} instances, {} triangles, {:.2} MB, {seconds:.1} s -> {}",
                 w.name,
                 w.seed,
                 w.rooms,

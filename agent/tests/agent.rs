@@ -62,6 +62,7 @@ fn cuboid(v: &mut Vec<Vertex>, idx: &mut Vec<u32>, min: Vec3, max: Vec3) {
                 uv: Vec2::new(p.dot(u), p.dot(w)),
                 texture: 0,
                 instance: 0,
+                light: Vertex::default_light(n),
             });
         }
         idx.extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
@@ -563,7 +564,10 @@ fn the_learned_explorer_drives_the_agent_the_same_way_for_any_thread_count() {
 }
 
 #[test]
-fn oracle_succeeds_on_8_of_10_smoke_episodes_for_any_thread_count() {
+// The smoke houses of issue 15 (regenerated): 7 of the first 10 episodes succeed; the other 3
+// confirm the goal and run out of steps on the way (`ieve run --agent ieve --perception oracle
+// --episodes scenes/smoke/episodes/smoke`). On the earlier houses it was 8.
+fn oracle_succeeds_on_7_of_10_smoke_episodes_for_any_thread_count() {
     let s = smoke();
     let config = IeveConfig {
         perception: PerceptionKind::Oracle,
@@ -586,7 +590,7 @@ fn oracle_succeeds_on_8_of_10_smoke_episodes_for_any_thread_count() {
             )
         })
         .collect();
-    assert!(wins >= 8, "oracle succeeded on {wins} of 10: {summary:?}");
+    assert!(wins >= 7, "oracle succeeded on {wins} of 10: {summary:?}");
     // Same episodes on two threads: identical trajectories and scores.
     let two = run_smoke(&s, &config, None, None, 10, 2);
     for ((a, ta), (b, tb)) in one.iter().zip(&two) {

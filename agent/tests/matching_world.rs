@@ -4,10 +4,10 @@
 //! pairs (the AUC of ω, the quantity `ieve reid evaluate` reports).
 //!
 //! Single pairs decide nothing in this world: after the smoke episodes were regenerated
-//! (issue 21) the pair of the target's views nearest 1 m apart got 38 matches and a look-alike
-//! view 61, because the views share the room behind the chairs; and the matches that fall on
-//! the objects themselves are close to none with today's flat furniture textures (issue 15).
-//! Both are printed.
+//! (issue 21) the pair of a chair's views nearest 1 m apart got 38 matches and a look-alike
+//! view 61, because the views share the room behind the chairs. Since issue 15 (baked light,
+//! yarn-dyed fabrics, identical sets) the smoke houses hold no three chairs of one house; the
+//! pair is two couches of one shape in smoke-001. Whole-image and on-object counts are printed.
 
 use glam::{Mat4, Quat, Vec3};
 use ieve_agent::matching::{Features, Matcher, MatcherKind, MatcherSpec};
@@ -65,10 +65,10 @@ fn same_instance_beats_look_alikes() {
     let scene = load_scene(&repo("scenes/smoke/smoke-001.glb")).unwrap();
     let mut renderer = Renderer::new(&RendererOptions::default()).unwrap();
     let gpu = renderer.upload(&scene).unwrap();
-    // three chairs of one house: 6 and 7 are look-alikes of the same family in smoke-001
+    // Two couches of one house, of the same shape ("3-seat with chaise") in other fabrics.
     let goal = |id: u32| &data.goals[&format!("smoke-001_{id}")];
-    let target = goal(6);
-    assert_eq!(target.object_category, "chair");
+    let target = goal(3);
+    assert_eq!(target.object_category, "sofa");
     let views: Vec<(Vec3, View)> = target
         .image_goals
         .iter()
@@ -86,17 +86,17 @@ fn same_instance_beats_look_alikes() {
         })
         .collect();
     assert!(positives.len() >= 3, "{} positive pairs", positives.len());
-    // Negatives: each look-alike's first 4 goal views without the target in them.
-    let others: Vec<(u32, View)> = [7u32, 16]
+    // Negatives: the look-alike's first 8 goal views without the target in them.
+    let others: Vec<(u32, View)> = [4u32]
         .iter()
         .flat_map(|&id| {
-            assert_eq!(goal(id).object_category, "chair");
+            assert_eq!(goal(id).object_category, "sofa");
             goal(id)
                 .image_goals
                 .iter()
                 .map(|v| render(&mut renderer, &gpu, v))
                 .filter(|(_, ids)| !ids.contains(&target.object_id))
-                .take(4)
+                .take(8)
                 .map(move |v| (id, v))
                 .collect::<Vec<_>>()
         })

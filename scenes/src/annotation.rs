@@ -7,8 +7,12 @@ use std::str::FromStr;
 use glam::{Quat, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
-/// Format tag written into every annotation file.
-pub const ANNOTATION_FORMAT: &str = "ieve-annotation/1";
+/// Format tag written into every annotation file. Version 2: houses carry baked light (glTF
+/// `COLOR_0`) and instances may name the instance they are identical to.
+pub const ANNOTATION_FORMAT: &str = "ieve-annotation/2";
+/// Formats [`crate::gltf_io::read_annotation`] accepts (version 1 files load with a fixed
+/// Lambert light in place of the baked one).
+pub const READABLE_FORMATS: [&str; 2] = ["ieve-annotation/1", ANNOTATION_FORMAT];
 
 /// The six goal categories of Instance ImageGoal Navigation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -186,6 +190,11 @@ pub struct Instance {
     pub obb: Obb,
     /// Total surface area of the instance's mesh, m².
     pub surface_area_m2: f32,
+    /// The first instance of a set of identical copies (a dining set's chairs, a pair of
+    /// armchairs, twin beds): same shape and textures, told apart only by where they stand and
+    /// how light falls on them. `None` for an instance without copies, and on the set's first.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub identical_to: Option<u32>,
 }
 
 /// A room: type and floor polygon (x, z), counter-clockwise seen from above.

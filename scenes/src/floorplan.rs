@@ -59,38 +59,49 @@ impl Canvas {
         self.fill(&[a - d, b - d, b + d, a + d], color);
     }
 
-    /// Text at a pixel position (8×8 glyphs, scaled), with a light halo for legibility.
+    /// Text at a pixel position (8×8 glyphs, scaled).
     fn text(&mut self, at_px: Vec2, s: &str, scale: u32, color: [u8; 3]) {
-        use font8x8::UnicodeFonts;
-        let (w, h) = (self.img.width() as i32, self.img.height() as i32);
-        let mut x0 = at_px.x as i32;
-        let y0 = at_px.y as i32;
-        for ch in s.chars() {
-            let glyph = font8x8::BASIC_FONTS.get(ch).unwrap_or([0; 8]);
-            for (gy, row) in glyph.iter().enumerate() {
-                for gx in 0..8 {
-                    if row & (1 << gx) == 0 {
-                        continue;
-                    }
-                    for sy in 0..scale as i32 {
-                        for sx in 0..scale as i32 {
-                            let x = x0 + gx * scale as i32 + sx;
-                            let y = y0 + gy as i32 * scale as i32 + sy;
-                            if x >= 0 && y >= 0 && x < w && y < h {
-                                self.img.put_pixel(x as u32, y as u32, Rgb(color));
-                            }
-                        }
-                    }
-                }
-            }
-            x0 += 8 * scale as i32;
-        }
+        draw_text(
+            &mut self.img,
+            (at_px.x as i32, at_px.y as i32),
+            s,
+            scale,
+            color,
+        );
     }
 
     fn label(&mut self, center_m: Vec2, s: &str, scale: u32, color: [u8; 3]) {
         let c = self.to_px(center_m);
         let half = Vec2::new(s.len() as f32 * 4.0 * scale as f32, 4.0 * scale as f32);
         self.text(c - half, s, scale, color);
+    }
+}
+
+/// Draws `s` into `img` with its top left at `at_px` (8×8 glyphs scaled by `scale`; characters
+/// outside the basic font are blank), clipped to the image.
+pub fn draw_text(img: &mut RgbImage, at_px: (i32, i32), s: &str, scale: u32, color: [u8; 3]) {
+    use font8x8::UnicodeFonts;
+    let (w, h) = (img.width() as i32, img.height() as i32);
+    let (mut x0, y0) = at_px;
+    for ch in s.chars() {
+        let glyph = font8x8::BASIC_FONTS.get(ch).unwrap_or([0; 8]);
+        for (gy, row) in glyph.iter().enumerate() {
+            for gx in 0..8 {
+                if row & (1 << gx) == 0 {
+                    continue;
+                }
+                for sy in 0..scale as i32 {
+                    for sx in 0..scale as i32 {
+                        let x = x0 + gx * scale as i32 + sx;
+                        let y = y0 + gy as i32 * scale as i32 + sy;
+                        if x >= 0 && y >= 0 && x < w && y < h {
+                            img.put_pixel(x as u32, y as u32, Rgb(color));
+                        }
+                    }
+                }
+            }
+        }
+        x0 += 8 * scale as i32;
     }
 }
 

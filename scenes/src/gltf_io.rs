@@ -12,13 +12,13 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec2, Vec3, Vec4};
-use ieve_assets::{Mesh, Texture};
+use ieve_assets::Texture;
 use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use crate::annotation::Annotation;
 use crate::error::{Result, SceneError, read};
-use crate::house::House;
+use crate::house::{House, Primitive};
 use crate::scene::{Aabb, Portal, Scene, SceneBuilder, Vertex};
 
 /// JPEG quality of embedded textures.
@@ -104,16 +104,21 @@ impl GlbBuilder {
         self.accessors.len() - 1
     }
 
-    fn mesh(&mut self, name: &str, prims: &[(&Mesh, u32)]) -> usize {
+    fn mesh(&mut self, name: &str, prims: &[Primitive]) -> usize {
         let primitives: Vec<Value> = prims
             .iter()
-            .map(|(m, material)| {
+            .map(|p| {
+                let m = &p.mesh;
                 let pos = self.floats(&m.positions, "VEC3", true);
                 let nrm = self.floats(&m.normals, "VEC3", false);
                 let uv = self.floats(&m.uvs, "VEC2", false);
+                let mut attributes = json!({"POSITION": pos, "NORMAL": nrm, "TEXCOORD_0": uv});
+                if !p.light.is_empty() {
+                    attributes["COLOR_0"] = json!(self.floats(&p.light, "VEC3", false));
+                }
                 let idx = self.indices(&m.indices);
-                json!({"attributes": {"POSITION": pos, "NORMAL": nrm, "TEXCOORD_0": uv},
-                       "indices": idx, "material": material, "mode": 4})
+                json!({"attributes": attributes, "indices": idx, "material": p.material,
+                       "mode": 4})
             })
             .collect();
         self.meshes
@@ -129,18 +134,11 @@ pub fn write_glb(house: &House, textures: &[Texture]) -> Vec<u8> {
     let mut roots = Vec::new();
     for (r, room) in house.rooms.iter().enumerate() {
         let mut children = Vec::new();
-        let prims: Vec<(&Mesh, u32)> = room
-            .structure
-            .iter()
-            .map(|p| (&p.mesh, p.material))
-            .collect();
-        let mesh = b.mesh(&format!("room_{r}_structure"), &prims);
+        let mesh = b.mesh(&format!("room_{r}_structure"), &room.structure);
         nodes.push(json!({"name": format!("room_{r}_structure"), "mesh": mesh}));
         children.push(nodes.len() - 1);
         for o in &room.objects {
-            let prims: Vec<(&Mesh, u32)> =
-                o.primitives.iter().map(|p| (&p.mesh, p.material)).collect();
-            let mesh = b.mesh(&o.name, &prims);
+            let mesh = b.mesh(&o.name, &o.primitives);
             nodes.push(json!({
                 "name": o.name, "mesh": mesh,
                 "translation": o.translation.to_array(),
@@ -221,13 +219,13 @@ pub fn read_annotation(path: &Path) -> Result<Annotation> {
     let bytes = read(path)?;
     let a: Annotation = ieve_io::json::parse(&bytes, path)
         .map_err(|e| SceneError::invalid(path, format!("malformed annotation: {}", e.kind)))?;
-    if a.format != crate::annotation::ANNOTATION_FORMAT {
+    if !crate::annotation::READABLE_FORMATS.contains(&a.format.as_str()) {
         return Err(SceneError::invalid(
             path,
             format!(
-                "field `format`: {:?}, expected {:?}",
+                "field `format`: {:?}, expected one of {:?}",
                 a.format,
-                crate::annotation::ANNOTATION_FORMAT
+                crate::annotation::READABLE_FORMATS
             ),
         ));
     }
@@ -417,6 +415,8 @@ pub struct WorldPrimitive {
     pub normals: Vec<Vec3>,
     pub uvs: Vec<Vec2>,
     pub indices: Vec<u32>,
+    /// Baked light (`COLOR_0`, linear RGB), if the file has it.
+    pub light: Option<Vec<Vec3>>,
     /// Material index, if any.
     pub material: Option<usize>,
 }
@@ -485,7 +485,13 @@ pub fn node_primitives(
             Some(t) => t.into_f32().map(Vec2::from).collect(),
             None => vec![Vec2::ZERO; positions.len()],
         };
-        if normals.len() != positions.len() || uvs.len() != positions.len() {
+        let light: Option<Vec<Vec3>> = reader
+            .read_colors(0)
+            .map(|c| c.into_rgb_f32().map(Vec3::from).collect());
+        if normals.len() != positions.len()
+            || uvs.len() != positions.len()
+            || light.as_ref().is_some_and(|l| l.len() != positions.len())
+        {
             return Err(SceneError::invalid(
                 path,
                 format!(
@@ -502,6 +508,7 @@ pub fn node_primitives(
             normals,
             uvs,
             indices,
+            light,
             material: prim.material().index(),
         });
     }
@@ -510,7 +517,8 @@ pub fn node_primitives(
 
 /// Checks the shape of the accessors a primitive is read through (the gltf crate reads them
 /// as the type the attribute should have, and asserts or reads wrongly sized items otherwise):
-/// POSITION and NORMAL three f32, TEXCOORD_0 two components, indices one unsigned integer.
+/// POSITION and NORMAL three f32, TEXCOORD_0 two components, COLOR_0 three or four, indices one
+/// unsigned integer.
 fn check_accessors(prim: &gltf::Primitive, mesh: &str, path: &Path) -> Result<()> {
     use gltf::Semantic;
     use gltf::accessor::{DataType, Dimensions};
@@ -530,6 +538,7 @@ fn check_accessors(prim: &gltf::Primitive, mesh: &str, path: &Path) -> Result<()
         Semantic::Positions,
         Semantic::Normals,
         Semantic::TexCoords(0),
+        Semantic::Colors(0),
     ]
     .into_iter()
     .filter_map(|s| prim.get(&s))
@@ -557,6 +566,12 @@ fn check_accessors(prim: &gltf::Primitive, mesh: &str, path: &Path) -> Result<()
             || !matches!(a.data_type(), DataType::F32 | DataType::U8 | DataType::U16))
     {
         return Err(bad("TEXCOORD_0", &a));
+    }
+    if let Some(a) = prim.get(&Semantic::Colors(0))
+        && (!matches!(a.dimensions(), Dimensions::Vec3 | Dimensions::Vec4)
+            || !matches!(a.data_type(), DataType::F32 | DataType::U8 | DataType::U16))
+    {
+        return Err(bad("COLOR_0", &a));
     }
     if let Some(a) = prim.indices()
         && (a.dimensions() != Dimensions::Scalar
@@ -721,6 +736,10 @@ pub fn load_glb(path: &Path, annotation: Annotation) -> Result<Scene> {
                         uv: prim.uvs[i],
                         texture,
                         instance,
+                        light: prim.light.as_ref().map_or_else(
+                            || Vertex::default_light(prim.normals[i]),
+                            |l| l[i].clamp(Vec3::ZERO, Vec3::ONE),
+                        ),
                     })
                     .collect();
                 builder.add_vertices(&vertices, &prim.indices);

@@ -10,7 +10,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use glam::{Mat4, Quat, Vec2};
+use glam::{Mat4, Quat, Vec2, Vec3};
 
 use crate::annotation::{ANNOTATION_FORMAT, Annotation, Category, Instance, Obb};
 use crate::error::{Result, SceneError, read};
@@ -152,6 +152,9 @@ pub fn load_hm3d(glb: &Path) -> Result<Scene> {
                         uv: prim.uvs[i],
                         texture: tex_index,
                         instance,
+                        // Scans carry their light in the photographs: drawn unlit, as
+                        // Habitat-Sim draws HM3D.
+                        light: Vec3::ONE,
                     });
                 }
             }
@@ -201,6 +204,7 @@ pub fn load_hm3d(glb: &Path) -> Result<Scene> {
                     rotation: Quat::IDENTITY,
                 },
                 surface_area_m2: *area,
+                identical_to: None,
             })
         })
         .collect();

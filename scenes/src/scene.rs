@@ -23,6 +23,18 @@ pub struct Vertex {
     pub texture: u32,
     /// Instance id of the annotation; 0 = no instance (walls, floors, ceilings).
     pub instance: u32,
+    /// Light factor the texture is multiplied by: linear RGB in [0, 1], baked by the house
+    /// generator (glTF `COLOR_0`) or [`Vertex::default_light`] for files without it.
+    pub light: Vec3,
+}
+
+impl Vertex {
+    /// The light of a vertex without baked light: a fixed Lambert term plus ambient, from above
+    /// and slightly aside so that walls facing different ways differ (linear).
+    pub fn default_light(normal: Vec3) -> Vec3 {
+        const LIGHT_DIR: Vec3 = Vec3::new(0.3925, 0.8242, 0.4082);
+        Vec3::splat((0.45 + 0.6 * normal.dot(LIGHT_DIR).max(0.0)).min(1.0))
+    }
 }
 
 /// Axis-aligned box in world coordinates.
@@ -203,6 +215,7 @@ impl SceneBuilder {
                 uv: Vec2::from(mesh.uvs[i]),
                 texture,
                 instance,
+                light: Vertex::default_light(normal),
             });
         }
         // A mirroring transform flips the winding; keep front faces counter-clockwise.

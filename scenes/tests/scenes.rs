@@ -17,11 +17,12 @@ fn tmp_dir(name: &str) -> PathBuf {
     d
 }
 
-/// Houses checked for sanity: the smoke split and a sample of the others.
+/// Houses checked for sanity: the smoke split and a sample of the others (before their light is
+/// baked, which these checks do not need).
 fn sample_houses() -> Vec<house::House> {
     let mut out = Vec::new();
     for i in 0..Split::Smoke.house_count() {
-        out.push(house::generate(
+        out.push(house::furnished(
             &Split::Smoke.house_name(i),
             Split::Smoke.seed(i),
             &Split::Smoke.spec(),
@@ -29,7 +30,7 @@ fn sample_houses() -> Vec<house::House> {
     }
     for split in [Split::Train, Split::Val, Split::Test] {
         for i in 0..8 {
-            out.push(house::generate(
+            out.push(house::furnished(
                 &split.house_name(i),
                 split.seed(i),
                 &split.spec(),
@@ -314,6 +315,123 @@ fn written_house_loads_back_with_cells_portals_and_instances() {
     // Loading through the annotation path gives the same scene.
     let again = load_scene(&w.annotation).unwrap();
     assert_eq!(again.vertices, scene.vertices);
+    // The baked light comes back per instance (`COLOR_0`), not the fixed Lambert light.
+    for o in h.rooms.iter().flat_map(|r| &r.objects) {
+        let baked: Vec<[f32; 3]> = o.primitives.iter().flat_map(|p| p.light.clone()).collect();
+        let loaded: Vec<[f32; 3]> = scene
+            .vertices
+            .iter()
+            .filter(|v| v.instance == o.instance)
+            .map(|v| v.light.to_array())
+            .collect();
+        assert_eq!(baked, loaded, "{}: light lost in the round trip", o.name);
+    }
+}
+
+/// Mean of the three channels.
+fn luminance(l: [f32; 3]) -> f32 {
+    (l[0] + l[1] + l[2]) / 3.0
+}
+
+#[test]
+fn baked_light_darkens_corners_and_the_floor_under_furniture() {
+    let spec = HouseSpec::smoke();
+    let (mut near_wall, mut open, mut under) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..Split::Smoke.house_count() {
+        let h = house::generate("h", Split::Smoke.seed(i), &spec);
+        for room in &h.rooms {
+            for p in room
+                .structure
+                .iter()
+                .chain(room.objects.iter().flat_map(|o| &o.primitives))
+            {
+                assert_eq!(p.light.len(), p.mesh.positions.len());
+                assert!(
+                    p.light.iter().flatten().all(|c| (0.0..=1.0).contains(c)),
+                    "light outside [0, 1]"
+                );
+            }
+        }
+        // Standing furniture that covers floor (not rugs, which lie on it).
+        let covers = |q: Vec3| {
+            h.annotation.instances.iter().any(|x| {
+                x.class != "rug"
+                    && x.obb.center.y - x.obb.half_extents.y < 0.05
+                    && x.obb.contains(Vec3::new(q.x, 0.02, q.z), 0.0)
+            })
+        };
+        for (r, room) in h.rooms.iter().enumerate() {
+            let poly = &h.annotation.rooms[r].polygon;
+            let (lo, hi) = poly.iter().fold(
+                (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)),
+                |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+            );
+            let floor = &room.structure[0];
+            for (k, p) in floor.mesh.positions.iter().enumerate() {
+                let q = Vec3::from(*p);
+                let xz = Vec2::new(q.x, q.z);
+                if xz.cmplt(lo).any() || xz.cmpgt(hi).any() {
+                    continue; // a doorway's threshold
+                }
+                let wall = (xz - lo).min(hi - xz).min_element();
+                let l = luminance(floor.light[k]);
+                if covers(q) {
+                    under.push(l);
+                } else if wall < 0.01 {
+                    near_wall.push(l);
+                } else if wall > 1.0 {
+                    open.push(l);
+                }
+            }
+        }
+    }
+    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
+    assert!(near_wall.len() > 50 && open.len() > 50 && under.len() > 20);
+    let (w, o, u) = (mean(&near_wall), mean(&open), mean(&under));
+    assert!(
+        w < 0.85 * o,
+        "floor along the walls {w:.3} is not darker than open floor {o:.3}"
+    );
+    assert!(
+        u < 0.8 * o,
+        "floor under furniture {u:.3} is not darker than open floor {o:.3}"
+    );
+}
+
+#[test]
+fn identical_sets_share_shape_materials_and_wear() {
+    let mut sets = BTreeMap::<&str, usize>::new();
+    let houses = sample_houses();
+    for h in &houses {
+        let object = |id: u32| {
+            h.rooms
+                .iter()
+                .flat_map(|r| &r.objects)
+                .find(|o| o.instance == id)
+                .unwrap()
+        };
+        for x in &h.annotation.instances {
+            let Some(first) = x.identical_to else {
+                continue;
+            };
+            let f = h.annotation.instance(first).unwrap();
+            assert!(first < x.id && f.identical_to.is_none(), "{}", x.name);
+            assert_eq!(
+                (&f.class, &f.variant, f.room, f.obb.half_extents),
+                (&x.class, &x.variant, x.room, x.obb.half_extents),
+                "{} copies {}",
+                x.name,
+                f.name
+            );
+            let (a, b) = (object(first), object(x.id));
+            assert_eq!(a.primitives, b.primitives, "{} copies {}", x.name, f.name);
+            *sets.entry(x.class.as_str()).or_default() += 1;
+        }
+    }
+    // Dining sets and armchair pairs give chair copies (7 over these 27 houses), twin beds bed
+    // copies (2).
+    assert!(sets.get("chair").copied().unwrap_or(0) >= 5, "{sets:?}");
+    assert!(sets.get("bed").copied().unwrap_or(0) >= 1, "{sets:?}");
 }
 
 #[test]

@@ -257,6 +257,7 @@ fn issue_21_a_goal_in_a_sealed_closet_is_dropped_and_counted() {
                 rotation: Quat::IDENTITY,
             },
             surface_area_m2: 8.0 * 0.25 * 0.4 + 2.0 * 0.25 * 0.25,
+            identical_to: None,
         });
     }
     b.add_vertices(&g.vertices, &g.indices);

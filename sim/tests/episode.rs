@@ -111,6 +111,7 @@ fn instance(id: u32, class: &str, category: Option<Category>) -> Instance {
             rotation: Quat::IDENTITY,
         },
         surface_area_m2: 2.308,
+        identical_to: None,
     }
 }
 

@@ -34,6 +34,7 @@ impl Layout {
                 uv: Vec2::ZERO,
                 texture: 0,
                 instance: 0,
+                light: Vertex::default_light(normal),
             });
         }
         self.indices

@@ -29,6 +29,7 @@ fn add_box(b: &mut SceneBuilder, min: Vec3, max: Vec3) {
                 uv: Vec2::ZERO,
                 texture: 0,
                 instance: 0,
+                light: Vertex::default_light(n),
             })
             .collect();
         b.add_vertices(&v, &[0, 1, 2, 0, 2, 3]);

@@ -64,6 +64,9 @@ impl Matcher {
             )));
         }
         let dir = models_dir(spec.models_dir.as_deref());
+        // An engine that exists nowhere (ONNX Runtime bf16) is refused on every CPU, before the
+        // fallback of a CPU without bf16 could turn it into a valid one.
+        spec.engine().validate().map_err(OnnxError::BadEngine)?;
         let (mut engine, fell_back) = spec.engine().for_this_cpu();
         // Falling back from the kind's own default is the plan on such a CPU, not a surprise.
         let default = spec.engine() == MatcherSpec::for_kind(spec.kind).engine();

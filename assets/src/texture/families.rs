@@ -263,6 +263,14 @@ fn fabric(
     let tf = t as f32;
     let ti = t as i32;
     let along_p = (t / 4).max(1) as i32;
+    // Thread groups of the yarn-dyed check: a divisor of the thread count (so the tile stays
+    // seamless), 4–16 threads, and their contrast, both from the seed.
+    let band_threads = [4, 6, 8, 12, 16]
+        .into_iter()
+        .filter(|g| t as i32 % g == 0)
+        .nth((sub_seed(seed, 11) % 3) as usize)
+        .unwrap_or(unit as i32);
+    let band = 0.08 + 0.22 * hash01(0, 0, s(12));
     Canvas::from_fn(n, n, true, |u, v| {
         let x = u * tf;
         let y = v * tf;
@@ -294,8 +302,15 @@ fn fabric(
         let shade = (0.5 + 0.5 * round) * dip;
         let fz = (value(u * tf * 2.0, v * tf * 2.0, ti * 2, ti * 2, s(5)) - 0.5) * 0.3
             + (hash01(pix(u, n), pix(v, n), s(6)) - 0.5) * 0.12;
-        let mottle = 0.07 * fbm(u * 4.0, v * 4.0, 4, 4, 3, 0.5, s(7));
-        base * shade * (1.0 + var + fuzz * fz + mottle)
+        let mottle = 0.1 * fbm(u * 4.0, v * 4.0, 4, 4, 3, 0.5, s(7));
+        // Yarn-dyed groups of threads, each a little lighter or darker: an irregular check a
+        // few centimetres across, which a camera resolves at metres where single threads blur.
+        let group = |k: i32, stream: u32| {
+            let g = k.rem_euclid(ti) / band_threads;
+            (hash01(g, 0, s(stream)) - 0.5) * band
+        };
+        let bands = if warp_up { group(i, 9) } else { group(j, 10) };
+        base * shade * (1.0 + var + fuzz * fz + mottle + bands)
     })
 }
 

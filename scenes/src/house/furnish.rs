@@ -24,6 +24,13 @@ const ROBOT_CLEARANCE_M: f32 = 0.22;
 const ROBOT_HEIGHT_M: f32 = 1.41;
 /// Tries per item before it is skipped.
 const TRIES: usize = 60;
+/// Chance that a dining set's chairs, or a living room's two armchairs, are copies of one chair.
+const IDENTICAL_SET: f64 = 0.7;
+/// Chance that a bedroom with a single bed gets a second, identical one (twin beds).
+const TWIN_BEDS: f64 = 0.35;
+/// Chance that a room other than a bathroom is papered rather than painted (most walls in real
+/// homes are plain paint).
+const WALLPAPER: f64 = 0.08;
 
 /// The goal category of a furniture kind, if any.
 pub fn category_of(kind: FurnitureKind) -> Option<Category> {
@@ -277,6 +284,7 @@ impl Furnisher<'_> {
         room: u32,
         item: &Furniture,
         fp: &Footprint,
+        identical_to: Option<u32>,
     ) -> u32 {
         let id = self.instances.len() as u32 + 1;
         let class = item.kind.name();
@@ -287,14 +295,24 @@ impl Furnisher<'_> {
         } else {
             self.spec.texture_px
         };
-        let base = self.materials.len() as u32;
-        for m in &item.materials {
-            self.materials.push(HouseMaterial {
-                name: format!("{name}_{}", m.name),
-                texture: m.texture.clone(),
-                size_px,
-            });
-        }
+        // A copy shares the materials of the set's first instance (same textures, stored once).
+        let shared = identical_to.and_then(|first| {
+            let o = content.objects.iter().find(|o| o.instance == first)?;
+            o.primitives
+                .first()
+                .map(|p| p.material - item.parts[0].material as u32)
+        });
+        let base = shared.unwrap_or_else(|| {
+            let base = self.materials.len() as u32;
+            for m in &item.materials {
+                self.materials.push(HouseMaterial {
+                    name: format!("{name}_{}", m.name),
+                    texture: m.texture.clone(),
+                    size_px,
+                });
+            }
+            base
+        });
         let rotation = Quat::from_rotation_y(fp.yaw);
         let translation = Vec3::new(fp.center.x, fp.y0, fp.center.y);
         let size = Vec3::from(item.size_m);
@@ -304,6 +322,7 @@ impl Furnisher<'_> {
             .map(|p| Primitive {
                 mesh: p.mesh.clone(),
                 material: base + p.material as u32,
+                light: Vec::new(),
             })
             .collect();
         let area: f32 = item.parts.iter().map(|p| p.mesh.surface_area()).sum();
@@ -320,6 +339,7 @@ impl Furnisher<'_> {
                 rotation,
             },
             surface_area_m2: area,
+            identical_to,
         });
         content.objects.push(Object {
             name,
@@ -490,8 +510,9 @@ fn program(room_type: RoomType, rng: &mut ChaCha8Rng) -> Vec<(Slot, bool)> {
             }
             p.push((Tv, true));
             p.push((Open(FurnitureKind::Table), false));
-            for _ in 0..rng.random_range(1..=2) {
-                p.push((Armchair, false));
+            match rng.random_range(1..=2) {
+                2 if chance(rng, IDENTICAL_SET) => p.push((ArmchairPair, false)),
+                n => p.extend(std::iter::repeat_n((Armchair, false), n)),
             }
             for _ in 0..rng.random_range(1..=3) {
                 p.push((Anywhere(FurnitureKind::Plant), false));
@@ -561,6 +582,8 @@ enum Slot {
     Tv,
     /// An armchair in the open, turned at any angle.
     Armchair,
+    /// A pair of identical armchairs side by side.
+    ArmchairPair,
     /// A table with chairs around it.
     Dining,
     /// A desk against a wall with an office chair at it.
@@ -656,18 +679,23 @@ fn place(
     room: u32,
     slot: Slot,
 ) -> bool {
-    let mut put = |f: &mut Furnisher, st: &mut RoomState, item: &Furniture, fp: Footprint| {
+    // `copy_of`: the first instance of an identical set this one copies.
+    let mut put = |f: &mut Furnisher,
+                   st: &mut RoomState,
+                   item: &Furniture,
+                   fp: Footprint,
+                   copy_of: Option<u32>| {
         st.taken.push(fp);
         if needs_front(item.kind) {
             st.fronts.push(fp.front_strip(FRONT_CLEARANCE_M));
         }
-        f.commit(content, room, item, &fp)
+        f.commit(content, room, item, &fp, copy_of)
     };
     match slot {
         Slot::Against(kind) | Slot::OnWall(kind) => {
             let item = f.sample(kind);
             if let Some(fp) = try_wall(st, &item, f.rng, None) {
-                put(f, st, &item, fp);
+                put(f, st, &item, fp, None);
                 return true;
             }
             false
@@ -675,7 +703,7 @@ fn place(
         Slot::Open(kind) => {
             let item = f.sample(kind);
             if let Some(fp) = try_open(st, &item, f.rng, false) {
-                put(f, st, &item, fp);
+                put(f, st, &item, fp, None);
                 return true;
             }
             false
@@ -688,7 +716,7 @@ fn place(
                 try_wall(st, &item, f.rng, None).or_else(|| try_open(st, &item, f.rng, false))
             };
             if let Some(fp) = fp {
-                put(f, st, &item, fp);
+                put(f, st, &item, fp, None);
                 return true;
             }
             false
@@ -696,19 +724,50 @@ fn place(
         Slot::Armchair => {
             let item = f.sample(FurnitureKind::Chair);
             if let Some(fp) = try_open(st, &item, f.rng, true) {
-                put(f, st, &item, fp);
+                put(f, st, &item, fp, None);
                 return true;
             }
             false
         }
+        Slot::ArmchairPair => {
+            // Two copies of one chair side by side, facing the same way.
+            let item = f.sample(FurnitureKind::Chair);
+            let Some(fp) = try_open(st, &item, f.rng, true) else {
+                return false;
+            };
+            let first = put(f, st, &item, fp, None);
+            let side = Vec2::new(fp.yaw.cos(), -fp.yaw.sin());
+            for s in [1.0f32, -1.0] {
+                let c = fp.center + side * s * (item.size_m[0] + 0.25);
+                let twin = footprint_of(&item, c, fp.yaw, 0.0);
+                if st.fits_floor(&twin, false) {
+                    put(f, st, &item, twin, Some(first));
+                    break;
+                }
+            }
+            true
+        }
         Slot::Bed => {
             let item = f.sample(FurnitureKind::Bed);
             let wall = quiet_wall(st);
-            if let Some(fp) = try_wall(st, &item, f.rng, Some(wall)) {
-                put(f, st, &item, fp);
-                return true;
+            let Some(fp) = try_wall(st, &item, f.rng, Some(wall)) else {
+                return false;
+            };
+            let twins = item.size_m[0] < 1.2 && f.rng.random_bool(TWIN_BEDS);
+            let first = put(f, st, &item, fp, None);
+            if twins {
+                // A second copy along the same wall, a nightstand's width away.
+                let side = Vec2::new(fp.yaw.cos(), -fp.yaw.sin());
+                for s in [1.0f32, -1.0] {
+                    let c = fp.center + side * s * (item.size_m[0] + 0.6);
+                    let twin = footprint_of(&item, c, fp.yaw, 0.0);
+                    if st.fits_floor(&twin, false) {
+                        put(f, st, &item, twin, Some(first));
+                        break;
+                    }
+                }
             }
-            false
+            true
         }
         Slot::Nightstands => {
             let Some(bed) = f
@@ -731,7 +790,7 @@ fn place(
                     + side * s * (bed.half_extents.x + item.size_m[0] * 0.5 + 0.05);
                 let fp = footprint_of(&item, c, yaw, 0.0);
                 if st.fits_floor(&fp, false) {
-                    put(f, st, &item, fp);
+                    put(f, st, &item, fp, None);
                 }
             }
             true
@@ -741,7 +800,7 @@ fn place(
             match tv.mount {
                 Mount::Wall { .. } => {
                     if let Some(fp) = try_wall(st, &tv, f.rng, None) {
-                        put(f, st, &tv, fp);
+                        put(f, st, &tv, fp, None);
                         return true;
                     }
                     false
@@ -767,8 +826,8 @@ fn place(
                         return false;
                     };
                     let tv_fp = footprint_of(&tv, cfp.center, cfp.yaw, cfp.y1);
-                    put(f, st, &console, cfp);
-                    put(f, st, &tv, tv_fp);
+                    put(f, st, &console, cfp, None);
+                    put(f, st, &tv, tv_fp, None);
                     true
                 }
             }
@@ -778,14 +837,22 @@ fn place(
             let Some(tfp) = try_open(st, &table, f.rng, false) else {
                 return false;
             };
-            put(f, st, &table, tfp);
+            put(f, st, &table, tfp, None);
             let fwd = Vec2::new(tfp.yaw.sin(), tfp.yaw.cos());
             let side = Vec2::new(fwd.y, -fwd.x);
-            // Two sides along the table's width, one or two chairs each.
+            // Two sides along the table's width, one or two chairs each; most dining sets
+            // are one chair copied (`IDENTICAL_SET`), the others a mix of chairs.
             let per_side = if tfp.half.x * 2.0 > 1.3 { 2 } else { 1 };
+            let set = f
+                .rng
+                .random_bool(IDENTICAL_SET)
+                .then(|| f.sample(FurnitureKind::Chair));
+            let mut first = None;
             for s in [-1.0f32, 1.0] {
                 for k in 0..per_side {
-                    let chair = f.sample(FurnitureKind::Chair);
+                    let chair = set
+                        .clone()
+                        .unwrap_or_else(|| f.sample(FurnitureKind::Chair));
                     let offset = if per_side == 1 {
                         0.0
                     } else {
@@ -796,7 +863,9 @@ fn place(
                         + fwd * s * (tfp.half.y + chair.size_m[2] * 0.5 + 0.03);
                     let fp = footprint_of(&chair, c, yaw_towards(-fwd * s), 0.0);
                     if st.fits_floor(&fp, false) {
-                        put(f, st, &chair, fp);
+                        let copy_of = if set.is_some() { first } else { None };
+                        let id = put(f, st, &chair, fp, copy_of);
+                        first = first.or(Some(id));
                     }
                 }
             }
@@ -807,13 +876,13 @@ fn place(
             let Some(dfp) = try_wall(st, &desk, f.rng, None) else {
                 return false;
             };
-            put(f, st, &desk, dfp);
+            put(f, st, &desk, dfp, None);
             let chair = f.sample(FurnitureKind::Chair);
             let fwd = Vec2::new(dfp.yaw.sin(), dfp.yaw.cos());
             let c = dfp.center + fwd * (dfp.half.y + chair.size_m[2] * 0.5 + 0.05);
             let fp = footprint_of(&chair, c, yaw_towards(-fwd), 0.0);
             if st.fits_floor(&fp, true) {
-                put(f, st, &chair, fp);
+                put(f, st, &chair, fp, None);
             }
             true
         }
@@ -841,7 +910,7 @@ pub fn floor_texture(room_type: RoomType, rng: &mut ChaCha8Rng) -> TextureSpec {
 pub fn wall_texture(room_type: RoomType, rng: &mut ChaCha8Rng) -> TextureSpec {
     let family = match room_type {
         RoomType::Bathroom => Family::Tiles,
-        _ if rng.random_bool(0.3) => Family::Print,
+        _ if rng.random_bool(WALLPAPER) => Family::Print,
         _ => Family::Plaster,
     };
     mute_wallpaper(TextureSpec::random(family, rng))

@@ -3,10 +3,12 @@
 //!
 //! Flow: [`layout::plan`] draws rooms and doorways → [`structure`] builds floors, walls with
 //! door openings, jambs and ceilings per room → [`furnish`] places furniture families from
-//! `ieve_assets` where they belong → [`House`] holds it all, deterministic from the seed.
+//! `ieve_assets` where they belong → [`light`] bakes ambient occlusion, lamps and shadows into
+//! per-vertex light → [`House`] holds it all, deterministic from the seed.
 
 pub mod furnish;
 pub mod layout;
+pub mod light;
 pub mod structure;
 
 use glam::{Quat, Vec3};
@@ -112,11 +114,14 @@ pub struct HouseMaterial {
     pub size_px: u32,
 }
 
-/// A mesh with its material (index into [`House::materials`]).
+/// A mesh with its material (index into [`House::materials`]) and its baked light.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Primitive {
     pub mesh: Mesh,
     pub material: u32,
+    /// Per-vertex light factor, linear RGB in [0, 1] (written as glTF `COLOR_0`); empty until
+    /// [`light::bake`] runs.
+    pub light: Vec<[f32; 3]>,
 }
 
 /// A placed object: its parts in the local frame, posed in the world by yaw and translation.
@@ -145,8 +150,16 @@ pub struct House {
     pub rooms: Vec<RoomContent>,
 }
 
-/// Generates the house of `name` from `seed`.
+/// Generates the house of `name` from `seed`, with its light baked.
 pub fn generate(name: &str, seed: u64, spec: &HouseSpec) -> House {
+    let mut house = furnished(name, seed, spec);
+    light::bake(&mut house);
+    house
+}
+
+/// The house of `name` before its light is baked (primitives' `light` empty): what
+/// [`generate`] lights, for checks of the layout and the furniture that need no light.
+pub fn furnished(name: &str, seed: u64, spec: &HouseSpec) -> House {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut plan = layout::plan(spec, &mut rng);
     let mut materials = Vec::new();

@@ -12,24 +12,42 @@ use rand_chacha::ChaCha8Rng;
 use super::layout::Plan;
 use super::{HouseMaterial, HouseSpec, Primitive};
 
-/// Appends the quad `origin + s·u + t·v` for s, t in [0, 1]; the normal is `u × v` normalised.
-/// Texture coordinates are metres along `u` and `v` divided by `tile_m`, offset by `uv0_m`.
+/// Largest side of the cells structure quads are split into, metres: the resolution of the light
+/// baked into their vertices (see [`super::light`]).
+pub const LIGHT_CELL_M: f32 = 0.25;
+
+/// Appends the quad `origin + s·u + t·v` for s, t in [0, 1], as a grid of cells no larger than
+/// [`LIGHT_CELL_M`]; the normal is `u × v` normalised. Texture coordinates are metres along `u`
+/// and `v` divided by `tile_m`, offset by `uv0_m`.
 pub fn push_quad(mesh: &mut Mesh, origin: Vec3, u: Vec3, v: Vec3, uv0_m: Vec2, tile_m: f32) {
     let n = u.cross(v).normalize_or_zero();
     let base = mesh.positions.len() as u32;
     let (lu, lv) = (u.length(), v.length());
-    for (s, t) in [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)] {
-        let p = origin + u * s + v * t;
-        mesh.positions.push(p.to_array());
-        mesh.normals.push(n.to_array());
-        mesh.uvs.push([
-            (uv0_m.x + s * lu) / tile_m,
-            // Image rows run downwards: v grows upwards on walls.
-            (uv0_m.y - t * lv) / tile_m,
-        ]);
+    let (nu, nv) = (
+        ((lu / LIGHT_CELL_M).ceil() as u32).max(1),
+        ((lv / LIGHT_CELL_M).ceil() as u32).max(1),
+    );
+    for j in 0..=nv {
+        for i in 0..=nu {
+            let (s, t) = (i as f32 / nu as f32, j as f32 / nv as f32);
+            let p = origin + u * s + v * t;
+            mesh.positions.push(p.to_array());
+            mesh.normals.push(n.to_array());
+            mesh.uvs.push([
+                (uv0_m.x + s * lu) / tile_m,
+                // Image rows run downwards: v grows upwards on walls.
+                (uv0_m.y - t * lv) / tile_m,
+            ]);
+        }
     }
-    mesh.indices
-        .extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
+    let row = nu + 1;
+    for j in 0..nv {
+        for i in 0..nu {
+            let a = base + j * row + i;
+            mesh.indices
+                .extend_from_slice(&[a, a + 1, a + row + 1, a, a + row + 1, a + row]);
+        }
+    }
 }
 
 /// The interval of a wall covered by a door, in the wall's own coordinate.
@@ -168,10 +186,13 @@ pub fn room_structure(
         let left = back - along * half_w;
         let right = back + along * half_w;
         // Jambs face into the opening, the soffit faces down, the threshold up.
+        let at = mark(&walls);
         push_quad(&mut walls, left, thick, up, Vec2::ZERO, wall_tile);
-        fix_normal(&mut walls, along);
+        fix_normal(&mut walls, at, along);
+        let at = mark(&walls);
         push_quad(&mut walls, right, thick, up, Vec2::ZERO, wall_tile);
-        fix_normal(&mut walls, -along);
+        fix_normal(&mut walls, at, -along);
+        let at = mark(&walls);
         push_quad(
             &mut walls,
             left + up,
@@ -180,41 +201,49 @@ pub fn room_structure(
             Vec2::ZERO,
             wall_tile,
         );
-        fix_normal(&mut walls, -Vec3::Y);
+        fix_normal(&mut walls, at, -Vec3::Y);
         let uv0 = Vec2::new(left.x, left.z);
+        let at = mark(&floor);
         push_quad(&mut floor, left, thick, along * dw.width_m, uv0, floor_tile);
-        fix_normal(&mut floor, Vec3::Y);
+        fix_normal(&mut floor, at, Vec3::Y);
     }
 
     let mut out = vec![
         Primitive {
             mesh: floor,
             material: floor_mat,
+            light: Vec::new(),
         },
         Primitive {
             mesh: walls,
             material: wall_mat,
+            light: Vec::new(),
         },
         Primitive {
             mesh: ceiling,
             material: ceiling_mat,
+            light: Vec::new(),
         },
     ];
     out.retain(|p| !p.mesh.indices.is_empty());
     out
 }
 
-/// Makes the quad just pushed face `want` (flipping its two triangles if needed).
-fn fix_normal(mesh: &mut Mesh, want: Vec3) {
-    let start = mesh.normals.len() - 4;
-    let have = Vec3::from(mesh.normals[start]);
+/// Makes the quad pushed since `(vertex, index)` = `start` face `want` (flipping its triangles
+/// if needed).
+fn fix_normal(mesh: &mut Mesh, start: (usize, usize), want: Vec3) {
+    let have = Vec3::from(mesh.normals[start.0]);
     if have.dot(want) < 0.0 {
-        for n in &mut mesh.normals[start..] {
+        for n in &mut mesh.normals[start.0..] {
             *n = (-Vec3::from(*n)).to_array();
         }
-        let tri_start = mesh.indices.len() - 6;
-        for tri in mesh.indices[tri_start..].chunks_exact_mut(3) {
+        for tri in mesh.indices[start.1..].chunks_exact_mut(3) {
             tri.swap(1, 2);
         }
     }
+}
+
+/// Where the next quad of `mesh` starts: (vertex, index).
+fn mark(mesh: &Mesh) -> (usize, usize) {
+    (mesh.positions.len(), mesh.indices.len())
 }

@@ -53,7 +53,9 @@ struct VertexPosition {
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct VertexMaterial {
-    normal: [i8; 4],
+    /// The vertex's light, gamma-encoded (linear^(1/2.2)) bytes: it multiplies sRGB texels, so
+    /// the product is the gamma encoding of albedo × light in linear light.
+    light: [u8; 4],
     uv: [f32; 2],
     layer: u32,
 }
@@ -61,7 +63,7 @@ struct VertexMaterial {
 const POSITION_ATTRIBUTES: [wgpu::VertexAttribute; 2] =
     wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32];
 const MATERIAL_ATTRIBUTES: [wgpu::VertexAttribute; 3] =
-    wgpu::vertex_attr_array![2 => Snorm8x4, 3 => Float32x2, 4 => Uint32];
+    wgpu::vertex_attr_array![2 => Unorm8x4, 3 => Float32x2, 4 => Uint32];
 
 /// What the renderer runs on, as plain data.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -771,12 +773,12 @@ impl Renderer {
                 instance: v.instance,
             })
             .collect();
-        let snorm = |x: f32| (x.clamp(-1.0, 1.0) * 127.0).round() as i8;
+        let gamma = |x: f32| (x.clamp(0.0, 1.0).powf(1.0 / 2.2) * 255.0).round() as u8;
         let mut materials: Vec<VertexMaterial> = scene
             .vertices
             .iter()
             .map(|v| VertexMaterial {
-                normal: [snorm(v.normal.x), snorm(v.normal.y), snorm(v.normal.z), 0],
+                light: [gamma(v.light.x), gamma(v.light.y), gamma(v.light.z), 255],
                 uv: v.uv.to_array(),
                 layer: if texture_count == 0 { 0 } else { v.texture },
             })

@@ -40,6 +40,7 @@ impl Geometry {
                 uv,
                 texture,
                 instance: id,
+                light: Vertex::default_light(normal),
             });
         }
         self.indices
@@ -126,6 +127,7 @@ impl Geometry {
                     uv: Vec2::new(p.x, p.z),
                     texture: tex,
                     instance: id,
+                    light: Vertex::default_light(n),
                 });
             }
             self.indices
@@ -162,6 +164,7 @@ impl Geometry {
                     ),
                     texture: tex,
                     instance: id,
+                    light: Vertex::default_light(n),
                 });
             }
         }

@@ -1,6 +1,7 @@
-// Textured pass: colour (texture array of sRGB-encoded texels, trilinear; Lambert + ambient
-// lighting computed per vertex and applied in gamma space, so the target holds sRGB bytes
-// without a per-pixel encode) plus z-depth and instance id into an Rg32Uint target.
+// Textured pass: colour (texture array of sRGB-encoded texels, trilinear, times the vertex's
+// baked light, which arrives gamma-encoded: (albedo·light)^(1/2.2) = albedo^(1/2.2)·light^(1/2.2),
+// so the product is shaded in linear light and the target holds sRGB bytes without a per-pixel
+// encode) plus z-depth and instance id into an Rg32Uint target.
 
 struct Camera {
     clip_from_world: mat4x4<f32>,
@@ -18,19 +19,14 @@ struct VsOut {
     @location(1) @interpolate(flat, either) instance: u32,
     @location(2) uv: vec2<f32>,
     @location(3) @interpolate(flat, either) layer: u32,
-    @location(4) light: f32,
+    @location(4) light: vec3<f32>,
 }
-
-// Fixed light from above and slightly aside, so walls facing different ways differ.
-const LIGHT_DIR: vec3<f32> = vec3<f32>(0.3925, 0.8242, 0.4082);
-const AMBIENT: f32 = 0.45;
-const DIFFUSE: f32 = 0.6;
 
 @vertex
 fn vs_color(
     @location(0) position: vec3<f32>,
     @location(1) instance: u32,
-    @location(2) normal: vec4<f32>,
+    @location(2) light: vec4<f32>,
     @location(3) uv: vec2<f32>,
     @location(4) layer: u32,
 ) -> VsOut {
@@ -41,8 +37,7 @@ fn vs_color(
     out.instance = instance;
     out.uv = uv;
     out.layer = layer;
-    // Linear-light factor, raised to 1/2.2 to scale gamma-encoded colour.
-    out.light = pow(AMBIENT + DIFFUSE * max(dot(normal.xyz, LIGHT_DIR), 0.0), 1.0 / 2.2);
+    out.light = light.rgb;
     return out;
 }
 
