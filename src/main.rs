@@ -124,8 +124,8 @@ enum ScenesCommand {
         #[arg(long)]
         limit: Option<u32>,
     },
-    /// Write a contact sheet PNG of a house's goal instances: goal images near to far and an
-    /// agent view per instance, look-alikes one above the other.
+    /// Write a contact sheet (PNG, or JPEG for `.jpg`) of a house's goal instances: goal images
+    /// near to far and an agent view per instance, look-alikes one above the other.
     #[command(
         after_help = "Example:\n  ieve scenes sheet --scene scenes/smoke/smoke-001.glb \
                       --episodes scenes/smoke/episodes/smoke --out runs/sheet-smoke-001.png"
@@ -141,7 +141,7 @@ enum ScenesCommand {
         /// Goal images per instance.
         #[arg(long, default_value_t = 3)]
         views: usize,
-        /// The PNG to write.
+        /// The image to write (`.png`, or `.jpg` for JPEG).
         #[arg(long)]
         out: PathBuf,
     },

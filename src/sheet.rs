@@ -1,14 +1,16 @@
 //! `ieve scenes sheet`: a contact sheet a person can judge a house's appearance by. One row per
 //! goal-category instance, grouped by category so that look-alikes stand one above the other:
 //! goal images from near to far (the goal camera, 512×512, shown at half size) and an agent
-//! view from a view point about 1.5 m away (480×640, shown at 192×256). Each row is labelled with the
-//! instance, its shape variant and, for a copy of an identical set, the instance it copies.
+//! view from a view point about 1.5 m away (480×640, shown at 192×256). Each row is labelled
+//! with the instance, its shape variant and, for a copy of an identical set, the instance it
+//! copies.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use glam::{Mat4, Quat, Vec3};
+use ieve_scenes::Scene;
 use ieve_scenes::floorplan::draw_text;
 use ieve_scenes::gltf_io::load_scene;
 use ieve_sim::episode::{EpisodeDataset, Goal};
@@ -38,9 +40,12 @@ pub struct SheetRequest {
     pub out: PathBuf,
 }
 
-fn goals_of(req: &SheetRequest, renderer: &mut Renderer) -> Result<BTreeMap<String, Goal>> {
-    let scene = load_scene(&req.scene)?;
-    let name = scene.name.clone();
+fn goals_of(
+    req: &SheetRequest,
+    scene: &Scene,
+    renderer: &mut Renderer,
+) -> Result<BTreeMap<String, Goal>> {
+    let name = &scene.name;
     if let Some(dir) = &req.episodes {
         let data = EpisodeDataset::read(dir)?;
         let prefix = format!("{name}_");
@@ -54,7 +59,7 @@ fn goals_of(req: &SheetRequest, renderer: &mut Renderer) -> Result<BTreeMap<Stri
         }
         return Ok(goals);
     }
-    let nav = NavGrid::build(&scene, &NavSpec::default())
+    let nav = NavGrid::build(scene, &NavSpec::default())
         .with_context(|| format!("{}: navigation grid", req.scene.display()))?;
     let request = SceneRequest {
         scene_id: req.scene.display().to_string(),
@@ -62,7 +67,7 @@ fn goals_of(req: &SheetRequest, renderer: &mut Renderer) -> Result<BTreeMap<Stri
         seed: 0,
         first_episode_id: 0,
     };
-    Ok(sample_scene(&scene, &nav, renderer, &SamplingSpec::default(), &request)?.goals)
+    Ok(sample_scene(scene, &nav, renderer, &SamplingSpec::default(), &request)?.goals)
 }
 
 fn shrink(rgb: Vec<u8>, w: u32, h: u32, to: (u32, u32)) -> RgbImage {
@@ -85,8 +90,8 @@ fn render(
 /// Draws the sheet; returns the number of instance rows.
 pub fn sheet(req: &SheetRequest) -> Result<usize> {
     let mut renderer = Renderer::new(&RendererOptions::default())?;
-    let goals = goals_of(req, &mut renderer)?;
     let scene = load_scene(&req.scene)?;
+    let goals = goals_of(req, &scene, &mut renderer)?;
     let gpu = renderer.upload(&scene)?;
     let mut rows: Vec<(&ieve_scenes::Instance, Option<&Goal>)> = scene
         .annotation
@@ -193,19 +198,28 @@ pub fn sheet(req: &SheetRequest) -> Result<usize> {
             imageops::replace(&mut img, &tile, x as i64, (y0 + LABEL_PX) as i64);
         }
     }
-    write_png(&req.out, &img)?;
+    write_image(&req.out, &img)?;
     Ok(rows.len())
 }
 
-/// Writes the PNG atomically (a temporary file renamed into place).
-fn write_png(path: &Path, img: &RgbImage) -> Result<()> {
+/// Writes the image atomically (a temporary file renamed into place), as PNG unless the path
+/// ends in `.jpg` / `.jpeg` (JPEG at quality 88: a tenth of the size).
+fn write_image(path: &Path, img: &RgbImage) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
+    let jpeg = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg"));
     let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )?;
+    if jpeg {
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 88).encode_image(img)?;
+    } else {
+        img.write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )?;
+    }
     ieve_io::write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
 }

@@ -1,7 +1,7 @@
 //! End-to-end checks of the world: a generated house, written and loaded back, rendered on the
 //! machine's adapter (lavapipe in CI). Rendered depth and ids must agree with the scene mesh,
 //! and the category image with the annotation; the committed smoke houses must be what the
-//! generator makes; `ieve render` must write its five files.
+//! generator makes; `ieve render` must write its five files and `ieve scenes sheet` its sheet.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -165,4 +165,51 @@ fn ieve_render_writes_the_five_images() {
         .unwrap();
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("x.annotation.json"));
+}
+
+#[test]
+fn ieve_scenes_sheet_draws_a_row_per_goal_instance() {
+    let out = tmp_dir("cli-sheet");
+    let scene = repo().join("scenes/smoke/smoke-001.glb");
+    let run = |views: &str, file: &str| {
+        Command::new(env!("CARGO_BIN_EXE_ieve"))
+            .args(["scenes", "sheet", "--scene"])
+            .arg(&scene)
+            .arg("--episodes")
+            .arg(repo().join("scenes/smoke/episodes/smoke"))
+            .args(["--views", views, "--out"])
+            .arg(out.join(file))
+            .output()
+            .unwrap()
+    };
+    let ok = run("2", "sheet.png");
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let a = load_scene(&scene).unwrap().annotation;
+    let goals = a.instances.iter().filter(|i| i.category.is_some()).count();
+    let img = image::open(out.join("sheet.png")).unwrap();
+    // Two goal images (256 px + 4 px gap) and an agent view (192 + 4) across; a 20 px label,
+    // a 256 px row and a gap down per instance (every smoke-001 goal instance has a goal).
+    assert_eq!(img.width(), 2 * (256 + 4) + 192 + 4);
+    assert_eq!(img.height() as usize, goals * (20 + 256 + 4));
+    // Not a blank canvas: the tiles hold renders.
+    let rgb = img.to_rgb8();
+    let lit = rgb.pixels().filter(|p| p.0.iter().any(|&c| c > 80)).count();
+    assert!(
+        lit * 3 > (rgb.width() * rgb.height()) as usize,
+        "{lit} lit pixels"
+    );
+    let jpeg = run("1", "sheet.jpg");
+    assert!(jpeg.status.success());
+    assert!(
+        std::fs::read(out.join("sheet.jpg"))
+            .unwrap()
+            .starts_with(&[0xff, 0xd8])
+    );
+    let bad = run("0", "none.png");
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--views"));
 }

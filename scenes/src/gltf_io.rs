@@ -495,11 +495,13 @@ pub fn node_primitives(
             return Err(SceneError::invalid(
                 path,
                 format!(
-                    "mesh {:?}: {} positions but {} normals and {} texture coordinates",
+                    "mesh {:?}: {} positions but {} normals, {} texture coordinates and {} \
+                     colours (COLOR_0)",
                     mesh.name().unwrap_or(""),
                     positions.len(),
                     normals.len(),
-                    uvs.len()
+                    uvs.len(),
+                    light.as_ref().map_or(positions.len(), Vec::len)
                 ),
             ));
         }

@@ -399,7 +399,7 @@ fn baked_light_darkens_corners_and_the_floor_under_furniture() {
 }
 
 #[test]
-fn identical_sets_share_shape_materials_and_wear() {
+fn identical_sets_share_shape_and_materials() {
     let mut sets = BTreeMap::<&str, usize>::new();
     let houses = sample_houses();
     for h in &houses {
@@ -761,19 +761,32 @@ fn glb_primitive_with_fewer_normals_than_positions_is_refused() {
     let path = dir.join("n.glb");
     let floats: Vec<f32> = vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0];
     let bin: Vec<u8> = floats.iter().flat_map(|f| f.to_le_bytes()).collect();
-    for (normal, expected) in [
+    for (attribute, normal, expected) in [
         (
+            "NORMAL",
             serde_json::json!({"bufferView": 0, "componentType": 5126, "count": 2, "type": "VEC3"}),
             "3 positions but 2 normals",
         ),
         (
+            "NORMAL",
             serde_json::json!({"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC2"}),
             "NORMAL accessor 1 is Vec2",
         ),
         (
             // gltf's reader computed `count - 1`.
+            "NORMAL",
             serde_json::json!({"bufferView": 0, "componentType": 5126, "count": 0, "type": "VEC3"}),
             "accessor 1 is empty",
+        ),
+        (
+            "COLOR_0",
+            serde_json::json!({"bufferView": 0, "componentType": 5126, "count": 2, "type": "VEC3"}),
+            "and 2 colours (COLOR_0)",
+        ),
+        (
+            "COLOR_0",
+            serde_json::json!({"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC2"}),
+            "COLOR_0 accessor 1 is Vec2",
         ),
     ] {
         let doc = serde_json::json!({
@@ -781,7 +794,7 @@ fn glb_primitive_with_fewer_normals_than_positions_is_refused() {
             "scene": 0,
             "scenes": [{"nodes": [0]}],
             "nodes": [{"mesh": 0}],
-            "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1}, "mode": 4}]}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0, (attribute): 1}, "mode": 4}]}],
             "accessors": [
                 {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
                  "min": [0.0, 0.0, 0.0], "max": [1.0, 0.0, 1.0]},

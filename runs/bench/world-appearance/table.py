@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """The world-appearance table of issue 15 from re-ID evaluation folders (standard library only).
 
-    python3 table.py LABEL=DATA/eval-MATCHER@SCENES [LABEL=...] [--json OUT.json]
+    python3 table.py LABEL=DATA/eval-MATCHER@SCENES [LABEL=...] [--anchors N] [--json OUT.json]
 
 DATA is an `ieve reid generate` folder (index.jsonl), DATA/eval-MATCHER an `ieve reid evaluate
---box` folder of it and SCENES the folder of its houses (their annotations name identical copies).
+--mask` folder of it and SCENES the folder of its houses (their annotations name identical
+copies). `--anchors N` keeps the pairs of the first N anchors of DATA/anchors.jsonl (what
+`ieve reid evaluate --limit-anchors N` matches).
 Per evaluation and level it prints:
   - the AUC of omega (whole image, in the candidate's box, on the candidate's mask) of the
     level's positives against its negatives that face a same-category look-alike, and against
@@ -34,10 +36,12 @@ def auc(pos, neg):
     return wins / (len(pos) * len(neg))
 
 
-def load(eval_dir, scenes_dir):
+def load(eval_dir, scenes_dir, anchors):
     eval_dir, scenes_dir = Path(eval_dir), Path(scenes_dir)
     info = json.loads((eval_dir / "eval.json").read_text())
     data = eval_dir.parent
+    order = [json.loads(l)["anchor"] for l in (data / "anchors.jsonl").read_text().splitlines() if l.strip()]
+    keep = set(order[:anchors] if anchors else order)
     index = {}
     for line in (data / "index.jsonl").read_text().splitlines():
         if line.strip():
@@ -52,11 +56,12 @@ def load(eval_dir, scenes_dir):
         first = {i["id"]: i.get("identical_to") or i["id"] for i in ann["instances"]}
         identical[scene] = first
     pairs = [json.loads(l) for l in (eval_dir / "pairs.jsonl").read_text().splitlines() if l.strip()]
+    pairs = [p for p in pairs if p["anchor"] in keep]
     return info, index, identical, pairs
 
 
-def table(eval_dir, scenes_dir):
-    info, index, identical, pairs = load(eval_dir, scenes_dir)
+def table(eval_dir, scenes_dir, anchors=None):
+    info, index, identical, pairs = load(eval_dir, scenes_dir, anchors)
     rows = []
     for level in ["easy", "medium", "hard"]:
         at = [p for p in pairs if p["level"] == level]
@@ -71,7 +76,8 @@ def table(eval_dir, scenes_dir):
             return first.get(r["target_id"], -1) == first.get(p["candidate_id"], -2)
 
         distinct = [p for p in neg if not copy(p)]
-        row = {"matcher": info["matcher"], "level": level, "positives": len(pos),
+        row = {"matcher": info["matcher"], "level": level, "anchors": len({p["anchor"] for p in at}),
+               "positives": len(pos),
                "lookalike_negatives": len(neg), "identical_copy_negatives": len(neg) - len(distinct)}
         for key in ["omega_whole", "omega_box", "omega_in_mask"]:
             val = lambda p: p[key] if p[key] is not None else 0
@@ -89,6 +95,11 @@ def table(eval_dir, scenes_dir):
 def main():
     args = sys.argv[1:]
     out = None
+    anchors = None
+    if "--anchors" in args:
+        k = args.index("--anchors")
+        anchors = int(args[k + 1])
+        del args[k : k + 2]
     if "--json" in args:
         k = args.index("--json")
         out = args[k + 1]
@@ -101,7 +112,7 @@ def main():
     print("|---|---|---|---|---|---|---|---|---|---|")
     for arg in args:
         label, path = arg.split("=", 1)
-        rows = table(*path.split("@", 1))
+        rows = table(*path.split("@", 1), anchors)
         result[label] = rows
         for r in rows:
             f = lambda x: "-" if x is None or x != x else f"{x:.3f}"

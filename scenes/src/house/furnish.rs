@@ -736,14 +736,8 @@ fn place(
                 return false;
             };
             let first = put(f, st, &item, fp, None);
-            let side = Vec2::new(fp.yaw.cos(), -fp.yaw.sin());
-            for s in [1.0f32, -1.0] {
-                let c = fp.center + side * s * (item.size_m[0] + 0.25);
-                let twin = footprint_of(&item, c, fp.yaw, 0.0);
-                if st.fits_floor(&twin, false) {
-                    put(f, st, &item, twin, Some(first));
-                    break;
-                }
+            if let Some(twin) = beside(st, &item, &fp, 0.25) {
+                put(f, st, &item, twin, Some(first));
             }
             true
         }
@@ -755,17 +749,9 @@ fn place(
             };
             let twins = item.size_m[0] < 1.2 && f.rng.random_bool(TWIN_BEDS);
             let first = put(f, st, &item, fp, None);
-            if twins {
-                // A second copy along the same wall, a nightstand's width away.
-                let side = Vec2::new(fp.yaw.cos(), -fp.yaw.sin());
-                for s in [1.0f32, -1.0] {
-                    let c = fp.center + side * s * (item.size_m[0] + 0.6);
-                    let twin = footprint_of(&item, c, fp.yaw, 0.0);
-                    if st.fits_floor(&twin, false) {
-                        put(f, st, &item, twin, Some(first));
-                        break;
-                    }
-                }
+            // A second copy along the same wall, a nightstand's width away.
+            if let Some(twin) = twins.then(|| beside(st, &item, &fp, 0.6)).flatten() {
+                put(f, st, &item, twin, Some(first));
             }
             true
         }
@@ -887,6 +873,17 @@ fn place(
             true
         }
     }
+}
+
+/// Where a copy of `item` fits beside the placed `fp`, facing the same way `gap_m` away: to its
+/// right if it fits there, else to its left.
+fn beside(st: &RoomState, item: &Furniture, fp: &Footprint, gap_m: f32) -> Option<Footprint> {
+    let side = Vec2::new(fp.yaw.cos(), -fp.yaw.sin());
+    [1.0f32, -1.0].into_iter().find_map(|s| {
+        let c = fp.center + side * s * (item.size_m[0] + gap_m);
+        let twin = footprint_of(item, c, fp.yaw, 0.0);
+        st.fits_floor(&twin, false).then_some(twin)
+    })
 }
 
 /// Yaw of a rotation about +y.

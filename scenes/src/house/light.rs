@@ -237,7 +237,7 @@ fn light_vertex(
     for l in lights {
         let to = l.position - p;
         let d = to.length();
-        if d > LIGHT_RANGE_M || d < 1e-3 {
+        if !(1e-3..=LIGHT_RANGE_M).contains(&d) {
             continue;
         }
         let dir = to / d;

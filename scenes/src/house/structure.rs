@@ -14,7 +14,7 @@ use super::{HouseMaterial, HouseSpec, Primitive};
 
 /// Largest side of the cells structure quads are split into, metres: the resolution of the light
 /// baked into their vertices (see [`super::light`]).
-pub const LIGHT_CELL_M: f32 = 0.25;
+pub const LIGHT_CELL_M: f32 = 0.4;
 
 /// Appends the quad `origin + s·u + t·v` for s, t in [0, 1], as a grid of cells no larger than
 /// [`LIGHT_CELL_M`]; the normal is `u × v` normalised. Texture coordinates are metres along `u`

@@ -14,9 +14,10 @@
 //!   targets cached per image size and read back a [`Frame`]. Depth and ids go through an
 //!   `Rg32Uint` colour target (f32 bits of the view-space depth, instance id), which works on
 //!   Vulkan and GL alike; a hardware depth buffer does the z-test only. The colour target is
-//!   drawn only when asked for; its lighting (Lambert from a fixed overhead-ish direction plus
-//!   ambient, per vertex) is applied in gamma space to the sRGB texels, so no per-pixel sRGB
-//!   decode or encode is paid on a CPU rasteriser.
+//!   drawn only when asked for; its lighting is the scene's per-vertex light (baked by the house
+//!   generator, [`ieve_scenes::Vertex::light`]), uploaded gamma-encoded and multiplied into the
+//!   sRGB texels: (albedo·light)^(1/2.2) = albedo^(1/2.2)·light^(1/2.2), so the shading is in
+//!   linear light and no per-pixel sRGB decode or encode is paid on a CPU rasteriser.
 //! - Cells (rooms) are frustum-culled and portal-culled, and cells seen through doorways are
 //!   scissored to the doorway's screen rect; both are exact in effect (see `cull`).
 //! - [`bench`] measures frames per second per process and per machine.
