@@ -186,26 +186,20 @@ pub fn room_structure(
         let left = back - along * half_w;
         let right = back + along * half_w;
         // Jambs face into the opening, the soffit faces down, the threshold up.
-        let at = mark(&walls);
-        push_quad(&mut walls, left, thick, up, Vec2::ZERO, wall_tile);
-        fix_normal(&mut walls, at, along);
-        let at = mark(&walls);
-        push_quad(&mut walls, right, thick, up, Vec2::ZERO, wall_tile);
-        fix_normal(&mut walls, at, -along);
-        let at = mark(&walls);
-        push_quad(
+        push_quad_facing(&mut walls, left, thick, up, Vec2::ZERO, wall_tile, along);
+        push_quad_facing(&mut walls, right, thick, up, Vec2::ZERO, wall_tile, -along);
+        push_quad_facing(
             &mut walls,
             left + up,
             thick,
             along * dw.width_m,
             Vec2::ZERO,
             wall_tile,
+            -Vec3::Y,
         );
-        fix_normal(&mut walls, at, -Vec3::Y);
         let uv0 = Vec2::new(left.x, left.z);
-        let at = mark(&floor);
-        push_quad(&mut floor, left, thick, along * dw.width_m, uv0, floor_tile);
-        fix_normal(&mut floor, at, Vec3::Y);
+        let d = along * dw.width_m;
+        push_quad_facing(&mut floor, left, thick, d, uv0, floor_tile, Vec3::Y);
     }
 
     let mut out = vec![
@@ -229,21 +223,24 @@ pub fn room_structure(
     out
 }
 
-/// Makes the quad pushed since `(vertex, index)` = `start` face `want` (flipping its triangles
-/// if needed).
-fn fix_normal(mesh: &mut Mesh, start: (usize, usize), want: Vec3) {
-    let have = Vec3::from(mesh.normals[start.0]);
-    if have.dot(want) < 0.0 {
-        for n in &mut mesh.normals[start.0..] {
+/// [`push_quad`], flipped if needed (normals and winding) to face `want`.
+fn push_quad_facing(
+    mesh: &mut Mesh,
+    origin: Vec3,
+    u: Vec3,
+    v: Vec3,
+    uv0_m: Vec2,
+    tile_m: f32,
+    want: Vec3,
+) {
+    let (first_vertex, first_index) = (mesh.positions.len(), mesh.indices.len());
+    push_quad(mesh, origin, u, v, uv0_m, tile_m);
+    if u.cross(v).dot(want) < 0.0 {
+        for n in &mut mesh.normals[first_vertex..] {
             *n = (-Vec3::from(*n)).to_array();
         }
-        for tri in mesh.indices[start.1..].chunks_exact_mut(3) {
+        for tri in mesh.indices[first_index..].chunks_exact_mut(3) {
             tri.swap(1, 2);
         }
     }
-}
-
-/// Where the next quad of `mesh` starts: (vertex, index).
-fn mark(mesh: &Mesh) -> (usize, usize) {
-    (mesh.positions.len(), mesh.indices.len())
 }
