@@ -105,8 +105,10 @@ fn committed_smoke_houses_are_what_the_generator_makes() {
         let glb =
             ieve_scenes::gltf_io::write_glb(&house, &ieve_scenes::gltf_io::render_textures(&house));
         let committed = std::fs::read(smoke.join(format!("{name}.glb"))).unwrap();
+        // Kept small for the repository: smoke-000 holds five plants (8,400 leaf vertices)
+        // and floors laid board by board.
         assert!(
-            committed.len() < 2_000_000,
+            committed.len() < 2_500_000,
             "{name}.glb is {} bytes",
             committed.len()
         );

@@ -7,7 +7,8 @@
 //! (issue 21) the pair of a chair's views nearest 1 m apart got 38 matches and a look-alike
 //! view 61, because the views share the room behind the chairs. Since issue 15 (baked light,
 //! yarn-dyed fabrics, identical sets) the smoke houses hold no three chairs of one house; the
-//! pair is two couches of one shape in smoke-001. Whole-image and on-object counts are printed.
+//! pair is two couches of one style in smoke-000 (since the windows and the board-by-board
+//! floors; before, smoke-001). Whole-image and on-object counts are printed.
 
 use glam::{Mat4, Quat, Vec3};
 use ieve_agent::matching::{Features, Matcher, MatcherKind, MatcherSpec};
@@ -62,12 +63,12 @@ fn auc(pos: &[usize], neg: &[usize]) -> f64 {
 #[test]
 fn same_instance_beats_look_alikes() {
     let data = EpisodeDataset::read(repo("scenes/smoke/episodes/smoke")).unwrap();
-    let scene = load_scene(&repo("scenes/smoke/smoke-001.glb")).unwrap();
+    let scene = load_scene(&repo("scenes/smoke/smoke-000.glb")).unwrap();
     let mut renderer = Renderer::new(&RendererOptions::default()).unwrap();
     let gpu = renderer.upload(&scene).unwrap();
-    // Two couches of one house, of the same shape ("3-seat with chaise") in other fabrics.
-    let goal = |id: u32| &data.goals[&format!("smoke-001_{id}")];
-    let target = goal(3);
+    // Two armless couches of one house (a 4-seat and a loveseat) in other fabrics.
+    let goal = |id: u32| &data.goals[&format!("smoke-000_{id}")];
+    let target = goal(7);
     assert_eq!(target.object_category, "sofa");
     let views: Vec<(Vec3, View)> = target
         .image_goals
@@ -87,7 +88,7 @@ fn same_instance_beats_look_alikes() {
         .collect();
     assert!(positives.len() >= 3, "{} positive pairs", positives.len());
     // Negatives: the look-alike's first 8 goal views without the target in them.
-    let others: Vec<(u32, View)> = [4u32]
+    let others: Vec<(u32, View)> = [8u32]
         .iter()
         .flat_map(|&id| {
             assert_eq!(goal(id).object_category, "sofa");

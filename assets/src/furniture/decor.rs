@@ -7,12 +7,12 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::{
-    Builder, Mount, black_plastic, ceramic, chance, front_decal, metal, near, paint, pick, uni,
-    wood,
+    Builder, Mount, VIEW_MATERIAL, black_plastic, ceramic, chance, front_decal, metal, near, paint,
+    pick, uni, wood,
 };
 use crate::Mesh;
 use crate::mesh::{BoxFaces, Caps};
-use crate::texture::{Family, TextureSpec, Weave};
+use crate::texture::{Family, PictureStyle, TextureSpec, Weave};
 
 // -------------------------------------------------------------------------------------------
 // Plants
@@ -985,4 +985,108 @@ pub(super) fn tv(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         }
     };
     (format!("{diag_in:.0}\" tv on {v}"), Mount::Floor)
+}
+
+// -------------------------------------------------------------------------------------------
+// Windows
+// -------------------------------------------------------------------------------------------
+
+/// A window on the inner face of an outside wall (wall-mounted; the wall is not cut): a sill,
+/// a painted or wooden frame standing a few centimetres proud of the wall, mullions, and behind
+/// them the view outside (a landscape in the material [`VIEW_MATERIAL`]).
+pub(super) fn window(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
+    let w = uni(rng, 0.7, 1.6);
+    let h = uni(rng, 0.9, 1.4);
+    let fw = uni(rng, 0.045, 0.08);
+    let depth = uni(rng, 0.04, 0.07);
+    let (sill_h, sill_d, sill_over) = (uni(rng, 0.025, 0.04), uni(rng, 0.1, 0.18), 0.04);
+    let frame_spec = if chance(rng, 0.7) {
+        TextureSpec::Plastic {
+            color: near(rng, [236, 234, 228], 0.02, 0.3, 0.03),
+            stipple: uni(rng, 0.1, 0.4),
+            tile_m: 0.3,
+            seed: rng.random(),
+        }
+    } else {
+        wood(rng)
+    };
+    let frame = b.material("frame", frame_spec);
+    let sill_spec = if chance(rng, 0.5) {
+        TextureSpec::random(Family::Tiles, rng)
+    } else {
+        paint(rng)
+    };
+    let sill = b.material("sill", sill_spec);
+    let x0 = -w * 0.5;
+    let faces = BoxFaces::ALL.without(BoxFaces::BACK);
+    b.mesh("sill", sill).add_box_faces(
+        Vec3::new(x0 - sill_over, 0.0, 0.0),
+        Vec3::new(x0 + w + sill_over, sill_h, sill_d),
+        faces,
+    );
+    let (y0, y1) = (sill_h, sill_h + h);
+    let m = b.mesh("frame", frame);
+    m.add_box_faces(
+        Vec3::new(x0, y0, 0.0),
+        Vec3::new(x0 + w, y0 + fw, depth),
+        faces,
+    );
+    m.add_box_faces(
+        Vec3::new(x0, y1 - fw, 0.0),
+        Vec3::new(x0 + w, y1, depth),
+        faces,
+    );
+    m.add_box_faces(
+        Vec3::new(x0, y0 + fw, 0.0),
+        Vec3::new(x0 + fw, y1 - fw, depth),
+        faces,
+    );
+    m.add_box_faces(
+        Vec3::new(x0 + w - fw, y0 + fw, 0.0),
+        Vec3::new(x0 + w, y1 - fw, depth),
+        faces,
+    );
+    // Mullions: vertical bars between casements, maybe a transom.
+    let panes = if w > 1.2 {
+        pick(rng, &[2, 3])
+    } else {
+        pick(rng, &[1, 2])
+    };
+    let transom = chance(rng, 0.35);
+    let (bar, bar_d) = (fw * 0.7, depth * 0.8);
+    let (iw, ih) = (w - 2.0 * fw, h - 2.0 * fw);
+    for k in 1..panes {
+        let x = x0 + fw + iw * k as f32 / panes as f32;
+        m.add_box_faces(
+            Vec3::new(x - bar * 0.5, y0 + fw, 0.0),
+            Vec3::new(x + bar * 0.5, y1 - fw, bar_d),
+            faces,
+        );
+    }
+    if transom {
+        let y = y0 + fw + ih * uni(rng, 0.62, 0.75);
+        m.add_box_faces(
+            Vec3::new(x0 + fw, y - bar * 0.5, 0.0),
+            Vec3::new(x0 + w - fw, y + bar * 0.5, bar_d),
+            faces,
+        );
+    }
+    let view = match TextureSpec::random(Family::Picture, rng) {
+        TextureSpec::Picture { palette, seed, .. } => TextureSpec::Picture {
+            style: PictureStyle::Landscape,
+            palette,
+            size_m: [iw, ih],
+            seed,
+        },
+        other => other,
+    };
+    let view = b.material(VIEW_MATERIAL, view);
+    front_decal(b.mesh("glass", view), x0 + fw, y0 + fw, 0.006, iw, ih);
+    let variant = format!("{panes}-pane{}", if transom { " with transom" } else { "" });
+    (
+        variant,
+        Mount::Wall {
+            bottom_m: uni(rng, 0.75, 0.95),
+        },
+    )
 }

@@ -49,11 +49,13 @@ pub enum FurnitureKind {
     Stool,
     /// Tall wardrobe / armoire.
     Wardrobe,
+    /// A window in an outside wall: frame, sill, mullions and the view through the glass.
+    Window,
 }
 
 impl FurnitureKind {
     /// Every kind.
-    pub const ALL: [FurnitureKind; 18] = [
+    pub const ALL: [FurnitureKind; 19] = [
         FurnitureKind::Chair,
         FurnitureKind::Couch,
         FurnitureKind::Plant,
@@ -72,6 +74,7 @@ impl FurnitureKind {
         FurnitureKind::Nightstand,
         FurnitureKind::Stool,
         FurnitureKind::Wardrobe,
+        FurnitureKind::Window,
     ];
 
     /// The six IIN goal categories.
@@ -124,6 +127,7 @@ impl FurnitureKind {
             FurnitureKind::Nightstand => "nightstand",
             FurnitureKind::Stool => "stool",
             FurnitureKind::Wardrobe => "wardrobe",
+            FurnitureKind::Window => "window",
         }
     }
 
@@ -145,6 +149,10 @@ impl FurnitureKind {
 pub fn is_goal(kind: FurnitureKind) -> bool {
     kind.is_goal()
 }
+
+/// The name of the material that shows what lies outside (a window's view): it is not lit by
+/// the room but shows daylight as it is, so a house's light bake gives it full light.
+pub const VIEW_MATERIAL: &str = "view";
 
 /// How an item is placed in a room.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -247,6 +255,7 @@ pub fn generate(kind: FurnitureKind, rng: &mut ChaCha8Rng) -> Furniture {
         FurnitureKind::Lamp => decor::lamp(&mut b, rng),
         FurnitureKind::Picture => decor::picture(&mut b, rng),
         FurnitureKind::Tv => decor::tv(&mut b, rng),
+        FurnitureKind::Window => decor::window(&mut b, rng),
     };
     b.finish(kind, variant, mount)
 }

@@ -405,6 +405,25 @@ fn armchair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
         Vec3::new(x1 - arm_w - 0.005, seat_h, z1 - 0.005),
         BoxFaces::NO_BOTTOM,
     );
+    if chance(rng, 0.4) {
+        let pipe = piping_material(b, rng);
+        piping(
+            b.mesh("piping", pipe),
+            Vec3::new(x0 + arm_w + 0.005, seat_h, z1 - 0.005),
+            Vec3::new(x1 - arm_w - 0.005, seat_h, z1 - 0.005),
+        );
+    }
+    if chance(rng, 0.25) && arm_style == "track arms" {
+        let left = chance(rng, 0.5);
+        let (ax0, ax1) = if left {
+            (x0, x0 + arm_w)
+        } else {
+            (x1 - arm_w, x1)
+        };
+        let outer = (arm_h - leg_h - 0.05).min(0.3);
+        let hang = if left { [outer, 0.1] } else { [0.1, outer] };
+        throw_over_arm(b, rng, [ax0, ax1], arm_h, [z0 + back_t, z1], hang);
+    }
     let cm = b.mesh("cushions", up);
     if chance(rng, 0.5) {
         // A loose back cushion.
@@ -575,6 +594,33 @@ pub(super) fn couch(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
             xf,
         );
     }
+    // Piping along the seat cushions' front edges (some couches).
+    if chance(rng, 0.4) {
+        let pipe = piping_material(b, rng);
+        let pm = b.mesh("piping", pipe);
+        for i in 0..seats {
+            let sx0 = inner0 + i as f32 * seat_w + gap;
+            let sx1 = sx0 + seat_w - 2.0 * gap;
+            piping(
+                pm,
+                Vec3::new(sx0, seat_h, z1 - gap),
+                Vec3::new(sx1, seat_h, z1 - gap),
+            );
+        }
+    }
+    // A throw over one arm (some couches).
+    let arm_side = pick(rng, &[true, false]);
+    // (Not over a rolled arm: the roll stands above and beside the arm's box.)
+    if chance(rng, 0.35) && has_arm(arm_side) && arm_style != "rolled" {
+        let (ax0, ax1) = if arm_side { (x0, inner0) } else { (inner1, x1) };
+        let outer = arm_h - leg_h - 0.05;
+        let hang = if arm_side {
+            [outer.min(0.35), 0.12]
+        } else {
+            [0.12, outer.min(0.35)]
+        };
+        throw_over_arm(b, rng, [ax0, ax1], arm_h, [z0 + back_t, z1], hang);
+    }
     // Throw pillows near the arms.
     let pillows = rng.random_range(0..4);
     let pm = b.mesh("pillows", pillow_mat);
@@ -707,4 +753,69 @@ pub(super) fn stool(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         format!("low stool ({shape}, {legs} legs)")
     };
     (v, Mount::Floor)
+}
+
+/// Piping: a thin cord along a cushion's edge from `a` to `b`, in a contrasting fabric.
+fn piping(m: &mut Mesh, a: Vec3, b: Vec3) {
+    m.add_cylinder_between(a, b, 0.008, 6, Caps::NONE);
+}
+
+/// A piping material: the upholstery's own colour darkened or lightened, or a contrasting one.
+fn piping_material(b: &mut Builder, rng: &mut ChaCha8Rng) -> usize {
+    let base = pick(
+        rng,
+        &[
+            [40, 38, 36],
+            [236, 232, 222],
+            [120, 30, 36],
+            [30, 50, 90],
+            [176, 140, 70],
+            [70, 90, 60],
+        ],
+    );
+    b.material("piping", super::fabric_in(rng, base))
+}
+
+/// A throw folded over the arm whose top spans `[ax0, ax1]` (at height `arm_h`, from `z_back`
+/// to `z_front`): a blanket lying on the arm and hanging down both its sides.
+fn throw_over_arm(
+    b: &mut Builder,
+    rng: &mut ChaCha8Rng,
+    [ax0, ax1]: [f32; 2],
+    arm_h: f32,
+    [z_back, z_front]: [f32; 2],
+    hang: [f32; 2],
+) {
+    let tm = b.material("throw", throw_fabric(rng));
+    let m = b.mesh("throw", tm);
+    let len = uni(rng, 0.3, 0.5).min(z_front - z_back - 0.04);
+    let zc = uni(
+        rng,
+        z_back + len * 0.5 + 0.02,
+        (z_front - len * 0.5 - 0.02).max(z_back + len * 0.5 + 0.03),
+    );
+    let (za, zb) = (zc - len * 0.5, zc + len * 0.5);
+    let t = 0.012;
+    m.add_box(
+        Vec3::new(ax0 - t, arm_h, za),
+        Vec3::new(ax1 + t, arm_h + t, zb),
+    );
+    m.add_box(
+        Vec3::new(ax0 - t, arm_h - hang[0], za),
+        Vec3::new(ax0 - 0.002, arm_h, zb),
+    );
+    m.add_box(
+        Vec3::new(ax1 + 0.002, arm_h - hang[1], za),
+        Vec3::new(ax1 + t, arm_h, zb),
+    );
+}
+
+/// A throw's fabric: a check or a print more often than upholstery is.
+fn throw_fabric(rng: &mut ChaCha8Rng) -> crate::texture::TextureSpec {
+    use crate::texture::Family;
+    if chance(rng, 0.5) {
+        crate::texture::TextureSpec::random(Family::Print, rng)
+    } else {
+        crate::texture::TextureSpec::random(Family::Fabric, rng)
+    }
 }

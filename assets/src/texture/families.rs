@@ -148,6 +148,63 @@ struct Knot {
     strength: f32,
 }
 
+/// Where the boards of plank row `row` start along u (repeat units; a board is half a repeat).
+fn board_offset(row: i32, seed: u64) -> f32 {
+    hash01(row, 7, sub_seed(seed, 1))
+}
+
+/// The seams of a spec ([`TextureSpec::lattice`]), from the same layout rules its renderer uses.
+pub(super) fn lattice(spec: &TextureSpec) -> Option<super::Lattice> {
+    match spec {
+        TextureSpec::Wood { planks, seed, .. } if *planks > 0 => Some(super::Lattice {
+            units: [2, *planks],
+            row_offsets: (0..*planks as i32)
+                .map(|j| board_offset(j, *seed).rem_euclid(0.5))
+                .collect(),
+            row_step: 1,
+            even_shifts: false,
+        }),
+        TextureSpec::Tiles { grid, layout, .. } => {
+            let (nxc, ny) = tile_grid(*grid, *layout);
+            Some(super::Lattice {
+                units: [nxc as u32, ny as u32],
+                row_offsets: (0..ny)
+                    .map(|j| {
+                        if *layout == TileLayout::Running && j % 2 == 1 {
+                            0.5 / nxc as f32
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect(),
+                row_step: if *layout == TileLayout::Running { 2 } else { 1 },
+                even_shifts: *layout == TileLayout::Checker,
+            })
+        }
+        _ => None,
+    }
+}
+
+/// Tiles along u and v in one repeat of a tile texture: the grid, made even where the layout
+/// must wrap consistently (running rows in pairs, checkers in both directions).
+fn tile_grid(grid: [u32; 2], layout: TileLayout) -> (i32, i32) {
+    let nx = grid[0].clamp(1, 256) as i32;
+    let mut ny = grid[1].clamp(1, 256) as i32;
+    if layout == TileLayout::Running && ny % 2 == 1 {
+        ny += 1;
+    }
+    if layout == TileLayout::Checker && (nx % 2 == 1 || ny % 2 == 1) {
+        // Keep the checkerboard consistent across the wrap.
+        ny += ny % 2;
+    }
+    let nxc = if layout == TileLayout::Checker {
+        nx + nx % 2
+    } else {
+        nx
+    };
+    (nxc, ny)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn wood(
     n: usize,
@@ -183,7 +240,7 @@ fn wood(
             (0, 0.5)
         };
         let (board, ul) = if planks > 0 {
-            let off = hash01(row, 7, s(1));
+            let off = board_offset(row, seed);
             let t = (u - off).rem_euclid(1.0) * boards;
             (t.floor() as i32, t.fract())
         } else {
@@ -471,20 +528,7 @@ fn tiles(
     let [color, color2, grout] = colors;
     let [grout_width, variation, speckle, marble] = params;
     let s = |k: u32| sub_seed(seed, k);
-    let nx = grid[0].clamp(1, 256) as i32;
-    let mut ny = grid[1].clamp(1, 256) as i32;
-    if layout == TileLayout::Running && ny % 2 == 1 {
-        ny += 1;
-    }
-    if layout == TileLayout::Checker && (nx % 2 == 1 || ny % 2 == 1) {
-        // Keep the checkerboard consistent across the wrap.
-        ny += ny % 2;
-    }
-    let nxc = if layout == TileLayout::Checker {
-        nx + nx % 2
-    } else {
-        nx
-    };
+    let (nxc, ny) = tile_grid(grid, layout);
     let tpx = n as f32 / nxc as f32;
     let tpy = n as f32 / ny as f32;
     let gw = (grout_width * tpx.min(tpy) * 0.5).max(0.6);

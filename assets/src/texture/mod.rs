@@ -280,6 +280,33 @@ impl Family {
     ];
 }
 
+/// How a repeating texture divides into units whose edges are seams in the image (the tiles of
+/// [`TextureSpec::Tiles`], the boards of a planked [`TextureSpec::Wood`]), in repeat units.
+///
+/// A surface can be laid as patches whose edges follow these seams, each patch showing the
+/// texture shifted by whole units: the seams hide the patch edges, and the surface no longer
+/// repeats the texture exactly (stochastic tiling at the unit level).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Lattice {
+    /// Units per repeat along u, and rows of units per repeat along v.
+    pub units: [u32; 2],
+    /// Where the units of row `j` start along u: at `row_offsets[j] + i / units[0]`.
+    pub row_offsets: Vec<f32>,
+    /// Shifts along v keep the layout only in multiples of this many rows (2 for a running
+    /// bond, whose rows alternate).
+    pub row_step: u32,
+    /// A shift by `(du, dv)` units keeps the image's pattern only when `du + dv` is even (a
+    /// checkerboard of two colours).
+    pub even_shifts: bool,
+}
+
+impl Lattice {
+    /// Whether every row's units start at the same u (a patch may then span rows).
+    pub fn rows_aligned(&self) -> bool {
+        self.row_offsets.iter().all(|&o| o == 0.0)
+    }
+}
+
 impl TextureSpec {
     /// The family of this spec.
     pub fn family(&self) -> Family {
@@ -321,6 +348,12 @@ impl TextureSpec {
             | TextureSpec::Spines { seed, .. }
             | TextureSpec::Soil { seed, .. } => *seed,
         }
+    }
+
+    /// The seams of a tiled or planked texture ([`Lattice`]); `None` for textures without
+    /// seams (a solid board, paint, fabric, decals).
+    pub fn lattice(&self) -> Option<Lattice> {
+        families::lattice(self)
     }
 
     /// Whether this is a decal (drawn once over `size_m`, not tileable).

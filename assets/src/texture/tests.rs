@@ -301,3 +301,57 @@ fn dump_textures() {
         }
     }
 }
+
+/// The lattice names the image's seams: across each unit's left edge (grout, a board joint) the
+/// image changes much more sharply than inside the unit, for every planked wood and tile spec
+/// drawn.
+#[test]
+fn lattice_edges_are_the_images_seams() {
+    let n = 256usize;
+    let mut checked = 0;
+    for spec in samples(Family::Wood, 24)
+        .into_iter()
+        .chain(samples(Family::Tiles, 24))
+    {
+        let Some(lat) = spec.lattice() else {
+            assert!(
+                matches!(spec, TextureSpec::Wood { planks: 0, .. }),
+                "{spec:?} has no lattice"
+            );
+            continue;
+        };
+        let [nu, nv] = lat.units;
+        assert_eq!(lat.row_offsets.len(), nv as usize);
+        let l = luma(&render(&spec, n as u32));
+        // |∂l/∂u| at pixel column x of image row y.
+        let du = |x: i64, y: usize| {
+            let (a, b) = (
+                x.rem_euclid(n as i64) as usize,
+                (x + 1).rem_euclid(n as i64) as usize,
+            );
+            (l[y * n + b] - l[y * n + a]).abs()
+        };
+        let (mut edge, mut inside) = (0.0, 0.0);
+        for j in 0..nv {
+            // The middle half of the row, away from the row's own seams.
+            let rows = ((j as f32 + 0.25) / nv as f32 * n as f32) as usize
+                ..((j as f32 + 0.75) / nv as f32 * n as f32) as usize;
+            for i in 0..nu {
+                let u0 = lat.row_offsets[j as usize] + i as f32 / nu as f32;
+                let x0 = (u0 * n as f32).round() as i64;
+                let w = (n as f32 / nu as f32) as i64;
+                for y in rows.clone() {
+                    edge += (x0 - 3..=x0 + 2).map(|x| du(x, y)).fold(0.0, f32::max);
+                    inside += (x0 + w / 4..x0 + 3 * w / 4).map(|x| du(x, y)).sum::<f32>()
+                        / (w / 2) as f32;
+                }
+            }
+        }
+        assert!(
+            edge > 2.0 * inside,
+            "{spec:?}: steepest step at the edges {edge:.0} vs inside {inside:.0}"
+        );
+        checked += 1;
+    }
+    assert!(checked >= 30, "only {checked} specs had a lattice");
+}

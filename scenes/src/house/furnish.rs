@@ -31,6 +31,10 @@ const TWIN_BEDS: f64 = 0.35;
 /// Chance that a room other than a bathroom is papered rather than painted (most walls in real
 /// homes are plain paint).
 const WALLPAPER: f64 = 0.08;
+/// Chance of a window on a room's first outside wall, and on each further one (bathrooms:
+/// half as likely).
+const WINDOW_FIRST: f64 = 0.85;
+const WINDOW_MORE: f64 = 0.35;
 
 /// The goal category of a furniture kind, if any.
 pub fn category_of(kind: FurnitureKind) -> Option<Category> {
@@ -290,10 +294,14 @@ impl Furnisher<'_> {
         let class = item.kind.name();
         let name = format!("{class}_{id}");
         let category = category_of(item.kind);
-        let size_px = if category.is_some() {
-            self.spec.goal_texture_px
-        } else {
-            self.spec.texture_px
+        // Goal instances, and the view through a window (a picture seen whole), get the finer
+        // textures.
+        let size_px = |material: &furniture::Material| {
+            if category.is_some() || material.name == furniture::VIEW_MATERIAL {
+                self.spec.goal_texture_px
+            } else {
+                self.spec.texture_px
+            }
         };
         // A copy shares the materials of the set's first instance (same textures, stored once).
         let shared = identical_to.and_then(|first| {
@@ -308,7 +316,7 @@ impl Furnisher<'_> {
                 self.materials.push(HouseMaterial {
                     name: format!("{name}_{}", m.name),
                     texture: m.texture.clone(),
-                    size_px,
+                    size_px: size_px(m),
                 });
             }
             base
@@ -434,6 +442,60 @@ fn try_wall(
             Mount::Wall { .. } => st.fits_on_wall(&fp),
         };
         if fits {
+            return Some(fp);
+        }
+    }
+    None
+}
+
+/// Tries to put a window on wall `wi` of room `r`, where the wall is an outside wall (no room
+/// behind it along the window and 10 cm beyond), clear of doors and of what hangs there.
+fn try_window(
+    st: &RoomState,
+    plan: &Plan,
+    r: usize,
+    wi: usize,
+    item: &Furniture,
+    rng: &mut ChaCha8Rng,
+) -> Option<Footprint> {
+    let wall = walls_of(&st.interior)[wi];
+    let (w, d) = (item.size_m[0], item.size_m[2]);
+    let Mount::Wall { bottom_m } = item.mount else {
+        return None;
+    };
+    let slack = (wall.len - w) * 0.5 - 0.15;
+    if slack < 0.0 || bottom_m + item.size_m[1] > plan.wall_height_m - 0.15 {
+        return None;
+    }
+    let outside = |along: f32| {
+        // A point just behind the wall's far face.
+        let p = wall.start + wall.dir * along - wall.inward * plan.wall_thickness_m * 1.5;
+        !plan.rooms.iter().enumerate().any(|(j, room)| {
+            j != r
+                && p.x > room.rect.x0
+                && p.x < room.rect.x1
+                && p.y > room.rect.z0
+                && p.y < room.rect.z1
+        })
+    };
+    for _ in 0..TRIES / 4 {
+        // Windows sit near the middle of their wall, as most do.
+        let along = wall.len * 0.5 + rng.random_range(-slack..=slack) * 0.6;
+        let (lo, hi) = (along - w * 0.5 - 0.1, along + w * 0.5 + 0.1);
+        let steps = ((hi - lo) / 0.1).ceil() as usize;
+        if !(0..=steps).all(|k| outside(lo + (hi - lo) * k as f32 / steps as f32)) {
+            continue;
+        }
+        let blocked = st
+            .doors
+            .iter()
+            .any(|&(dw, dlo, dhi)| dw == wi && hi > dlo - 0.2 && lo < dhi + 0.2);
+        if blocked {
+            continue;
+        }
+        let center = wall.start + wall.dir * along + wall.inward * (d * 0.5 + 0.002);
+        let fp = footprint_of(item, center, yaw_towards(wall.inward), bottom_m);
+        if st.fits_on_wall(&fp) {
             return Some(fp);
         }
     }
@@ -640,6 +702,22 @@ pub fn furnish(
             }
         }
         let mut room_type = plan.rooms[r].room_type;
+        // Windows first: later wall items keep clear of them, and tall furniture does not
+        // stand in front of them (their volumes are taken; a low couch fits under the sill).
+        let mut chance_of_window = WINDOW_FIRST;
+        if room_type == RoomType::Bathroom {
+            chance_of_window *= 0.5;
+        }
+        for wi in 0..4 {
+            if f.rng.random_bool(chance_of_window) {
+                let item = f.sample(FurnitureKind::Window);
+                if let Some(fp) = try_window(&st, plan, r, wi, &item, f.rng) {
+                    st.taken.push(fp);
+                    f.commit(content, r as u32, &item, &fp, None);
+                    chance_of_window = WINDOW_MORE;
+                }
+            }
+        }
         // A bedroom is a room with a bed: where none fits, the room becomes an office.
         if room_type == RoomType::Bedroom
             && !(0..8).any(|_| place(&mut f, &mut st, content, r as u32, Slot::Bed))
@@ -808,13 +886,20 @@ fn place(
                     {
                         return false;
                     }
-                    let Some(cfp) = try_wall(st, &console, f.rng, None) else {
-                        return false;
-                    };
-                    let tv_fp = footprint_of(&tv, cfp.center, cfp.yaw, cfp.y1);
-                    put(f, st, &console, cfp, None);
-                    put(f, st, &tv, tv_fp, None);
-                    true
+                    // The tv on top must clear what hangs on the wall (a window).
+                    for _ in 0..4 {
+                        let Some(cfp) = try_wall(st, &console, f.rng, None) else {
+                            return false;
+                        };
+                        let tv_fp = footprint_of(&tv, cfp.center, cfp.yaw, cfp.y1);
+                        if st.taken.iter().any(|t| t.overlaps(&tv_fp)) {
+                            continue;
+                        }
+                        put(f, st, &console, cfp, None);
+                        put(f, st, &tv, tv_fp, None);
+                        return true;
+                    }
+                    false
                 }
             }
         }
@@ -900,7 +985,15 @@ pub fn floor_texture(room_type: RoomType, rng: &mut ChaCha8Rng) -> TextureSpec {
         RoomType::Hall if rng.random_bool(0.4) => Family::Tiles,
         _ => Family::Wood,
     };
-    TextureSpec::random(family, rng)
+    let mut spec = TextureSpec::random(family, rng);
+    // Floors are boards, not one solid plank: boards are what stochastic tiling lays (see
+    // `structure::push_floor_patches`).
+    if let TextureSpec::Wood { planks, .. } = &mut spec
+        && *planks == 0
+    {
+        *planks = rng.random_range(3..7);
+    }
+    spec
 }
 
 /// Wall finish: tiles in bathrooms, else paint (plaster) or now and then wallpaper (print).

@@ -7,16 +7,21 @@
 //!   ambient occlusion: the share of a cosine-weighted hemisphere of [`AO_RAYS`] rays that hit
 //!   something within [`AO_RANGE_M`] (nearer hits weigh more), which darkens corners, the floor
 //!   under and beside furniture and the creases of the furniture itself;
-//! - **direct** light from a warm ceiling fixture in every room (shaded: most of it goes down)
-//!   and from every floor lamp: Lambert's cosine over a softened inverse square of the
-//!   distance, times a shadow ray, so a table casts its shadow, walls fall off towards the
-//!   corners and the ceiling, and light spills through doorways into the next room;
+//! - **direct** light from a warm ceiling fixture in every room (shaded: most of it goes down),
+//!   from every floor lamp, and daylight from every window (cool, sent into the room in a
+//!   cosine lobe, in proportion to the window's area): Lambert's cosine over a softened inverse
+//!   square of the distance, times a shadow ray, so a table casts its shadow, walls fall off
+//!   towards the corners and the ceiling, a room is brighter by its windows, and light spills
+//!   through doorways into the next room;
 //! - **wear**: a low-frequency multiplicative variation (value noise over metres, about ±8% on
 //!   furniture, ±5% on floors, walls and ceilings, seeded per instance and per room), which
 //!   breaks the exact repeat of every tiled texture and makes two copies of one texture
 //!   differ a little where they have aged differently. Identical instances (see
 //!   [`crate::Instance::identical_to`]) share their wear seed: only light and place tell them
 //!   apart.
+//!
+//! The view through a window (material [`ieve_assets::furniture::VIEW_MATERIAL`]) is not lit by
+//! the room: it gets full light.
 //!
 //! Rays are deterministic (a fixed spiral of directions turned by a hash of the vertex
 //! position) and each vertex is independent, so the result does not depend on the thread count.
@@ -25,6 +30,8 @@ use glam::{Mat4, Vec3};
 use parry3d::query::{Ray, RayCast};
 use parry3d::shape::{TriMesh, TriMeshFlags};
 use rayon::prelude::*;
+
+use ieve_assets::furniture::VIEW_MATERIAL;
 
 use super::House;
 use crate::annotation::Annotation;
@@ -46,6 +53,15 @@ const CEILING_INTENSITY_PER_M2: f32 = 0.3;
 const FIXTURE_SIDEWAYS: f32 = 0.35;
 /// Intensity of a floor lamp.
 const LAMP_INTENSITY: f32 = 1.2;
+/// Colour of daylight through a window (overcast sky, ~6500 K), linear.
+const DAYLIGHT: Vec3 = Vec3::new(0.86, 0.93, 1.0);
+/// Intensity of a window's daylight per m² of glass.
+const WINDOW_INTENSITY_PER_M2: f32 = 2.0;
+/// How far into the room a window's light is placed, metres (the light of the whole pane, not
+/// of a point on it).
+const WINDOW_LIGHT_INSET_M: f32 = 0.35;
+/// Share of a window's light scattered sideways and back (the rest follows the cosine lobe).
+const WINDOW_SCATTER: f32 = 0.15;
 /// Added to the squared distance (m²): a light the size of a shade, not a point.
 const SOFTEN_M2: f32 = 1.0;
 /// Lights farther than this do not reach a vertex, metres.
@@ -56,18 +72,29 @@ const WEAR_STRUCTURE: f32 = 0.05;
 /// Wavelength of the wear variation, metres.
 const WEAR_SCALE_M: f32 = 0.7;
 
+/// Where a light sends its light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Lobe {
+    /// All round (a lamp).
+    Omni,
+    /// Mostly down (a shaded ceiling fixture).
+    Down,
+    /// Mostly along this unit direction (daylight through a window, into the room).
+    Facing(Vec3),
+}
+
 /// A light baked into the house.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PointLight {
     pub position: Vec3,
     /// Linear RGB times intensity.
     pub power: Vec3,
-    /// A ceiling fixture (shaded: most of its light goes down) rather than a lamp (all round).
-    pub shaded: bool,
+    pub lobe: Lobe,
 }
 
 /// The house's lights: one ceiling fixture per room (25 cm below the ceiling, at the centre of
-/// the room's box) and one per lamp instance (10 cm below its top).
+/// the room's box), one per lamp instance (10 cm below its top) and one per window (in front of
+/// the middle of its glass).
 pub fn lights(annotation: &Annotation) -> Vec<PointLight> {
     let mut out = Vec::new();
     for room in &annotation.rooms {
@@ -84,7 +111,7 @@ pub fn lights(annotation: &Annotation) -> Vec<PointLight> {
         out.push(PointLight {
             position: Vec3::new(c.x, room.ceiling_y_m - 0.25, c.y),
             power: WARM * CEILING_INTENSITY_PER_M2 * area,
-            shaded: true,
+            lobe: Lobe::Down,
         });
     }
     for i in annotation.instances.iter().filter(|i| i.class == "lamp") {
@@ -92,7 +119,16 @@ pub fn lights(annotation: &Annotation) -> Vec<PointLight> {
         out.push(PointLight {
             position: Vec3::new(i.obb.center.x, top - 0.1, i.obb.center.z),
             power: WARM * LAMP_INTENSITY,
-            shaded: false,
+            lobe: Lobe::Omni,
+        });
+    }
+    for i in annotation.instances.iter().filter(|i| i.class == "window") {
+        let into_room = i.obb.rotation * Vec3::Z;
+        let glass_m2 = 4.0 * i.obb.half_extents.x * i.obb.half_extents.y;
+        out.push(PointLight {
+            position: i.obb.center + into_room * WINDOW_LIGHT_INSET_M,
+            power: DAYLIGHT * WINDOW_INTENSITY_PER_M2 * glass_m2,
+            lobe: Lobe::Facing(into_room),
         });
     }
     out
@@ -202,6 +238,8 @@ struct Job<'a> {
     world_from_local: Mat4,
     wear_seed: u32,
     wear_amplitude: f32,
+    /// Shows the outside (a window's view): full light, no wear.
+    unlit: bool,
 }
 
 fn light_vertex(
@@ -248,11 +286,11 @@ fn light_vertex(
         if world.blocked(origin, dir, d - 0.05) {
             continue;
         }
-        let lobe = if l.shaded {
-            // `dir` points from the vertex up to the fixture: its light travels along -dir.
-            FIXTURE_SIDEWAYS + (1.0 - FIXTURE_SIDEWAYS) * dir.y.max(0.0)
-        } else {
-            1.0
+        // `dir` points from the vertex to the light: its light travels along -dir.
+        let lobe = match l.lobe {
+            Lobe::Omni => 1.0,
+            Lobe::Down => FIXTURE_SIDEWAYS + (1.0 - FIXTURE_SIDEWAYS) * dir.y.max(0.0),
+            Lobe::Facing(f) => WINDOW_SCATTER + (1.0 - WINDOW_SCATTER) * (-dir).dot(f).max(0.0),
         };
         light += l.power * (lobe * cos / (d * d + SOFTEN_M2));
     }
@@ -283,16 +321,23 @@ pub fn bake(house: &mut House) {
                 world_from_local: Mat4::IDENTITY,
                 wear_seed: hash3(r as i32, 1, 0, seed),
                 wear_amplitude: WEAR_STRUCTURE,
+                unlit: false,
             });
         }
         for o in &room.objects {
             let xf = Mat4::from_rotation_translation(o.rotation, o.translation);
             for p in &o.primitives {
+                // Object materials are named `<object>_<material>` (see `furnish`).
+                let unlit = house.materials[p.material as usize]
+                    .name
+                    .strip_suffix(VIEW_MATERIAL)
+                    .is_some_and(|rest| rest.ends_with('_'));
                 jobs.push(Job {
                     mesh: &p.mesh,
                     world_from_local: xf,
                     wear_seed: wear_seed_of(o.instance),
                     wear_amplitude: WEAR_OBJECT,
+                    unlit,
                 });
             }
         }
@@ -300,6 +345,9 @@ pub fn bake(house: &mut House) {
     let baked: Vec<Vec<[f32; 3]>> = jobs
         .par_iter()
         .map(|job| {
+            if job.unlit {
+                return vec![[1.0; 3]; job.mesh.positions.len()];
+            }
             let normal_xf = job.world_from_local.inverse().transpose();
             (0..job.mesh.positions.len())
                 .into_par_iter()

@@ -1,10 +1,12 @@
 //! The procedural house generator: a seed → a [`House`] (floor plan, structure meshes,
 //! furniture with per-instance materials, annotation), which `gltf_io` writes as `.glb`.
 //!
-//! Flow: [`layout::plan`] draws rooms and doorways → [`structure`] builds floors, walls with
-//! door openings, jambs and ceilings per room → [`furnish`] places furniture families from
-//! `ieve_assets` where they belong → [`light`] bakes ambient occlusion, lamps and shadows into
-//! per-vertex light → [`House`] holds it all, deterministic from the seed.
+//! Flow: [`layout::plan`] draws rooms and doorways → [`structure`] builds floors (laid board by
+//! board or tile block by tile block, each showing its texture shifted: no exact repeats),
+//! walls with door openings, jambs and ceilings per room → [`furnish`] puts windows on outside
+//! walls and places furniture families from `ieve_assets` where they belong → [`light`] bakes
+//! ambient occlusion, ceiling fixtures, lamps, window daylight and shadows into per-vertex
+//! light → [`House`] holds it all, deterministic from the seed.
 
 pub mod furnish;
 pub mod layout;

@@ -7,6 +7,8 @@
 
 use glam::{Vec2, Vec3};
 use ieve_assets::Mesh;
+use ieve_assets::texture::Lattice;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::layout::Plan;
@@ -15,6 +17,9 @@ use super::{HouseMaterial, HouseSpec, Primitive};
 /// Largest side of the cells structure quads are split into, metres: the resolution of the light
 /// baked into their vertices (see [`super::light`]).
 pub const LIGHT_CELL_M: f32 = 0.4;
+
+/// Largest side of a floor patch, metres (see [`push_floor_patches`]).
+pub const FLOOR_PATCH_M: f32 = 1.0;
 
 /// Appends the quad `origin + s·u + t·v` for s, t in [0, 1], as a grid of cells no larger than
 /// [`LIGHT_CELL_M`]; the normal is `u × v` normalised. Texture coordinates are metres along `u`
@@ -47,6 +52,74 @@ pub fn push_quad(mesh: &mut Mesh, origin: Vec3, u: Vec3, v: Vec3, uv0_m: Vec2, t
             mesh.indices
                 .extend_from_slice(&[a, a + 1, a + row + 1, a, a + row + 1, a + row]);
         }
+    }
+}
+
+/// Lays the floor rectangle `[x0, z0, x1, z1]` (y = 0, facing up) as patches along the seams of
+/// its texture (`lattice`, one repeat = `tile_m`), each patch showing the texture shifted by a
+/// random whole number of units: a patch's edges fall on grout lines or board joints, so they
+/// do not show, and the floor does not repeat the texture exactly (stochastic tiling at the
+/// unit level). Texture u runs along x and v along z, from the rectangle's corner.
+///
+/// A patch spans at most one repeat of the texture (so it never shows an exact repeat) and at
+/// most [`FLOOR_PATCH_M`], in whole units, at least one: along u always, along v too where the
+/// texture's rows start their units at the same u (grids, checkers); rows of units with their
+/// own offsets (boards, running bond) are laid one by one. Patches are split into light cells
+/// by [`push_quad`]. The shifts come from `seed` alone.
+pub fn push_floor_patches(
+    mesh: &mut Mesh,
+    [x0, z0, x1, z1]: [f32; 4],
+    lattice: &Lattice,
+    tile_m: f32,
+    seed: u64,
+) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let [nu, nv] = lattice.units.map(|k| k.max(1));
+    let (unit_m, row_m) = (tile_m / nu as f32, tile_m / nv as f32);
+    let per = |len_m: f32| ((tile_m.min(FLOOR_PATCH_M) / len_m + 1e-4).floor() as u32).max(1);
+    let (units_per_patch, rows_per_patch) = (
+        per(unit_m),
+        if lattice.rows_aligned() {
+            per(row_m)
+        } else {
+            1
+        },
+    );
+    let mut row = 0u32;
+    while z0 + row as f32 * row_m < z1 - 1e-5 {
+        let za = z0 + row as f32 * row_m;
+        let zb = (za + rows_per_patch as f32 * row_m).min(z1);
+        // This strip shows texture rows from `row + kv` on; its patches start where that row's
+        // units do.
+        let step = lattice.row_step.clamp(1, nv);
+        let kv = rng.random_range(0..nv / step) * step;
+        let offset_m = lattice.row_offsets[((row + kv) % nv) as usize] * tile_m;
+        // The first patch edge at or before x0 on that row's unit grid.
+        let patch_m = units_per_patch as f32 * unit_m;
+        let mut xa = x0 + (offset_m - patch_m).rem_euclid(patch_m) - patch_m;
+        while xa < x1 - 1e-5 {
+            let xb = xa + patch_m;
+            let mut ku = rng.random_range(0..nu);
+            if lattice.even_shifts && (ku + kv) % 2 == 1 {
+                ku = (ku + 1) % nu;
+            }
+            let (lo, hi) = (xa.max(x0), xb.min(x1));
+            if hi - lo > 1e-5 {
+                // Metres into the texture at the patch's corner (lo, zb); push_quad's v runs
+                // against its second edge, which points to -z here.
+                let uv0 = Vec2::new(lo - x0 + ku as f32 * unit_m, zb - z0 + kv as f32 * row_m);
+                push_quad(
+                    mesh,
+                    Vec3::new(lo, 0.0, zb),
+                    Vec3::new(hi - lo, 0.0, 0.0),
+                    Vec3::new(0.0, 0.0, -(zb - za)),
+                    uv0,
+                    tile_m,
+                );
+            }
+            xa = xb;
+        }
+        row += rows_per_patch;
     }
 }
 
@@ -102,14 +175,24 @@ pub fn room_structure(
     let mut ceiling = Mesh::default();
     let (w, d) = (inner.width(), inner.depth());
     // Floor faces up, ceiling faces down (u × v decides).
-    push_quad(
-        &mut floor,
-        Vec3::new(inner.x0, 0.0, inner.z1),
-        Vec3::new(w, 0.0, 0.0),
-        Vec3::new(0.0, 0.0, -d),
-        Vec2::new(inner.x0, inner.z1),
-        floor_tile,
-    );
+    let floor_seed = rng.random::<u64>();
+    match materials[floor_mat as usize].texture.lattice() {
+        Some(lattice) => push_floor_patches(
+            &mut floor,
+            [inner.x0, inner.z0, inner.x1, inner.z1],
+            &lattice,
+            floor_tile,
+            floor_seed,
+        ),
+        None => push_quad(
+            &mut floor,
+            Vec3::new(inner.x0, 0.0, inner.z1),
+            Vec3::new(w, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, -d),
+            Vec2::new(inner.x0, inner.z1),
+            floor_tile,
+        ),
+    }
     push_quad(
         &mut ceiling,
         Vec3::new(inner.x0, h, inner.z0),
@@ -241,6 +324,164 @@ fn push_quad_facing(
         }
         for tri in mesh.indices[first_index..].chunks_exact_mut(3) {
             tri.swap(1, 2);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// (u, v) of a patch's first vertex and the patch's area, for each patch (4 vertices each
+    /// when no patch is longer than a light cell).
+    fn patches(mesh: &Mesh) -> Vec<([f32; 2], f32)> {
+        mesh.indices
+            .chunks_exact(6)
+            .map(|q| {
+                let [a, b, c] = [q[0], q[1], q[2]].map(|i| Vec3::from(mesh.positions[i as usize]));
+                (mesh.uvs[q[0] as usize], (b - a).cross(c - a).length())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn floor_patches_cover_the_floor_once_with_shifted_units_on_the_seams() {
+        let lattice = Lattice {
+            units: [4, 4],
+            row_offsets: vec![0.0; 4],
+            row_step: 1,
+            even_shifts: false,
+        };
+        let tile_m = 0.8; // 0.2 m tiles: patches of one repeat, 4 × 4 tiles
+        let rect = [0.13, -1.0, 4.13, 2.0];
+        let mut mesh = Mesh::default();
+        push_floor_patches(&mut mesh, rect, &lattice, tile_m, 7);
+        let quads = patches(&mesh);
+        let area: f32 = quads.iter().map(|q| q.1).sum();
+        assert!((area - 12.0).abs() < 1e-3, "covered {area} m² of 12");
+        assert!(
+            mesh.normals
+                .iter()
+                .all(|n| (Vec3::from(*n) - Vec3::Y).length() < 1e-6),
+            "faces up"
+        );
+        // Every vertex's texture coordinate sits on the tile grid wherever the vertex sits on
+        // the floor's tile grid: patch edges are grout lines.
+        for (p, uv) in mesh.positions.iter().zip(&mesh.uvs) {
+            for (world, tex) in [(p[0] - rect[0], uv[0]), (p[2] - rect[1], uv[1])] {
+                let on_grid = |x: f32| (x - x.round()).abs() < 1e-3;
+                if on_grid(world / 0.2) {
+                    assert!(on_grid(tex * 4.0), "{p:?} {uv:?}");
+                }
+            }
+        }
+        // Cells one repeat apart along x would show the same texture without shifts; with
+        // them, few do (1 in 16 by chance).
+        let frac = |x: f32| x.rem_euclid(1.0);
+        let first = |q: &[u32]| {
+            (
+                Vec3::from(mesh.positions[q[0] as usize]),
+                mesh.uvs[q[0] as usize],
+            )
+        };
+        let cells: Vec<(Vec3, [f32; 2])> = mesh.indices.chunks_exact(6).map(first).collect();
+        let (mut pairs, mut same) = (0, 0);
+        for (p, uv) in &cells {
+            if let Some((_, uv2)) = cells
+                .iter()
+                .find(|(p2, _)| (*p2 - *p - Vec3::X * tile_m).length() < 1e-4)
+            {
+                pairs += 1;
+                if (frac(uv2[0]) - frac(uv[0])).abs() < 1e-4
+                    && (frac(uv2[1]) - frac(uv[1])).abs() < 1e-4
+                {
+                    same += 1;
+                }
+            }
+        }
+        assert!(pairs >= 20, "{pairs} cells one repeat apart");
+        assert!(
+            same * 3 < pairs,
+            "{same} of {pairs} cells show what the cell one repeat before them shows"
+        );
+        let mut again = Mesh::default();
+        push_floor_patches(&mut again, rect, &lattice, tile_m, 7);
+        assert_eq!(again, mesh, "the shifts come from the seed alone");
+    }
+
+    #[test]
+    fn board_rows_start_their_patches_where_the_rows_boards_start() {
+        // Two boards per repeat, three rows with their own offsets.
+        let lattice = Lattice {
+            units: [2, 3],
+            row_offsets: vec![0.1, 0.35, 0.0],
+            row_step: 1,
+            even_shifts: false,
+        };
+        // 0.35 m boards: two per patch (one repeat), each one light cell (so each quad starts
+        // at a board joint).
+        let tile_m = 0.7;
+        let mut mesh = Mesh::default();
+        push_floor_patches(&mut mesh, [0.0, 0.0, 3.0, 1.5], &lattice, tile_m, 3);
+        for q in mesh.indices.chunks_exact(6) {
+            let i = q[0] as usize;
+            let (x, uv) = (mesh.positions[i][0], mesh.uvs[i]);
+            // Patches clipped by the floor's ends (within a repeat of them) are split into
+            // light cells regardless of joints.
+            if x > tile_m + 1e-4 && x < 3.0 - tile_m - 1e-4 {
+                // A patch starting inside the floor starts on a board joint of the texture row
+                // it shows (its first vertex is on the row's far edge, at the larger v).
+                let row = ((uv[1] - 1e-4).rem_euclid(1.0) * 3.0).floor() as usize % 3;
+                let from_start = (uv[0] - lattice.row_offsets[row]).rem_euclid(0.5);
+                assert!(
+                    !(1e-3..=0.5 - 1e-3).contains(&from_start),
+                    "patch at x = {x} starts {from_start} into a board (uv {uv:?})"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn checker_shifts_keep_the_colours_alternating() {
+        let lattice = Lattice {
+            units: [2, 2],
+            row_offsets: vec![0.0; 2],
+            row_step: 1,
+            even_shifts: true,
+        };
+        let mut mesh = Mesh::default();
+        push_floor_patches(&mut mesh, [0.0, 0.0, 2.0, 2.0], &lattice, 0.5, 11);
+        for (p, uv) in mesh.positions.iter().zip(&mesh.uvs) {
+            // A vertex's tile parity in the world and in the texture agree.
+            let world = ((p[0] / 0.25).round() + (p[2] / 0.25).round()) as i64;
+            let tex = ((uv[0] * 2.0).round() + (uv[1] * 2.0).round()) as i64;
+            assert_eq!(world.rem_euclid(2), tex.rem_euclid(2), "{p:?} {uv:?}");
+        }
+    }
+
+    #[test]
+    fn running_bond_rows_keep_alternating() {
+        // Four rows, the odd ones shifted by half a tile.
+        let lattice = Lattice {
+            units: [2, 4],
+            row_offsets: vec![0.0, 0.25, 0.0, 0.25],
+            row_step: 2,
+            even_shifts: false,
+        };
+        let tile_m = 0.8;
+        let mut mesh = Mesh::default();
+        push_floor_patches(&mut mesh, [0.0, 0.0, 3.0, 3.0], &lattice, tile_m, 5);
+        for q in mesh.indices.chunks_exact(6) {
+            let i = q[0] as usize;
+            let (z, uv) = (mesh.positions[i][2], mesh.uvs[i]);
+            // The floor row below this vertex (the patch's far edge) and the texture row shown.
+            let floor_row = ((z - 1e-4) / 0.2).floor() as i64;
+            let tex_row = ((uv[1] - 1e-4) * 4.0).floor() as i64;
+            assert_eq!(
+                floor_row.rem_euclid(2),
+                tex_row.rem_euclid(2),
+                "z {z} uv {uv:?}"
+            );
         }
     }
 }
