@@ -1073,7 +1073,7 @@ pub(super) fn window(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     }
     let view = match TextureSpec::random(Family::Picture, rng) {
         TextureSpec::Picture { palette, seed, .. } => TextureSpec::Picture {
-            style: PictureStyle::Landscape,
+            style: PictureStyle::Daylight,
             palette,
             size_m: [iw, ih],
             seed,

@@ -88,6 +88,9 @@ pub enum PictureStyle {
     Abstract,
     /// Mondrian-like grid of coloured rectangles.
     Geometric,
+    /// The view through a window as a camera exposed for the room records it: a landscape
+    /// washed out towards white (bright, low in contrast), without paint or canvas texture.
+    Daylight,
 }
 
 /// A procedural texture, fully described (closed set; serde tag `family`, snake_case).

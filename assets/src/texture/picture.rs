@@ -274,6 +274,10 @@ fn medallion(fx: f32, fy: f32, hw: f32, hl: f32, floret_p: f32, px: f32, cols: [
 // Pictures
 // -------------------------------------------------------------------------------------------
 
+/// What is left of a landscape's contrast seen through a window by a camera exposed for the
+/// room (outdoor light is several stops brighter).
+const DAYLIGHT_CONTRAST: f32 = 0.3;
+
 fn picture(n: usize, style: PictureStyle, palette: &[Rgb], size_m: [f32; 2], seed: u64) -> Canvas {
     let aspect = (size_m[0] / size_m[1].max(1e-3)).clamp(0.2, 5.0);
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x9a1e_77e5);
@@ -289,6 +293,11 @@ fn picture(n: usize, style: PictureStyle, palette: &[Rgb], size_m: [f32; 2], see
         }
     }
     let mut cv = match style {
+        PictureStyle::Daylight => {
+            let mut cv = landscape(n, aspect, &mut rng);
+            cv.map(|_, _, c| Vec3::ONE - (Vec3::ONE - c) * DAYLIGHT_CONTRAST);
+            return cv;
+        }
         PictureStyle::Landscape => landscape(n, aspect, &mut rng),
         PictureStyle::Abstract => abstract_art(n, aspect, &palette, &mut rng),
         PictureStyle::Geometric => mondrian(n, aspect, &palette, &mut rng),

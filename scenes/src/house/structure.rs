@@ -332,14 +332,13 @@ fn push_quad_facing(
 mod tests {
     use super::*;
 
-    /// (u, v) of a patch's first vertex and the patch's area, for each patch (4 vertices each
-    /// when no patch is longer than a light cell).
-    fn patches(mesh: &Mesh) -> Vec<([f32; 2], f32)> {
+    /// The area of each light cell (two triangles) of a mesh of rectangles.
+    fn cell_areas(mesh: &Mesh) -> Vec<f32> {
         mesh.indices
             .chunks_exact(6)
             .map(|q| {
                 let [a, b, c] = [q[0], q[1], q[2]].map(|i| Vec3::from(mesh.positions[i as usize]));
-                (mesh.uvs[q[0] as usize], (b - a).cross(c - a).length())
+                (b - a).cross(c - a).length()
             })
             .collect()
     }
@@ -356,8 +355,7 @@ mod tests {
         let rect = [0.13, -1.0, 4.13, 2.0];
         let mut mesh = Mesh::default();
         push_floor_patches(&mut mesh, rect, &lattice, tile_m, 7);
-        let quads = patches(&mesh);
-        let area: f32 = quads.iter().map(|q| q.1).sum();
+        let area: f32 = cell_areas(&mesh).iter().sum();
         assert!((area - 12.0).abs() < 1e-3, "covered {area} m² of 12");
         assert!(
             mesh.normals
