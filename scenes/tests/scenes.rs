@@ -851,3 +851,61 @@ fn glb_image_in_a_buffer_view_without_mime_type_is_refused() {
         "{e}"
     );
 }
+
+#[test]
+fn windows_hang_on_outside_walls_and_most_houses_have_some() {
+    let (mut houses_with, mut total) = (0, 0);
+    let houses = sample_houses();
+    for h in &houses {
+        let a = &h.annotation;
+        let windows: Vec<_> = a.instances.iter().filter(|i| i.class == "window").collect();
+        houses_with += !windows.is_empty() as usize;
+        total += windows.len();
+        let inside = |p: Vec2| {
+            a.rooms.iter().any(|r| {
+                let (lo, hi) = r
+                    .polygon
+                    .iter()
+                    .fold((Vec2::MAX, Vec2::MIN), |(l, h), q| (l.min(*q), h.max(*q)));
+                p.x > lo.x && p.x < hi.x && p.y > lo.y && p.y < hi.y
+            })
+        };
+        for w in windows {
+            assert_eq!(w.category, None, "{}: {} is no goal", a.scene, w.name);
+            // The back of the window (local -z) against its room's wall; 30 cm behind it no
+            // room (the wall is 12 cm thick).
+            let into_room = w.obb.rotation * Vec3::Z;
+            let back = w.obb.center - into_room * w.obb.half_extents.z;
+            let room = &a.rooms[w.room.unwrap() as usize];
+            let to_wall = room
+                .polygon
+                .iter()
+                .map(|q| {
+                    let d = Vec2::new(back.x, back.z) - *q;
+                    (d.x.abs()).min(d.y.abs())
+                })
+                .fold(f32::MAX, f32::min);
+            assert!(
+                to_wall < 0.01,
+                "{}: {} is {to_wall} m off its wall",
+                a.scene,
+                w.name
+            );
+            for s in [-0.9f32, 0.0, 0.9] {
+                let along = Vec3::Y.cross(into_room) * s * w.obb.half_extents.x;
+                let behind = back + along - into_room * 0.3;
+                assert!(
+                    !inside(Vec2::new(behind.x, behind.z)),
+                    "{}: a room lies behind {}",
+                    a.scene,
+                    w.name
+                );
+            }
+        }
+    }
+    assert!(
+        houses_with * 10 >= houses.len() * 8,
+        "{houses_with} of {} houses have windows ({total} in all)",
+        houses.len()
+    );
+}

@@ -993,7 +993,8 @@ pub(super) fn tv(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
 
 /// A window on the inner face of an outside wall (wall-mounted; the wall is not cut): a sill,
 /// a painted or wooden frame standing a few centimetres proud of the wall, mullions, and behind
-/// them the view outside (a landscape in the material [`VIEW_MATERIAL`]).
+/// them the view outside (a washed-out landscape, [`PictureStyle::Daylight`], in the material
+/// [`VIEW_MATERIAL`]).
 pub(super) fn window(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let w = uni(rng, 0.7, 1.6);
     let h = uni(rng, 0.9, 1.4);

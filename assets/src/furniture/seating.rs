@@ -760,7 +760,8 @@ fn piping(m: &mut Mesh, a: Vec3, b: Vec3) {
     m.add_cylinder_between(a, b, 0.008, 6, Caps::NONE);
 }
 
-/// A piping material: the upholstery's own colour darkened or lightened, or a contrasting one.
+/// A piping material: a weave in one of a few piping colours (near black, cream, red, navy,
+/// ochre, green), which mostly contrast with the upholstery.
 fn piping_material(b: &mut Builder, rng: &mut ChaCha8Rng) -> usize {
     let base = pick(
         rng,
