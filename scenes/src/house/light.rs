@@ -55,7 +55,7 @@ const FIXTURE_SIDEWAYS: f32 = 0.35;
 const LAMP_INTENSITY: f32 = 1.2;
 /// Colour of daylight through a window (overcast sky, ~6500 K), linear.
 const DAYLIGHT: Vec3 = Vec3::new(0.86, 0.93, 1.0);
-/// Intensity of a window's daylight per m² of glass.
+/// Intensity of a window's daylight per m² of the window (its box, frame and sill included).
 const WINDOW_INTENSITY_PER_M2: f32 = 2.0;
 /// How far into the room a window's light is placed, metres (the light of the whole pane, not
 /// of a point on it).
