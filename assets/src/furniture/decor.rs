@@ -7,8 +7,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::{
-    Builder, Mount, VIEW_MATERIAL, black_plastic, ceramic, chance, front_decal, metal, near, paint,
-    pick, uni, wood,
+    Builder, Mount, black_plastic, ceramic, chance, front_decal, metal, near, paint, pick, uni,
+    wood,
 };
 use crate::Mesh;
 use crate::mesh::{BoxFaces, Caps};
@@ -993,8 +993,8 @@ pub(super) fn tv(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
 
 /// A window on the inner face of an outside wall (wall-mounted; the wall is not cut): a sill,
 /// a painted or wooden frame standing a few centimetres proud of the wall, mullions, and behind
-/// them the view outside (a washed-out landscape, [`PictureStyle::Daylight`], in the material
-/// [`VIEW_MATERIAL`]).
+/// them the view outside (a washed-out landscape, [`PictureStyle::Daylight`], which a light bake
+/// leaves unlit).
 pub(super) fn window(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let w = uni(rng, 0.7, 1.6);
     let h = uni(rng, 0.9, 1.4);
@@ -1081,7 +1081,7 @@ pub(super) fn window(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
         },
         other => other,
     };
-    let view = b.material(VIEW_MATERIAL, view);
+    let view = b.material("view", view);
     front_decal(b.mesh("glass", view), x0 + fw, y0 + fw, 0.006, iw, ih);
     let variant = format!("{panes}-pane{}", if transom { " with transom" } else { "" });
     (

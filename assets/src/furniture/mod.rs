@@ -150,10 +150,6 @@ pub fn is_goal(kind: FurnitureKind) -> bool {
     kind.is_goal()
 }
 
-/// The name of the material that shows what lies outside (a window's view): it is not lit by
-/// the room but shows daylight as it is, so a house's light bake gives it full light.
-pub const VIEW_MATERIAL: &str = "view";
-
 /// How an item is placed in a room.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "mount", rename_all = "snake_case")]

@@ -359,6 +359,18 @@ impl TextureSpec {
         families::lattice(self)
     }
 
+    /// Whether this shows daylight as it is (the view through a window,
+    /// [`PictureStyle::Daylight`]): a light bake gives it full light instead of the room's.
+    pub fn is_unlit(&self) -> bool {
+        matches!(
+            self,
+            TextureSpec::Picture {
+                style: PictureStyle::Daylight,
+                ..
+            }
+        )
+    }
+
     /// Whether this is a decal (drawn once over `size_m`, not tileable).
     pub fn is_decal(&self) -> bool {
         matches!(

@@ -266,6 +266,13 @@ impl RoomState {
         doors_joined && count * 10 >= free_count * 6
     }
 
+    /// Whether `[lo, hi]` along wall `wi` comes within `margin_m` of a door opening in it.
+    fn near_door(&self, wi: usize, lo: f32, hi: f32, margin_m: f32) -> bool {
+        self.doors
+            .iter()
+            .any(|&(dw, dlo, dhi)| dw == wi && hi > dlo - margin_m && lo < dhi + margin_m)
+    }
+
     /// Whether a wall item fits: clear of other items only.
     fn fits_on_wall(&self, fp: &Footprint) -> bool {
         fp.inside(&self.interior, 0.0) && !self.taken.iter().any(|t| t.overlaps(fp))
@@ -297,7 +304,7 @@ impl Furnisher<'_> {
         // Goal instances, and the view through a window (a picture seen whole), get the finer
         // textures.
         let size_px = |material: &furniture::Material| {
-            if category.is_some() || material.name == furniture::VIEW_MATERIAL {
+            if category.is_some() || material.texture.is_unlit() {
                 self.spec.goal_texture_px
             } else {
                 self.spec.texture_px
@@ -423,13 +430,10 @@ fn try_wall(
             Mount::Wall { bottom_m } => (bottom_m, 0.005),
         };
         // Wall items must not cover a door opening; floor items are kept off by walkways.
-        if let Mount::Wall { .. } = item.mount {
-            let blocked = st.doors.iter().any(|&(dw, lo, hi)| {
-                dw == wi && along + w * 0.5 > lo - 0.1 && along - w * 0.5 < hi + 0.1
-            });
-            if blocked {
-                continue;
-            }
+        if let Mount::Wall { .. } = item.mount
+            && st.near_door(wi, along - w * 0.5, along + w * 0.5, 0.1)
+        {
+            continue;
         }
         let center = wall.start + wall.dir * along + wall.inward * (d * 0.5 + gap);
         let fp = footprint_of(item, center, yaw_towards(wall.inward), y0);
@@ -486,11 +490,7 @@ fn try_window(
         if !(0..=steps).all(|k| outside(lo + (hi - lo) * k as f32 / steps as f32)) {
             continue;
         }
-        let blocked = st
-            .doors
-            .iter()
-            .any(|&(dw, dlo, dhi)| dw == wi && hi > dlo - 0.2 && lo < dhi + 0.2);
-        if blocked {
+        if st.near_door(wi, lo, hi, 0.2) {
             continue;
         }
         let center = wall.start + wall.dir * along + wall.inward * (d * 0.5 + 0.002);

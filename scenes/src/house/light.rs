@@ -20,8 +20,10 @@
 //!   [`crate::Instance::identical_to`]) share their wear seed: only light and place tell them
 //!   apart.
 //!
-//! The view through a window (material [`ieve_assets::furniture::VIEW_MATERIAL`]) is not lit by
-//! the room: it gets full light.
+//! The view through a window (a texture that [`TextureSpec::is_unlit`]) is not lit by the room:
+//! it gets full light.
+//!
+//! [`TextureSpec::is_unlit`]: ieve_assets::texture::TextureSpec::is_unlit
 //!
 //! Rays are deterministic (a fixed spiral of directions turned by a hash of the vertex
 //! position) and each vertex is independent, so the result does not depend on the thread count.
@@ -30,8 +32,6 @@ use glam::{Mat4, Vec3};
 use parry3d::query::{Ray, RayCast};
 use parry3d::shape::{TriMesh, TriMeshFlags};
 use rayon::prelude::*;
-
-use ieve_assets::furniture::VIEW_MATERIAL;
 
 use super::House;
 use crate::annotation::Annotation;
@@ -327,11 +327,7 @@ pub fn bake(house: &mut House) {
         for o in &room.objects {
             let xf = Mat4::from_rotation_translation(o.rotation, o.translation);
             for p in &o.primitives {
-                // Object materials are named `<object>_<material>` (see `furnish`).
-                let unlit = house.materials[p.material as usize]
-                    .name
-                    .strip_suffix(VIEW_MATERIAL)
-                    .is_some_and(|rest| rest.ends_with('_'));
+                let unlit = house.materials[p.material as usize].texture.is_unlit();
                 jobs.push(Job {
                     mesh: &p.mesh,
                     world_from_local: xf,

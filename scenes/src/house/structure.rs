@@ -85,17 +85,17 @@ pub fn push_floor_patches(
             1
         },
     );
+    let row_step = lattice.row_step.clamp(1, nv);
+    let patch_m = units_per_patch as f32 * unit_m;
     let mut row = 0u32;
     while z0 + row as f32 * row_m < z1 - 1e-5 {
         let za = z0 + row as f32 * row_m;
         let zb = (za + rows_per_patch as f32 * row_m).min(z1);
         // This strip shows texture rows from `row + kv` on; its patches start where that row's
         // units do.
-        let step = lattice.row_step.clamp(1, nv);
-        let kv = rng.random_range(0..nv / step) * step;
+        let kv = rng.random_range(0..nv / row_step) * row_step;
         let offset_m = lattice.row_offsets[((row + kv) % nv) as usize] * tile_m;
         // The first patch edge at or before x0 on that row's unit grid.
-        let patch_m = units_per_patch as f32 * unit_m;
         let mut xa = x0 + (offset_m - patch_m).rem_euclid(patch_m) - patch_m;
         while xa < x1 - 1e-5 {
             let xb = xa + patch_m;
