@@ -973,11 +973,23 @@ mod tests {
                 "matcher",
                 "disk-lightglue xfeat-lighterglue",
             ),
-            ("ieve bench match", "runtime", "onnxruntime openvino"),
+            (
+                "ieve bench match",
+                "runtime",
+                "onnxruntime onnxruntime-cuda openvino",
+            ),
             ("ieve bench match", "precision", "f32 bf16"),
-            ("ieve match", "runtime", "onnxruntime openvino"),
+            (
+                "ieve match",
+                "runtime",
+                "onnxruntime onnxruntime-cuda openvino",
+            ),
             ("ieve reid evaluate", "precision", "f32 bf16"),
-            ("ieve run", "matcher_runtime", "onnxruntime openvino"),
+            (
+                "ieve run",
+                "matcher_runtime",
+                "onnxruntime onnxruntime-cuda openvino",
+            ),
             ("ieve run", "matcher_precision", "f32 bf16"),
         ] {
             let cmd = leaves

@@ -135,7 +135,25 @@ fn spec_for(kind: MatcherKind, max_keypoints: Option<u32>, input_scale: f32) -> 
 
 /// `matcher on runtime precision`, the label of a spec's row.
 fn engine_label(spec: &MatcherSpec) -> String {
-    format!("{:<8} {:<4}", spec.runtime.name(), spec.precision.name())
+    format!("{:<16} {:<4}", spec.runtime.name(), spec.precision.name())
+}
+
+/// The matcher of a row. A GPU row that cannot start (no CUDA build set up, no GPU) is printed
+/// as not measured and skipped unless its runtime was asked for by name, so that a machine
+/// without a GPU still measures every CPU row.
+fn row_matcher(args: &BenchMatchArgs, spec: &MatcherSpec) -> Result<Option<Matcher>> {
+    match Matcher::new(spec) {
+        Ok(m) => Ok(Some(m)),
+        Err(e) if spec.runtime.is_gpu() && args.runtime.is_none() => {
+            outln!(
+                "{:<18} {} not measured: {e}",
+                spec.kind.name(),
+                engine_label(spec)
+            );
+            Ok(None)
+        }
+        Err(e) => Err(e.into()),
+    }
 }
 
 /// Smallest image side the matchers take, pixels (their keypoint selection needs that many
@@ -316,11 +334,13 @@ pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
     let mut rows = Vec::new();
     let mut lines = Vec::new();
     outln!(
-        "matcher            runtime  prec keypoints scale  extract   match+   match-  decision  matches+/-  within 3px  layers+/-  GFLOP+  GFLOP/s+"
+        "matcher            runtime          prec keypoints scale  extract   match+   match-  decision  matches+/-  within 3px  layers+/-  GFLOP+  GFLOP/s+"
     );
     for (agent_default, spec) in args.specs() {
         let (kind, kp, scale) = (spec.kind, spec.max_keypoints, spec.input_scale);
-        let matcher = Matcher::new(&spec)?;
+        let Some(matcher) = row_matcher(&args, &spec)? else {
+            continue;
+        };
         let goal_f = matcher.extract(goal.as_raw(), goal.width(), goal.height())?;
         let time = |img: &RgbImage| -> Result<(f64, f64, Features, Matches)> {
             let t = Instant::now();
@@ -439,13 +459,15 @@ fn bench_views(args: &BenchMatchArgs, data: &Path) -> Result<()> {
         data.display()
     );
     outln!(
-        "matcher            runtime  prec keypoints scale   median      p10      p90  layers mean/max  matches mean"
+        "matcher            runtime          prec keypoints scale   median      p10      p90  layers mean/max  matches mean"
     );
     let mut rows = Vec::new();
     let mut lines = Vec::new();
     for (agent_default, spec) in args.specs() {
         let (kind, kp, scale) = (spec.kind, spec.max_keypoints, spec.input_scale);
-        let matcher = Matcher::new(&spec)?;
+        let Some(matcher) = row_matcher(args, &spec)? else {
+            continue;
+        };
         let mut anchors: std::collections::HashMap<String, Features> = Default::default();
         let mut decide = |anchor: &str, view: &Path| -> Result<(f64, u32, usize)> {
             if !anchors.contains_key(anchor) {

@@ -95,6 +95,8 @@ value_enum! {
     RuntimeArg => ieve_agent::matching::Runtime {
         /// ONNX Runtime, CPU (f32).
         Onnxruntime,
+        /// ONNX Runtime's CUDA provider, GPU 0 (f32; needs ./scripts/setup-gpu.sh).
+        OnnxruntimeCuda,
         /// OpenVINO, CPU (f32, or bf16 on AMX).
         Openvino,
     }

@@ -1,7 +1,8 @@
 //! The one entry point to the inference runtimes, for the matcher and the `onnx` perception
 //! backend: finding and loading the runtime library (ONNX Runtime through `ort` with
-//! `load-dynamic`, from `ORT_DYLIB_PATH` or the models folder; OpenVINO through
-//! [`crate::openvino`]) and the model files, with errors that name the file and the setup step.
+//! `load-dynamic`, from `ORT_DYLIB_PATH` or the models folder, its CUDA build where
+//! `scripts/setup-gpu.sh` installed one; OpenVINO through [`crate::openvino`]) and the model
+//! files, with errors that name the file and the setup step.
 //! [`Engine`] says which runtime and precision run a model; [`Model`] hides which one it is.
 
 use std::path::{Path, PathBuf};
@@ -18,6 +19,16 @@ pub const SETUP_COMMAND: &str = "./scripts/setup-models.sh";
 /// Name of the runtime library that the setup step copies beside the models.
 const LIBRARY: &str = "libonnxruntime.so";
 
+/// The opt-in command that installs ONNX Runtime's CUDA build.
+pub const GPU_SETUP_COMMAND: &str = "./scripts/setup-gpu.sh";
+
+/// Folder of the models folder holding ONNX Runtime's CUDA build (and `cuda/`, the CUDA and
+/// cuDNN libraries its CUDA provider loads), written by [`GPU_SETUP_COMMAND`].
+const GPU_FOLDER: &str = "onnxruntime-gpu";
+
+/// The CUDA provider's library, which ONNX Runtime looks for beside itself.
+const CUDA_PROVIDER: &str = "libonnxruntime_providers_cuda.so";
+
 #[derive(Debug, thiserror::Error)]
 pub enum OnnxError {
     #[error(
@@ -26,6 +37,12 @@ pub enum OnnxError {
     MissingRuntime { path: String },
     #[error("ONNX Runtime library {path} could not be loaded: {message}")]
     Runtime { path: String, message: String },
+    #[error(
+        "ONNX Runtime's CUDA provider not found: {path} is missing (run {GPU_SETUP_COMMAND}, or set ORT_DYLIB_PATH to a CUDA build)"
+    )]
+    MissingCuda { path: String },
+    #[error("ONNX Runtime's CUDA provider: {message}")]
+    Cuda { message: String },
     #[error("OpenVINO library not found at {path} (set IEVE_OPENVINO_LIB, or run {SETUP_COMMAND})")]
     MissingOpenvino { path: String },
     #[error("OpenVINO: {message}")]
@@ -56,17 +73,30 @@ pub enum Runtime {
     /// ONNX Runtime's CPU provider (f32 only).
     #[default]
     Onnxruntime,
+    /// ONNX Runtime's CUDA provider on the first NVIDIA GPU (f32; the CUDA build of
+    /// [`GPU_SETUP_COMMAND`]).
+    OnnxruntimeCuda,
     /// OpenVINO's CPU plugin (f32, or bf16 on AMX).
     Openvino,
 }
 
 impl Runtime {
-    pub const ALL: [Runtime; 2] = [Runtime::Onnxruntime, Runtime::Openvino];
+    pub const ALL: [Runtime; 3] = [
+        Runtime::Onnxruntime,
+        Runtime::OnnxruntimeCuda,
+        Runtime::Openvino,
+    ];
     pub fn name(self) -> &'static str {
         match self {
             Runtime::Onnxruntime => "onnxruntime",
+            Runtime::OnnxruntimeCuda => "onnxruntime-cuda",
             Runtime::Openvino => "openvino",
         }
+    }
+
+    /// Whether it runs on a GPU (and so needs one, and a set-up of its own).
+    pub fn is_gpu(self) -> bool {
+        self == Runtime::OnnxruntimeCuda
     }
 }
 
@@ -141,7 +171,7 @@ impl Engine {
     /// Checks that the runtime has the precision.
     pub fn validate(&self) -> Result<(), String> {
         match (self.runtime, self.precision) {
-            (Runtime::Onnxruntime, Precision::Bf16) => Err(format!(
+            (Runtime::Onnxruntime | Runtime::OnnxruntimeCuda, Precision::Bf16) => Err(format!(
                 "precision = {}: runtime {} runs f32 only (use runtime = openvino)",
                 self.precision, self.runtime
             )),
@@ -162,20 +192,40 @@ pub fn models_dir(explicit: Option<&Path>) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models")
 }
 
-/// The loaded runtime. A library that is missing is not remembered (a later call with the
-/// right folder still works); one that fails to load is, since the process cannot retry it.
-static RUNTIME: OnceLock<Result<ort::environment::Environment, String>> = OnceLock::new();
+/// The loaded runtime and the file it came from. A library that is missing is not remembered
+/// (a later call with the right folder still works); one that fails to load is, since the
+/// process cannot retry it.
+static RUNTIME: OnceLock<Result<(ort::environment::Environment, PathBuf), String>> =
+    OnceLock::new();
 static LOADING: Mutex<()> = Mutex::new(());
 
-/// Loads ONNX Runtime once per process (ORT_DYLIB_PATH, else the copy in `models`), before any
-/// ort call, so that a missing library is an error and not a panic inside ort.
+/// The ONNX Runtime library a process loads: `ORT_DYLIB_PATH`; else the CUDA build in
+/// `models/onnxruntime-gpu/` where [`GPU_SETUP_COMMAND`] installed one (a process loads one
+/// ONNX Runtime, and the CUDA build's CPU provider is the CPU build's); else the CPU build in
+/// `models`.
+fn runtime_library(models: &Path) -> PathBuf {
+    if let Some(p) = std::env::var_os("ORT_DYLIB_PATH") {
+        return PathBuf::from(p);
+    }
+    let gpu = models.join(GPU_FOLDER).join(LIBRARY);
+    if gpu.is_file() {
+        return gpu;
+    }
+    models.join(LIBRARY)
+}
+
+/// Loads ONNX Runtime once per process ([`runtime_library`]), before any ort call, so that a
+/// missing library is an error and not a panic inside ort.
 fn ensure_runtime(models: &Path) -> Result<&'static ort::environment::Environment, OnnxError> {
+    ensure_runtime_from(models).map(|(env, _)| env)
+}
+
+fn ensure_runtime_from(
+    models: &Path,
+) -> Result<&'static (ort::environment::Environment, PathBuf), OnnxError> {
     let _guard = LOADING.lock().unwrap_or_else(|p| p.into_inner());
     if RUNTIME.get().is_none() {
-        let path = match std::env::var_os("ORT_DYLIB_PATH") {
-            Some(p) => PathBuf::from(p),
-            None => models.join(LIBRARY),
-        };
+        let path = runtime_library(models);
         if !path.is_file() {
             return Err(OnnxError::MissingRuntime {
                 path: path.display().to_string(),
@@ -196,16 +246,48 @@ fn ensure_runtime(models: &Path) -> Result<&'static ort::environment::Environmen
                 b.with_name("ieve")
                     .build()
                     .map_err(|e| format!("{shown}: {e}"))
-            });
+            })
+            .map(|env| (env, path.clone()));
         let _ = RUNTIME.set(loaded);
     }
     match RUNTIME.get().expect("set above") {
-        Ok(env) => Ok(env),
+        Ok(loaded) => Ok(loaded),
         Err(message) => Err(OnnxError::Runtime {
             path: message.split(": ").next().unwrap_or_default().to_string(),
             message: message.clone(),
         }),
     }
+}
+
+/// Makes ONNX Runtime's CUDA provider loadable, once per process: the loaded ONNX Runtime must
+/// have the provider beside it, and the CUDA and cuDNN libraries the GPU set-up unpacked into
+/// `cuda/` beside it are loaded first, so that the provider finds them without
+/// `LD_LIBRARY_PATH` (a CUDA build named by `ORT_DYLIB_PATH` without `cuda/` uses the system's).
+fn ensure_cuda(models: &Path) -> Result<(), OnnxError> {
+    static PRELOADED: OnceLock<Result<(), String>> = OnceLock::new();
+    let (_, library) = ensure_runtime_from(models)?;
+    let dir = library.parent().unwrap_or(Path::new("."));
+    if !dir.join(CUDA_PROVIDER).is_file() {
+        // Where the set-up puts it, unless the user named a library of their own.
+        let expected = match std::env::var_os("ORT_DYLIB_PATH") {
+            Some(_) => dir.join(CUDA_PROVIDER),
+            None => models.join(GPU_FOLDER).join(CUDA_PROVIDER),
+        };
+        return Err(OnnxError::MissingCuda {
+            path: expected.display().to_string(),
+        });
+    }
+    let cuda = dir.join("cuda");
+    PRELOADED
+        .get_or_init(|| {
+            if !cuda.is_dir() {
+                return Ok(());
+            }
+            ort::ep::cuda::preload_dylibs(Some(&cuda), Some(&cuda))
+                .map_err(|e| format!("{}: {e} (run {GPU_SETUP_COMMAND} again)", cuda.display()))
+        })
+        .clone()
+        .map_err(|message| OnnxError::Cuda { message })
 }
 
 /// Checks `path` against the SHA-256 the set-up recorded beside it (`.sha256` in its folder,
@@ -336,6 +418,10 @@ impl Loader {
                 ensure_runtime(runtime_dir)?;
                 None
             }
+            Runtime::OnnxruntimeCuda => {
+                ensure_cuda(runtime_dir)?;
+                None
+            }
             Runtime::Openvino => Some(crate::openvino::Loader::new(
                 runtime_dir,
                 engine.precision,
@@ -357,7 +443,12 @@ impl Loader {
             });
         }
         match &mut self.openvino {
-            None => Model::load(&self.runtime_dir, path, self.engine.threads),
+            None => Model::load_on(
+                &self.runtime_dir,
+                path,
+                self.engine.threads,
+                self.engine.runtime.is_gpu(),
+            ),
             Some(ov) => Ok(Model {
                 name: file_name(path),
                 session: Backend::Openvino(Mutex::new(ov.load(path)?)),
@@ -378,6 +469,17 @@ impl Model {
     /// `runtime_dir` (unless `ORT_DYLIB_PATH` names it). Load errors name the path, later ones
     /// the file name.
     pub fn load(runtime_dir: &Path, path: &Path, threads: usize) -> Result<Model, OnnxError> {
+        Model::load_on(runtime_dir, path, threads, false)
+    }
+
+    /// [`Model::load`], on ONNX Runtime's CUDA provider (GPU 0) when `cuda`: a provider that
+    /// cannot start (no GPU, no driver) is an error, not a silent CPU run.
+    fn load_on(
+        runtime_dir: &Path,
+        path: &Path,
+        threads: usize,
+        cuda: bool,
+    ) -> Result<Model, OnnxError> {
         let env = ensure_runtime(runtime_dir)?;
         if !path.is_file() {
             return Err(OnnxError::MissingModel {
@@ -389,8 +491,18 @@ impl Model {
             model: path.display().to_string(),
             message: e.to_string(),
         };
-        let session = Session::builder(env)
-            .map_err(|e| err(&e))?
+        let mut builder = Session::builder(env).map_err(|e| err(&e))?;
+        if cuda {
+            builder = builder
+                .with_execution_providers([ort::ep::CUDA::default()
+                    .with_device_id(0)
+                    .build()
+                    .error_on_failure()])
+                .map_err(|e| OnnxError::Cuda {
+                    message: format!("{}: {e}", path.display()),
+                })?;
+        }
+        let session = builder
             .with_optimization_level(GraphOptimizationLevel::Level3)
             .map_err(|e| err(&e))?
             .with_intra_threads(threads.max(1))

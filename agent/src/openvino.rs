@@ -91,6 +91,10 @@ fn describe(e: &dyn std::fmt::Display) -> String {
     }
 }
 
+/// Input shapes whose prepared kernels OpenVINO's CPU plugin keeps per model: the fixed-size
+/// extractor inputs repeat, LightGlue's point counts seldom do.
+const RUNTIME_CACHE_SHAPES: &str = "32";
+
 /// What the models of one matcher share: the OpenVINO core, set up for one precision and
 /// thread count.
 pub(crate) struct Loader {
@@ -109,7 +113,7 @@ impl Loader {
             Precision::Bf16 => "bf16",
         };
         let threads = threads.max(1).to_string();
-        let properties: [(RwPropertyKey, &str); 6] = [
+        let properties: [(RwPropertyKey, &str); 7] = [
             // Without the hint the CPU plugin picks bf16 on its own where AMX is present.
             (RwPropertyKey::HintInferencePrecision, hint),
             (RwPropertyKey::InferenceNumThreads, &threads),
@@ -121,6 +125,14 @@ impl Loader {
             (
                 RwPropertyKey::Other("CPU_DENORMALS_OPTIMIZATION".into()),
                 "YES",
+            ),
+            // The plugin keeps the kernels it prepared for each input shape (default: 5,000
+            // shapes a model, ~2 MB each for a LightGlue layer). LightGlue's point counts
+            // change with every view and its pruning, so shapes seldom repeat and the cache
+            // only grew: a re-ID evaluation reached 7.6 GB over 700 pairs.
+            (
+                RwPropertyKey::Other("CPU_RUNTIME_CACHE_CAPACITY".into()),
+                RUNTIME_CACHE_SHAPES,
             ),
         ];
         for (key, value) in properties {

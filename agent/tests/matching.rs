@@ -167,7 +167,7 @@ fn check_against_reference(spec: MatcherSpec, bounds: Bounds) {
 
 use MatcherKind::{DiskLightglue, XfeatLighterglue};
 use Precision::{Bf16, F32 as F32_};
-use Runtime::{Onnxruntime, Openvino};
+use Runtime::{Onnxruntime, OnnxruntimeCuda, Openvino};
 
 /// XFeat's own PyTorch matches on this pair are 94.5% within 3 px (reference.json).
 const XFEAT_F32: Bounds = Bounds {
@@ -223,6 +223,67 @@ const XFEAT_BF16: Bounds = Bounds {
     within_3px: 0.93,
     matches: 0.95,
 };
+
+/// Whether the GPU path can run here: ONNX Runtime's CUDA build set up in the models folder
+/// (`scripts/setup-gpu.sh`) and an NVIDIA device. CI has neither.
+fn cuda_ready() -> bool {
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models");
+    let build = models.join("onnxruntime-gpu/libonnxruntime_providers_cuda.so");
+    let ready = build.is_file() && Path::new("/dev/nvidiactl").exists();
+    if !ready {
+        eprintln!(
+            "no GPU path here ({} set up: {}; /dev/nvidiactl: {}): the CUDA fixture test checks nothing",
+            build.display(),
+            build.is_file(),
+            Path::new("/dev/nvidiactl").exists()
+        );
+    }
+    ready
+}
+
+#[test]
+fn disk_lightglue_on_cuda_reproduces_the_pytorch_reference() {
+    if cuda_ready() {
+        check_against_reference(spec(DiskLightglue, OnnxruntimeCuda, F32_), F32);
+    }
+}
+
+#[test]
+fn xfeat_lighterglue_on_cuda_reproduces_the_pytorch_reference() {
+    if cuda_ready() {
+        check_against_reference(spec(XfeatLighterglue, OnnxruntimeCuda, F32_), XFEAT_F32);
+    }
+}
+
+/// Without the CUDA build the GPU runtime is refused naming its set-up; with the build but no
+/// GPU, with ONNX Runtime's reason (the driver it could not load). Never a silent CPU run.
+#[test]
+fn cuda_where_it_cannot_run_is_refused_with_the_reason() {
+    let cuda = spec(XfeatLighterglue, OnnxruntimeCuda, F32_);
+    match Matcher::new(&cuda) {
+        Ok(m) => {
+            assert!(cuda_ready(), "the CUDA provider started without a GPU");
+            assert_eq!(m.spec().runtime, OnnxruntimeCuda);
+        }
+        Err(e) => {
+            let text = e.to_string();
+            assert!(!cuda_ready(), "{text}");
+            match e {
+                OnnxError::MissingCuda { .. } => assert!(
+                    text.contains("setup-gpu.sh")
+                        && text.contains("libonnxruntime_providers_cuda.so"),
+                    "{text}"
+                ),
+                OnnxError::Cuda { .. } => assert!(text.contains("xfeat.onnx"), "{text}"),
+                other => panic!("expected a CUDA error, got: {other}"),
+            }
+        }
+    }
+    let e = spec(XfeatLighterglue, OnnxruntimeCuda, Bf16)
+        .validate()
+        .unwrap_err();
+    assert!(e.contains("precision = bf16"), "{e}");
+}
 
 #[test]
 fn openvino_bf16_gives_the_same_matches_every_time() {

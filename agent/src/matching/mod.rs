@@ -1,7 +1,8 @@
 //! Local-feature matching between the goal image and the agent's view: DISK + LightGlue (the
 //! paper's matcher) and XFeat + LighterGlue (the fast CPU path), both run from models exported
-//! from the published weights (`scripts/models/`), through ONNX Runtime (f32) or OpenVINO (f32,
-//! or bf16 on AMX): [`MatcherSpec::runtime`] and [`MatcherSpec::precision`].
+//! from the published weights (`scripts/models/`), through ONNX Runtime (f32, on the CPU or,
+//! once `scripts/setup-gpu.sh` ran, on a CUDA GPU) or OpenVINO (f32, or bf16 on AMX):
+//! [`MatcherSpec::runtime`] and [`MatcherSpec::precision`].
 //!
 //! Features are extracted once per image ([`Matcher::extract`]); the goal image's features are
 //! computed once per episode and reused for every [`Matcher::match_features`] call.
@@ -271,5 +272,17 @@ mod tests {
         assert_eq!(parse(&round).unwrap(), xfeat);
         let e = parse(r#"{"kind": "xfeat-lighterglue", "max_keypointz": 5}"#).unwrap_err();
         assert!(e.to_string().contains("max_keypointz"), "{e}");
+    }
+
+    #[test]
+    fn every_runtime_is_named_in_json_as_on_the_command_line() {
+        for r in Runtime::ALL {
+            let json = format!(r#"{{"runtime": "{}", "precision": "f32"}}"#, r.name());
+            let spec: MatcherSpec = serde_json::from_str(&json).unwrap();
+            assert_eq!(spec.runtime, r);
+            assert!(spec.validate().is_ok(), "{json}");
+        }
+        let e = serde_json::from_str::<MatcherSpec>(r#"{"runtime": "cuda"}"#).unwrap_err();
+        assert!(e.to_string().contains("onnxruntime-cuda"), "{e}");
     }
 }
