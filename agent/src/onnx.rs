@@ -215,12 +215,9 @@ fn runtime_library(models: &Path) -> PathBuf {
 }
 
 /// Loads ONNX Runtime once per process ([`runtime_library`]), before any ort call, so that a
-/// missing library is an error and not a panic inside ort.
-fn ensure_runtime(models: &Path) -> Result<&'static ort::environment::Environment, OnnxError> {
-    ensure_runtime_from(models).map(|(env, _)| env)
-}
-
-fn ensure_runtime_from(
+/// missing library is an error and not a panic inside ort; returns it with the file it came
+/// from.
+fn ensure_runtime(
     models: &Path,
 ) -> Result<&'static (ort::environment::Environment, PathBuf), OnnxError> {
     let _guard = LOADING.lock().unwrap_or_else(|p| p.into_inner());
@@ -265,7 +262,7 @@ fn ensure_runtime_from(
 /// `LD_LIBRARY_PATH` (a CUDA build named by `ORT_DYLIB_PATH` without `cuda/` uses the system's).
 fn ensure_cuda(models: &Path) -> Result<(), OnnxError> {
     static PRELOADED: OnceLock<Result<(), String>> = OnceLock::new();
-    let (_, library) = ensure_runtime_from(models)?;
+    let (_, library) = ensure_runtime(models)?;
     let dir = library.parent().unwrap_or(Path::new("."));
     if !dir.join(CUDA_PROVIDER).is_file() {
         // Where the set-up puts it, unless the user named a library of their own.
@@ -480,7 +477,7 @@ impl Model {
         threads: usize,
         cuda: bool,
     ) -> Result<Model, OnnxError> {
-        let env = ensure_runtime(runtime_dir)?;
+        let (env, _) = ensure_runtime(runtime_dir)?;
         if !path.is_file() {
             return Err(OnnxError::MissingModel {
                 path: path.display().to_string(),
