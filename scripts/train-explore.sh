@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Trains the learned exploration policy (IEVE's RL_Policy, PPO) in the map-level environment on
-# the train houses, and exports it to ONNX: ./scripts/train-explore.sh [explore_ppo.py args]
+# Trains the learned exploration policy (IEVE's RL_Policy network; imitation of the frontier
+# explorer with DAgger, then PPO) in the map-level environment on the train houses, and exports
+# it to ONNX: ./scripts/train-explore.sh [explore_ppo.py args]
 # (default out: runs/train/explore-rl/). Set-up as the README's commands do it (scripts/setup.sh),
 # then the training environment (scripts/setup-train.sh: torch from the export environment), the
 # release build, the first $IEVE_TRAIN_HOUSES (default 12) train houses and their episodes when

@@ -33,7 +33,9 @@ pub enum SegCommand {
         /// outputs' min_area_px, else 100).
         #[arg(long)]
         min_area_px: Option<u32>,
-        /// Output folder: results.json and report.md.
+        /// Output folder: results.json, report.md, and noise.json (`noisy-semantic`'s error
+        /// model fitted to the segmenter's errors: an agent config's `noise` field) where the
+        /// dataset has instance depths.
         #[arg(long)]
         out: PathBuf,
     },
@@ -84,6 +86,9 @@ pub fn run(command: SegCommand) -> Result<()> {
     result.model = spec.model.display().to_string();
     std::fs::create_dir_all(&out).with_context(|| format!("{}", out.display()))?;
     ieve_io::json::write_pretty(&out.join("results.json"), &result)?;
+    if let Some(fit) = &result.noise_fit {
+        ieve_io::json::write_pretty(&out.join("noise.json"), &fit.spec)?;
+    }
     let md = segmentation::report_md(&result);
     ieve_io::write_atomic(&out.join("report.md"), md.as_bytes())?;
     println!("{md}");

@@ -13,7 +13,8 @@
 //! - [`taxonomy`]: each episode's decisive event (confirmed a look-alike, rejected the goal,
 //!   never saw it, …) from the agent's decisions and the harness's ground truth.
 //! - [`segmentation`]: a segmenter's mask AP, time per frame and goal-image classification on
-//!   rendered frames with ground truth (`ieve seg evaluate`).
+//!   rendered frames with ground truth (`ieve seg evaluate`), and [`noise_fit`]: the
+//!   `noisy-semantic` error model fitted to its errors.
 //! - [`report`]: `report.md`, `results.json`, plots ([`plots`], SVG) from a run folder, with
 //!   95% intervals ([`stats`]).
 //!
@@ -23,6 +24,7 @@
 pub mod agents;
 pub mod check;
 pub mod merge;
+pub mod noise_fit;
 pub mod observers;
 pub mod outputs;
 pub mod plots;

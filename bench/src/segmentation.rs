@@ -15,6 +15,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::noise_fit::{self, NoiseFit, Observation};
 use anyhow::{Context, Result, bail};
 use ieve_agent::PerceptionKind;
 use ieve_agent::classify::classify_goal;
@@ -31,6 +32,8 @@ pub const IOU_THRESHOLDS: [f32; 10] = [0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.8
 /// One instance of a frame: its category, pixels and (detections) score.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Instance {
+    /// The simulator's instance id (ground truth) or the segment's (detections).
+    pub id: u32,
     pub category: Category,
     pub area_px: u32,
     pub score: f32,
@@ -67,6 +70,7 @@ impl FrameOverlap {
             };
             let k = *truth_index.entry(id).or_insert_with(|| {
                 truth.push(Instance {
+                    id,
                     category,
                     area_px: 0,
                     score: 1.0,
@@ -84,6 +88,7 @@ impl FrameOverlap {
             if let Some(category) = *c {
                 det_index[id] = detections.len();
                 detections.push(Instance {
+                    id: id as u32,
                     category,
                     area_px: 0,
                     score,
@@ -105,6 +110,46 @@ impl FrameOverlap {
             detections,
             inter,
         }
+    }
+
+    /// What the detections scoring `operating_score` or more made of each ground-truth
+    /// instance of `min_area_px` or more with a depth in `depth_m` (by id): the category of the
+    /// one with the highest IoU where it is ≥ 0.5; and the number of those detections of
+    /// `fp_min_area_px` or more that overlap no ground-truth instance at IoU 0.5.
+    pub fn noise_observations(
+        &self,
+        operating_score: f32,
+        min_area_px: u32,
+        fp_min_area_px: u32,
+        depth_m: &BTreeMap<u32, f32>,
+    ) -> (Vec<Observation>, usize) {
+        let kept: Vec<usize> = (0..self.detections.len())
+            .filter(|&d| self.detections[d].score >= operating_score)
+            .collect();
+        let best = |g: usize| {
+            kept.iter()
+                .map(|&d| (d, self.iou(g, d)))
+                .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+                .filter(|(_, iou)| *iou >= 0.5)
+        };
+        let obs = (0..self.truth.len())
+            .filter(|&g| self.truth[g].area_px >= min_area_px)
+            .filter_map(|g| {
+                let t = &self.truth[g];
+                Some(Observation {
+                    category: t.category,
+                    area_px: t.area_px,
+                    depth_m: *depth_m.get(&t.id)?,
+                    found_as: best(g).map(|(d, _)| self.detections[d].category),
+                })
+            })
+            .collect();
+        let false_positives = kept
+            .iter()
+            .filter(|&&d| self.detections[d].area_px >= fp_min_area_px)
+            .filter(|&&d| (0..self.truth.len()).all(|g| self.iou(g, d) < 0.5))
+            .count();
+        (obs, false_positives)
     }
 
     fn iou(&self, g: usize, d: usize) -> f32 {
@@ -274,6 +319,17 @@ pub struct DatasetFrame {
     pub instance: PathBuf,
     #[serde(default)]
     pub scene: String,
+    /// The goal-category instances in view (`depth_m`: their mean depth, for the noise fit).
+    #[serde(default)]
+    pub instances: Vec<DatasetInstance>,
+}
+
+/// One instance of a [`DatasetFrame`] (the fields read here).
+#[derive(Clone, Debug, Deserialize)]
+pub struct DatasetInstance {
+    pub id: u32,
+    #[serde(default)]
+    pub depth_m: Option<f32>,
 }
 
 /// One goal image of a dataset's `goals.jsonl`.
@@ -312,6 +368,10 @@ pub struct SegEvaluation {
     pub goal_unclassified: usize,
     /// Per true category: (images, right, unclassified).
     pub goal_by_category: BTreeMap<String, [usize; 3]>,
+    /// `noisy-semantic`'s error model fitted to this segmenter's errors at its operating
+    /// point (`None`: the dataset has no instance depths).
+    #[serde(default)]
+    pub noise_fit: Option<NoiseFit>,
 }
 
 pub const EVALUATION_FORMAT: &str = "ieve-seg-evaluation/1";
@@ -373,6 +433,8 @@ pub fn evaluate(
         bail!("{}: no frames", data.join("index.jsonl").display());
     }
     let mut overlaps = Vec::with_capacity(frames.len());
+    let (mut observations, mut false_positives) = (Vec::new(), Vec::new());
+    let fp_min_area_px = NoiseSpec::default().false_positive_min_area_px;
     let mut times = Vec::with_capacity(frames.len());
     for f in frames {
         let (w, h, rgb) = read_rgb(&data.join(&f.image))?;
@@ -389,13 +451,25 @@ pub fn evaluate(
                 .contains(&s)
                 .then(|| Category::ALL[s - 1])
         };
-        overlaps.push(FrameOverlap::from_ids(
+        let overlap = FrameOverlap::from_ids(
             &inst,
             truth_category,
             &det.ids,
             &det.categories,
             &det.scores,
-        ));
+        );
+        let depths: BTreeMap<u32, f32> = f
+            .instances
+            .iter()
+            .filter_map(|i| Some((i.id, i.depth_m?)))
+            .collect();
+        if !depths.is_empty() {
+            let (obs, fp) =
+                overlap.noise_observations(operating_score, min_area_px, fp_min_area_px, &depths);
+            observations.extend(obs);
+            false_positives.push(fp);
+        }
+        overlaps.push(overlap);
     }
     times.sort_by(f64::total_cmp);
     let categories = mask_ap(&overlaps, min_area_px, operating_score);
@@ -460,6 +534,7 @@ pub fn evaluate(
         goal_accuracy: (!goals.is_empty()).then(|| right as f64 / goals.len() as f64),
         goal_unclassified: unclassified,
         goal_by_category: by_category,
+        noise_fit: noise_fit::fit(&observations, &false_positives),
     })
 }
 
@@ -508,6 +583,47 @@ pub fn report_md(e: &SegEvaluation) -> String {
             s += &format!("| {c} | {} | {} | {} |\n", v[0], v[1], v[2]);
         }
     }
+    if let Some(n) = &e.noise_fit {
+        let d = NoiseSpec::default();
+        s += &format!(
+            "\n## `noisy-semantic` fitted to these errors (`noise.json`)\n\n{} instances, {} \
+             missed; mean log-likelihood of the misses {:.3} fitted, {:.3} at the hand-set \
+             defaults.\n\n| parameter | fitted | hand-set default |\n|---|---:|---:|\n\
+             | miss_base | {:.3} | {:.3} |\n| miss_per_m | {:.3} | {:.3} |\n\
+             | miss_area_exponent | {:.3} | {:.3} |\n| confusion_chair_couch | {:.3} ({} of {}) \
+             | {:.3} |\n| false_positive_rate | {:.3} ({} of {} frames) | {:.3} |\n\n\
+             Not in the model: {} found with another wrong category, {} false positives in all \
+             (of {} px or more).\n\n| area, px | instances | missed | fitted |\n\
+             |---|---:|---:|---:|\n",
+            n.instances,
+            n.missed,
+            n.log_likelihood_fitted,
+            n.log_likelihood_default,
+            n.spec.miss_base,
+            d.miss_base,
+            n.spec.miss_per_m,
+            d.miss_per_m,
+            n.spec.miss_area_exponent,
+            d.miss_area_exponent,
+            n.spec.confusion_chair_couch,
+            n.chair_couch_swapped,
+            n.chairs_and_couches_found,
+            d.confusion_chair_couch,
+            n.spec.false_positive_rate,
+            n.frames_with_false_positive,
+            n.frames,
+            d.false_positive_rate,
+            n.other_wrong_category,
+            n.false_positives,
+            n.spec.false_positive_min_area_px,
+        );
+        for b in &n.miss_by_area {
+            s += &format!(
+                "| {}–{} | {} | {:.3} | {:.3} |\n",
+                b.area_px_min, b.area_px_max, b.instances, b.observed, b.fitted
+            );
+        }
+    }
     s
 }
 
@@ -517,6 +633,7 @@ mod tests {
 
     fn inst(category: Category, area_px: u32, score: f32) -> Instance {
         Instance {
+            id: 0,
             category,
             area_px,
             score,
@@ -606,6 +723,54 @@ mod tests {
     }
 
     #[test]
+    fn noise_observations_read_the_kept_detections_at_iou_half() {
+        // Truth: a chair (id 5) that a kept couch covers at IoU 0.8, a plant (id 6) only a
+        // low-score plant covers, a bed (id 7) without a depth. Detections: the couch, the
+        // low-score plant, a kept 2,000-pixel tv on nothing.
+        let mut truth = vec![
+            inst(Category::Chair, 1000, 1.0),
+            inst(Category::Plant, 500, 1.0),
+            inst(Category::Bed, 800, 1.0),
+        ];
+        for (t, id) in truth.iter_mut().zip([5, 6, 7]) {
+            t.id = id;
+        }
+        let frame = FrameOverlap {
+            truth,
+            detections: vec![
+                inst(Category::Couch, 1000, 0.9),
+                inst(Category::Plant, 500, 0.3),
+                inst(Category::Tv, 2000, 0.9),
+            ],
+            inter: vec![vec![900, 0, 0], vec![0, 500, 0], vec![0, 0, 0]],
+        };
+        let depth = BTreeMap::from([(5, 2.0), (6, 3.5)]);
+        let (obs, fp) = frame.noise_observations(0.5, 100, 1500, &depth);
+        assert_eq!(fp, 1);
+        assert_eq!(
+            obs,
+            vec![
+                Observation {
+                    category: Category::Chair,
+                    area_px: 1000,
+                    depth_m: 2.0,
+                    found_as: Some(Category::Couch),
+                },
+                Observation {
+                    category: Category::Plant,
+                    area_px: 500,
+                    depth_m: 3.5,
+                    found_as: None,
+                },
+            ]
+        );
+        // At a lower operating point the plant is found, and a larger minimum leaves no
+        // false positive.
+        let (obs, fp) = frame.noise_observations(0.2, 100, 2500, &depth);
+        assert_eq!((obs[1].found_as, fp), (Some(Category::Plant), 0));
+    }
+
+    #[test]
     fn overlaps_come_from_the_id_images() {
         // 2×3 pixels: truth ids [1 1 0 / 2 2 0] (1 a chair, 2 not a goal category),
         // detections [1 0 0 / 1 1 2] (1 chair, 2 tv).
@@ -619,10 +784,14 @@ mod tests {
             &[None, Some(Category::Chair), Some(Category::Tv)],
             &[0.0, 0.9, 0.7],
         );
-        assert_eq!(o.truth, vec![inst(Category::Chair, 2, 1.0)]);
+        let with_id = |id, i: Instance| Instance { id, ..i };
+        assert_eq!(o.truth, vec![with_id(1, inst(Category::Chair, 2, 1.0))]);
         assert_eq!(
             o.detections,
-            vec![inst(Category::Chair, 3, 0.9), inst(Category::Tv, 1, 0.7)]
+            vec![
+                with_id(1, inst(Category::Chair, 3, 0.9)),
+                with_id(2, inst(Category::Tv, 1, 0.7))
+            ]
         );
         assert_eq!(o.inter, vec![vec![1, 0]]);
         assert!((o.iou(0, 0) - 0.25).abs() < 1e-6);

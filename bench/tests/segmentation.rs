@@ -1,6 +1,7 @@
 //! `ieve seg evaluate`'s measurement end to end on a dataset written here and the tiny semantic
 //! model of `agent/tests/support/tiny_onnx.rs` (class 1 wherever the red channel exceeds 0.5):
-//! the model's one region over two touching chairs is one detection, so one chair is missed.
+//! the model's one region over two touching chairs is one detection, so one chair is missed
+//! (and the noise model fitted to that).
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -42,14 +43,22 @@ fn dataset() -> PathBuf {
     // Frame 0: one chair (10 × 12). Frame 1: two touching chairs, 4 and 6 columns wide.
     write_frame(&d, "a", 5..15, |_| 5);
     write_frame(&d, "b", 5..15, |x| if x < 9 { 6 } else { 7 });
-    let row = |n: &str| {
+    // The instances' mean depths (for the noise fit).
+    let row = |n: &str, instances: &str| {
         format!(
-            r#"{{"image": "{n}.png", "semantic": "{n}_sem.png", "instance": "{n}_inst.png", "scene": "s"}}"#
+            r#"{{"image": "{n}.png", "semantic": "{n}_sem.png", "instance": "{n}_inst.png", "scene": "s", "instances": [{instances}]}}"#
         )
     };
     std::fs::write(
         d.join("index.jsonl"),
-        format!("{}\n{}\n", row("a"), row("b")),
+        format!(
+            "{}\n{}\n",
+            row("a", r#"{"id": 5, "depth_m": 2.0}"#),
+            row(
+                "b",
+                r#"{"id": 6, "depth_m": 3.0}, {"id": 7, "depth_m": 3.0}"#
+            )
+        ),
     )
     .unwrap();
     // Goal images: a large centred red box (a chair), and nothing at all.
@@ -133,6 +142,15 @@ fn touching_chairs_merge_into_one_detection_and_cost_recall() {
     assert!(e.ms_per_frame_median > 0.0);
     let md = report_md(&e);
     assert!(md.contains("| chair | 3 | 2 | 0.663 |"), "{md}");
+    // The noise fit: the narrow chair (48 px) is the one miss; nothing false.
+    let fit = e.noise_fit.as_ref().expect("the index has depths");
+    assert_eq!((fit.instances, fit.missed), (3, 1));
+    assert_eq!((fit.frames, fit.frames_with_false_positive), (2, 0));
+    assert_eq!(fit.spec.false_positive_rate, 0.0);
+    assert_eq!(fit.chairs_and_couches_found, 2);
+    assert_eq!(fit.spec.confusion_chair_couch, 0.0);
+    assert!(fit.log_likelihood_fitted >= fit.log_likelihood_default);
+    assert!(md.contains("`noisy-semantic` fitted"), "{md}");
 
     // A frame that names a missing image is an error naming it.
     std::fs::write(

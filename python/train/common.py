@@ -1,4 +1,4 @@
-"""What the trainers share: episode selection, atomic outputs, figures, the AMX check and float16
+"""What the trainers share: episode selection, atomic outputs, figures, the bfloat16 check and float16
 ONNX weights."""
 
 from __future__ import annotations
@@ -36,11 +36,14 @@ def save_figure(fig, ax, path: Path) -> None:
     plt.close(fig)
 
 
-def has_amx() -> bool:
+def has_bf16() -> bool:
+    """Whether the CPU multiplies bfloat16 natively (AMX or AVX512-BF16): there bfloat16
+    autocast trains 2.4× (AVX512-BF16, a policy update) to 3.5× (AMX) faster than float32."""
     try:
-        return "amx_bf16" in Path("/proc/cpuinfo").read_text()
+        flags = Path("/proc/cpuinfo").read_text()
     except OSError:
         return False
+    return "amx_bf16" in flags or "avx512_bf16" in flags
 
 
 def store_half(exported: Path, path: Path) -> None:

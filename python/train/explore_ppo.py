@@ -10,10 +10,16 @@ The network, the distribution and the optimiser follow the release (``XiaohanLei
   release's ``num_sem_categories + 8``), the orientation bin (``nn.Embedding(72, 8)``) and the
   goal category (``nn.Embedding(6, 8)``);
 - ``MaxPool2d(2)``, then conv 3 × 3 to 32, 64, 128 channels each followed by a max-pool, conv to
-  64 and 32, flatten (15 × 15 × 32), ``linear1`` (hidden 256, ``global_hidden_size``),
-  ``linear2`` (256), a critic and a diagonal Gaussian over 2 outputs with a state-independent
-  log-std; the environment gets ``sigmoid`` of the sample as ``[row, col]`` of the local
-  window (``cpu_actions = nn.Sigmoid()(g_action)``); non-recurrent;
+  64 and 32 (15 × 15 × 32), flattened into ``linear1`` (hidden 256, ``global_hidden_size``),
+  ``linear2`` (256) and a critic; non-recurrent;
+- the action (``--head``): ``gaussian`` is the release's diagonal Gaussian over 2 outputs with
+  a state-independent log-std, the environment getting ``sigmoid`` of the sample as ``[row,
+  col]`` of the local window (``cpu_actions = nn.Sigmoid()(g_action)``); ``cells``, the
+  default here, is a departure: a categorical distribution over the trunk's 15 × 15 cells
+  (0.8 m each) of the window, each cell scored from its own features and the hidden state,
+  the goal being the chosen cell's centre. A Gaussian has one mode, so imitating a teacher
+  whose goals lie in every direction regresses it onto their mean (the agent's own position);
+  a categorical holds every mode;
 - PPO: clip 0.2, 4 epochs, ``num_processes // 2`` mini-batches, value loss 0.5 (clipped),
   entropy 0.001, Adam lr 2.5e-5 eps 1e-5, gradient norm 0.5, 20 decisions per rollout
   (``num_global_steps``), discounted returns with gamma 0.99 (``use_gae`` is off by default),
@@ -21,17 +27,21 @@ The network, the distribution and the optimiser follow the release (``XiaohanLei
 - reward: ``intrinsic_rew_coeff`` (0.02) × the area newly explored, m² (the release adds the
   object-goal reward of its environment; this trains exploration only).
 
-A departure, off by default: ``--imitate K`` first runs K rollouts in which the frontier
-explorer acts (``MapExploreVectorEnv.frontier_goals``: the nearest reachable frontier cell; a random
-goal once none is left) and the network learns its goals where it had one (squared error of the
-sigmoid output) and the returns (the critic), at ``--imitate-lr``; PPO then starts from there with a fresh optimiser. The release
-trains by PPO alone over some 10⁷ frames; at this CPU's budget (~10⁴ decisions an hour) PPO from
-scratch learns a fixed goal direction and explores less than random goals
+A second departure, off by default: ``--imitate K`` first runs K rollouts that learn the
+frontier explorer's goals (``MapExploreVectorEnv.frontier_goals``: the nearest reachable
+frontier cell) where it has one (cross-entropy of its cell, or the squared error of the
+sigmoid output for ``gaussian``) and the returns (the critic), at ``--imitate-lr``. The
+teacher acts with a probability falling from 1 to 0 over the K rollouts and the network's
+own sample otherwise (DAgger: the network learns on the states it reaches itself), a random
+goal where neither has one. PPO then starts from there with a fresh optimiser. The release
+trains by PPO alone over some 10⁷ frames; at this CPU's budget (~10⁴ decisions an hour) PPO
+from scratch learns a fixed goal direction and explores less than random goals
 (``assets/policies/README.md``).
 
 Outputs in ``--out``: ``policy.pt`` (state dict), ``explore-rl.onnx`` (inputs ``map``
 f32 ``(B, 14, 240, 240)`` and ``extras`` f32 ``(B, 2)`` = orientation bin, goal category;
-output ``goal`` f32 ``(B, 2)``, the sigmoid of the mean, in [0, 1]; weights stored as float16
+output ``goal`` f32 ``(B, 2)`` in [0, 1], the distribution's mode (the most probable cell's
+centre, or the sigmoid of the Gaussian's mean); weights stored as float16
 and cast to float32 on load, so the file is half the size), ``curve.json`` and ``curve.png``
 (explored area at the end of each training episode, against decisions), ``train.json`` (the
 command, the settings, the wall time).
@@ -39,7 +49,8 @@ command, the settings, the wall time).
 Usage (``scripts/train-explore.sh`` sets up the environment and the train episodes)::
 
     python python/train/explore_ppo.py --episodes scenes/train/episodes/train \\
-        --scenes scenes/train --updates 600 --out runs/train/explore-rl
+        --scenes scenes/train --imitate 60 --updates 60 --max-steps 400 --lr 5e-5 \\
+        --threads 1 --out runs/train/explore-rl
 """
 
 from __future__ import annotations
@@ -61,19 +72,31 @@ import ieve
 from ieve.env import CATEGORIES as CATEGORY_NAMES
 from ieve.explore import MAP_CHANNELS, ORIENTATION_BINS
 
-from common import has_amx, save_figure, store_half, write_json
+from common import has_bf16, save_figure, store_half, write_json
 
 CATEGORIES = len(CATEGORY_NAMES)
 CHANNELS = len(MAP_CHANNELS)
 
 
-class Policy(nn.Module):
-    """``RL_Policy(model_type=1)`` with ``Goal_Oriented_Semantic_Policy`` and ``DiagGaussian``."""
+HEADS = ("cells", "gaussian")
 
-    def __init__(self, side: int = 240, hidden: int = 256):
+
+class Policy(nn.Module):
+    """``RL_Policy(model_type=1)`` with ``Goal_Oriented_Semantic_Policy``'s trunk and critic.
+
+    ``head``: ``gaussian`` is the release's ``DiagGaussian`` over 2 outputs (the sigmoid of a
+    sample is the goal); ``cells`` (this repository's default) is a categorical distribution
+    over the trunk's ``side / 16`` squared cells of the local window (15 × 15 cells of 0.8 m at
+    the default 240 × 240 map), scored by a 1 × 1 convolution over each cell's features and the
+    hidden state, the goal being the cell's centre."""
+
+    def __init__(self, side: int = 240, hidden: int = 256, head: str = "cells"):
         super().__init__()
         if side % 16:
             raise ValueError(f"map side {side}: must be a multiple of 16")
+        if head not in HEADS:
+            raise ValueError(f"head {head!r}: must be one of {', '.join(HEADS)}")
+        self.head, self.cells = head, side // 16
         conv = lambda i, o: nn.Conv2d(i, o, 3, stride=1, padding=1)  # noqa: E731
         self.main = nn.Sequential(
             nn.MaxPool2d(2), conv(CHANNELS, 32), nn.ReLU(),
@@ -81,45 +104,74 @@ class Policy(nn.Module):
             nn.MaxPool2d(2), conv(64, 128), nn.ReLU(),
             nn.MaxPool2d(2), conv(128, 64), nn.ReLU(),
             conv(64, 32), nn.ReLU(),
-            nn.Flatten(),
         )
-        self.linear1 = nn.Linear((side // 16) ** 2 * 32 + 8 * 2, hidden)
+        self.linear1 = nn.Linear(self.cells ** 2 * 32 + 8 * 2, hidden)
         self.linear2 = nn.Linear(hidden, 256)
         self.critic_linear = nn.Linear(256, 1)
         self.orientation_emb = nn.Embedding(ORIENTATION_BINS, 8)
         self.goal_emb = nn.Embedding(CATEGORIES, 8)
-        self.fc_mean = nn.Linear(256, 2)
-        self.logstd = nn.Parameter(torch.zeros(2))
+        if head == "gaussian":
+            self.fc_mean = nn.Linear(256, 2)
+            self.logstd = nn.Parameter(torch.zeros(2))
+        else:
+            self.cell_context = nn.Linear(256, 32)
+            self.cell_score = nn.Sequential(nn.Conv2d(64, 32, 1), nn.ReLU(), nn.Conv2d(32, 1, 1))
 
     def forward(self, maps: torch.Tensor, extras: torch.Tensor, bf16: bool = False):
-        """Value ``(B,)`` and the action distribution's mean ``(B, 2)`` (before the sigmoid),
-        float32; ``bf16``: the layers run under bfloat16 autocast (AMX), channels-last."""
+        """Value ``(B,)`` and the action distribution's parameters, float32: the mean ``(B, 2)``
+        before the sigmoid (``gaussian``) or the cells' logits ``(B, cells²)``, row-major
+        (``cells``); ``bf16``: the layers run under bfloat16 autocast, channels-last."""
         if bf16:
             maps = maps.contiguous(memory_format=torch.channels_last)
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            x = self.main(maps)
-            x = torch.cat(
-                (x, self.orientation_emb(extras[:, 0]), self.goal_emb(extras[:, 1])), 1
-            )
+            features = self.main(maps)
+            x = torch.cat((features.flatten(1), self.orientation_emb(extras[:, 0]),
+                           self.goal_emb(extras[:, 1])), 1)
             x = torch.relu(self.linear1(x))
             x = torch.relu(self.linear2(x))
-            value, mean = self.critic_linear(x).squeeze(-1), self.fc_mean(x)
-        return value.float(), mean.float()
+            value = self.critic_linear(x).squeeze(-1)
+            if self.head == "gaussian":
+                out = self.fc_mean(x)
+            else:
+                context = torch.relu(self.cell_context(x))[:, :, None, None]
+                context = context.expand(-1, -1, self.cells, self.cells)
+                out = self.cell_score(torch.cat((features, context), 1)).flatten(1)
+        return value.float(), out.float()
 
-    def dist(self, mean: torch.Tensor) -> torch.distributions.Normal:
-        return torch.distributions.Normal(mean, self.logstd.exp().expand_as(mean))
+    def dist(self, out: torch.Tensor):
+        if self.head == "gaussian":
+            return torch.distributions.Independent(
+                torch.distributions.Normal(out, self.logstd.exp().expand_as(out)), 1)
+        return torch.distributions.Categorical(logits=out)
+
+    def goal(self, action: torch.Tensor) -> torch.Tensor:
+        """The long-term goal ``(B, 2)`` of actions: ``[row, col]`` of the window in [0, 1]."""
+        if self.head == "gaussian":
+            return torch.sigmoid(action)
+        row = torch.div(action, self.cells, rounding_mode="floor")
+        col = action - row * self.cells
+        return (torch.stack((row, col), -1).float() + 0.5) / self.cells
+
+    def deterministic(self, out: torch.Tensor) -> torch.Tensor:
+        """The distribution's mode, as the release acts (``deterministic=True``)."""
+        return out if self.head == "gaussian" else out.argmax(-1)
+
+    def cell_of(self, goal: torch.Tensor) -> torch.Tensor:
+        """The cell (``cells`` head) holding each goal ``(B, 2)`` in [0, 1]²."""
+        rc = (goal * self.cells).long().clamp(0, self.cells - 1)
+        return rc[:, 0] * self.cells + rc[:, 1]
 
 
 class Exported(nn.Module):
-    """What the agent runs: floats in (the ONNX backend feeds f32), the mean's sigmoid out."""
+    """What the agent runs: floats in (the ONNX backend feeds f32), the mode's goal out."""
 
     def __init__(self, policy: Policy):
         super().__init__()
         self.policy = policy
 
     def forward(self, maps: torch.Tensor, extras: torch.Tensor) -> torch.Tensor:
-        _, mean = self.policy(maps, extras.round().long())
-        return torch.sigmoid(mean)
+        _, out = self.policy(maps, extras.round().long())
+        return self.policy.goal(self.policy.deterministic(out))
 
 
 def extras_of(obs: dict) -> np.ndarray:
@@ -175,6 +227,11 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="updates of imitating the frontier explorer before PPO (a warm start "
                    "for a CPU budget; 0: PPO from scratch, as the release)")
     p.add_argument("--imitate-lr", type=float, default=1e-3)
+    p.add_argument("--init", type=Path, default=None,
+                   help="start from this policy.pt (of the same --head)")
+    p.add_argument("--head", choices=HEADS, default="cells",
+                   help="the action's distribution: cells (a categorical over the window's "
+                   "cells, this repository's) or gaussian (the release's DiagGaussian)")
     p.add_argument("--max-wall-s", type=float, default=None,
                    help="stop (and save) after the update that passes this wall time")
     p.add_argument("--num-envs", type=int, default=4, help="the release's num_processes")
@@ -194,16 +251,18 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--threads", type=int, default=2, help="torch's CPU threads")
     p.add_argument("--precision", choices=["auto", "f32", "bf16"], default="auto",
                    help="of training's forward and backward passes (auto: bf16 where the CPU "
-                   "has AMX, ~3.5x faster here; the export is float32 either way)")
+                   "has AMX or AVX512-BF16, 2.4-3.5x faster; the export is float32 either way)")
     p.add_argument("--save-every", type=int, default=50, help="updates between checkpoints")
     args = p.parse_args(argv)
     if args.imitate < 0:
         p.error(f"--imitate = {args.imitate}: must be ≥ 0")
-    for name in ("updates", "num_envs", "rollout", "max_steps", "ppo_epochs", "threads"):
+    if args.updates < 0 or args.updates + args.imitate < 1:
+        p.error(f"--updates = {args.updates}: must be ≥ 0, and ≥ 1 without --imitate")
+    for name in ("num_envs", "rollout", "max_steps", "ppo_epochs", "threads"):
         if getattr(args, name) < 1:
             p.error(f"--{name.replace('_', '-')} = {getattr(args, name)}: must be at least 1")
     if args.precision == "auto":
-        args.precision = "bf16" if has_amx() else "f32"
+        args.precision = "bf16" if has_bf16() else "f32"
     if args.mini_batches is None:
         args.mini_batches = max(args.num_envs // 2, 1)
     if not 1 <= args.mini_batches <= args.num_envs * args.rollout:
@@ -220,7 +279,9 @@ def train(args: argparse.Namespace) -> dict:
         args.num_envs, args.episodes, args.scenes, max_steps=args.max_steps
     )
     side = env.single_observation_space["map"].shape[-1]
-    policy = Policy(side)
+    policy = Policy(side, head=args.head)
+    if args.init is not None:
+        policy.load_state_dict(torch.load(args.init))
     bf16 = args.precision == "bf16"
     if bf16:
         policy = policy.to(memory_format=torch.channels_last)
@@ -232,7 +293,8 @@ def train(args: argparse.Namespace) -> dict:
     obs, _ = env.reset(seed=args.seed, options={"start": start})
     maps = torch.zeros(t_len + 1, n, CHANNELS, side, side)
     extras = torch.zeros(t_len + 1, n, 2, dtype=torch.long)
-    actions = torch.zeros(t_len, n, 2)
+    actions = (torch.zeros(t_len, n, 2) if args.head == "gaussian"
+               else torch.zeros(t_len, n, dtype=torch.long))
     logps = torch.zeros(t_len, n)
     values = torch.zeros(t_len + 1, n)
     rewards = torch.zeros(t_len, n)
@@ -252,21 +314,28 @@ def train(args: argparse.Namespace) -> dict:
             opt = torch.optim.Adam(policy.parameters(), lr=args.lr, eps=args.eps)
         for t in range(t_len):
             if phase == "imitate":
-                # The frontier explorer acts (a random goal where it has none); its goals are
-                # the labels.
+                # The frontier explorer's goals are the labels (where it has one); it acts
+                # with probability beta, falling from 1 to 0 over the imitation (DAgger), the
+                # network's sample otherwise, and a random goal where neither has one.
                 goal = env.frontier_goals()
                 none = ~np.isfinite(goal).all(axis=1)
-                goal[none] = rng.random((int(none.sum()), 2), dtype=np.float32)
-                labels[t] = torch.from_numpy(goal)
+                labels[t] = torch.from_numpy(np.where(none[:, None], 0.5, goal))
                 labelled[t] = torch.from_numpy(~none)
+                beta = 1.0 - update / args.imitate
+                student = (rng.random(n) >= beta) | none
+                if student.any():
+                    with torch.no_grad():
+                        _, out = policy(maps[t], extras[t], bf16)
+                        own = policy.goal(policy.dist(out).sample()).numpy()
+                    goal[student] = own[student]
             else:
                 with torch.no_grad():
-                    value, mean = policy(maps[t], extras[t], bf16)
-                    dist = policy.dist(mean)
+                    value, out = policy(maps[t], extras[t], bf16)
+                    dist = policy.dist(out)
                     action = dist.sample()
-                    logps[t] = dist.log_prob(action).sum(-1)
+                    logps[t] = dist.log_prob(action)
                 values[t], actions[t] = value, action
-                goal = torch.sigmoid(action).numpy()
+                goal = policy.goal(action).numpy()
             t0 = time.time()
             obs, reward, _, truncated, info = env.step(goal)
             env_secs += time.time() - t0
@@ -300,9 +369,14 @@ def train(args: argparse.Namespace) -> dict:
             b_labels, b_labelled = flat(labels), flat(labelled).float()
             for _ in range(args.ppo_epochs):
                 for idx in torch.randperm(batch).chunk(args.mini_batches):
-                    value, mean = policy(b_maps[idx], b_extras[idx], bf16)
-                    # Only decisions where the teacher had a frontier to go to.
-                    err = (torch.sigmoid(mean) - b_labels[idx]).pow(2).sum(-1)
+                    value, out = policy(b_maps[idx], b_extras[idx], bf16)
+                    # Only decisions where the teacher had a frontier to go to: the squared
+                    # error of the goal (gaussian), the cross-entropy of its cell (cells).
+                    if args.head == "gaussian":
+                        err = (torch.sigmoid(out) - b_labels[idx]).pow(2).sum(-1)
+                    else:
+                        err = nn.functional.cross_entropy(
+                            out, policy.cell_of(b_labels[idx]), reduction="none")
                     w = b_labelled[idx]
                     goal_loss = (err * w).sum() / w.sum().clamp(min=1.0)
                     value_loss = 0.5 * (value - b_returns[idx]).pow(2).mean()
@@ -314,10 +388,10 @@ def train(args: argparse.Namespace) -> dict:
         for _ in range(args.ppo_epochs if phase == "ppo" else 0):
             perm = torch.randperm(batch)
             for idx in perm.chunk(args.mini_batches):
-                value, mean = policy(b_maps[idx], b_extras[idx], bf16)
-                dist = policy.dist(mean)
-                logp = dist.log_prob(b_actions[idx]).sum(-1)
-                entropy = dist.entropy().sum(-1).mean()
+                value, out = policy(b_maps[idx], b_extras[idx], bf16)
+                dist = policy.dist(out)
+                logp = dist.log_prob(b_actions[idx])
+                entropy = dist.entropy().mean()
                 ratio = torch.exp(logp - b_logps[idx])
                 s1 = ratio * b_adv[idx]
                 s2 = torch.clamp(ratio, 1 - args.clip, 1 + args.clip) * b_adv[idx]

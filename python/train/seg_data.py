@@ -11,7 +11,8 @@ pitches; every ``--every`` steps it keeps the frame. Writes into ``--out``:
 - ``goals/NNNNNN.png``: each walked episode's goal image, listed in ``goals.jsonl`` with its
   category (the goal-image classifier's test set);
 - ``index.jsonl``: one line per frame (file names, scene, episode, step, the goal category and
-  the instances of each category in view with their pixel counts);
+  the instances of each category in view with their pixel counts and mean depths, the
+  noise model's fit in ``ieve seg evaluate``);
 - ``spec.json``: the command's settings.
 
 Usage::
@@ -54,14 +55,17 @@ def walk_action(env, rng, follow: float) -> np.ndarray:
     return action.astype(np.float32)
 
 
-def instances_in_view(sem: np.ndarray, inst: np.ndarray) -> list:
-    """(instance id, category id, pixels) of each goal-category instance in view."""
+def instances_in_view(sem: np.ndarray, inst: np.ndarray, depth: np.ndarray) -> list:
+    """(instance id, category id, pixels, mean depth in m) of each goal-category instance in
+    view."""
     keep = sem > 0
     ids, counts = np.unique(inst[keep], return_counts=True)
     out = []
     for i, n in zip(ids.tolist(), counts.tolist()):
-        cats = np.unique(sem[keep & (inst == i)])
-        out.append({"id": int(i), "category": int(cats[0]), "pixels": int(n)})
+        mine = keep & (inst == i)
+        cats = np.unique(sem[mine])
+        out.append({"id": int(i), "category": int(cats[0]), "pixels": int(n),
+                    "depth_m": round(float(depth[mine].mean()), 3)})
     return out
 
 
@@ -79,7 +83,7 @@ def generate(args) -> dict:
     env = ieve.IINEnv(
         args.episodes,
         args.scenes,
-        obs_keys=("rgb", "semantic", "instance", "instance_imagegoal"),
+        obs_keys=("rgb", "depth", "semantic", "instance", "instance_imagegoal"),
         privileged=True,
         max_steps=args.steps + 1,
     )
@@ -120,7 +124,7 @@ def generate(args) -> dict:
                         "episode": episode,
                         "step": step + 1,
                         "goal_category": goal_category,
-                        "instances": instances_in_view(sem, inst),
+                        "instances": instances_in_view(sem, inst, obs["depth"][..., 0]),
                     }
                 )
             obs, _, terminated, truncated, info = env.step(walk_action(env, rng, args.follow))

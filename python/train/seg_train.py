@@ -51,7 +51,7 @@ from PIL import Image
 
 from ieve.env import CATEGORIES
 
-from common import has_amx, save_figure, store_half, write_json
+from common import has_bf16, save_figure, store_half, write_json
 
 CLASSES = 1 + len(CATEGORIES)
 MEAN = (0.485, 0.456, 0.406)
@@ -233,14 +233,14 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--precision", choices=["auto", "f32", "bf16"], default="auto",
-                   help="auto: bf16 autocast where the CPU has AMX")
+                   help="auto: bf16 autocast where the CPU has AMX or AVX512-BF16")
     p.add_argument("--max-wall-s", type=float, default=None,
                    help="stop after the epoch that passes this wall time, and export")
     args = p.parse_args(argv)
     if args.epochs < 1 or args.batch < 1 or args.threads < 1:
         p.error("--epochs, --batch and --threads must be >= 1")
     if args.precision == "auto":
-        args.precision = "bf16" if has_amx() else "f32"
+        args.precision = "bf16" if has_bf16() else "f32"
     return args
 
 

@@ -1,7 +1,8 @@
 //! The trained global policy, run through ONNX Runtime: the file that
 //! `python/train/explore_ppo.py` exports (inputs `map` f32 `(B, 14, side, side)` and `extras`
-//! f32 `(B, 2)` = orientation bin, goal category; output `goal` f32 `(B, 2)`, the sigmoid of the
-//! policy's mean, `[row, col]` of the local window). Deterministic, as the release runs it
+//! f32 `(B, 2)` = orientation bin, goal category; output `goal` f32 `(B, 2)`, `[row, col]` of
+//! the local window in [0, 1]: the mode of the policy's distribution, the most probable cell's
+//! centre or the sigmoid of a Gaussian's mean). Deterministic, as the release runs it
 //! (`g_policy.act(..., deterministic=True)`).
 
 use std::path::{Path, PathBuf};

@@ -44,6 +44,7 @@ def test_the_dataset_images_agree_with_the_index(dataset):
         for i in row["instances"]:
             mask = inst == i["id"]
             assert mask.sum() == i["pixels"] and np.all(sem[mask] == i["category"])
+            assert 0.1 < i["depth_m"] < 20.0, i  # the instance's mean depth, metres
         assert sum(i["pixels"] for i in row["instances"]) == int((sem > 0).sum())
         seen += len(row["instances"])
     assert seen > 0, "no goal-category object in view in any frame"
