@@ -51,6 +51,12 @@ impl PerceptionKind {
 /// a kept chair is labelled couch (and a couch chair) with `confusion_chair_couch`; with
 /// `false_positive_rate` per frame one visible uncategorised object of at least
 /// `false_positive_min_area_px` is reported as a random category.
+///
+/// The defaults are hand-set, a stand-in for the paper's COCO-pretrained Mask R-CNN.
+/// `ieve seg evaluate` fits the model to a segmenter's measured errors (`noise.json`, an agent
+/// config's `noise`); fitted to the segmenter trained here from scratch it misses 74% of the
+/// instances (`runs/bench/segmenter/session16/`), so it is a Table 2 row
+/// (`runs/bench/table2-learned/`), not the default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NoiseSpec {

@@ -319,9 +319,10 @@ pub struct DatasetFrame {
     pub instance: PathBuf,
     #[serde(default)]
     pub scene: String,
-    /// The goal-category instances in view (`depth_m`: their mean depth, for the noise fit).
+    /// The goal-category instances in view (`depth_m`: their mean depth, for the noise fit;
+    /// `None`: a dataset without the field).
     #[serde(default)]
-    pub instances: Vec<DatasetInstance>,
+    pub instances: Option<Vec<DatasetInstance>>,
 }
 
 /// One instance of a [`DatasetFrame`] (the fields read here).
@@ -458,12 +459,12 @@ pub fn evaluate(
             &det.categories,
             &det.scores,
         );
-        let depths: BTreeMap<u32, f32> = f
-            .instances
-            .iter()
-            .filter_map(|i| Some((i.id, i.depth_m?)))
-            .collect();
-        if !depths.is_empty() {
+        // Frames with the instances listed (none in view included) count for the noise fit.
+        if let Some(instances) = &f.instances {
+            let depths: BTreeMap<u32, f32> = instances
+                .iter()
+                .filter_map(|i| Some((i.id, i.depth_m?)))
+                .collect();
             let (obs, fp) =
                 overlap.noise_observations(operating_score, min_area_px, fp_min_area_px, &depths);
             observations.extend(obs);

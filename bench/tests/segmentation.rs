@@ -43,6 +43,8 @@ fn dataset() -> PathBuf {
     // Frame 0: one chair (10 × 12). Frame 1: two touching chairs, 4 and 6 columns wide.
     write_frame(&d, "a", 5..15, |_| 5);
     write_frame(&d, "b", 5..15, |x| if x < 9 { 6 } else { 7 });
+    // Frame 2: nothing in view.
+    write_frame(&d, "c", 0..0, |_| 0);
     // The instances' mean depths (for the noise fit).
     let row = |n: &str, instances: &str| {
         format!(
@@ -52,12 +54,13 @@ fn dataset() -> PathBuf {
     std::fs::write(
         d.join("index.jsonl"),
         format!(
-            "{}\n{}\n",
+            "{}\n{}\n{}\n",
             row("a", r#"{"id": 5, "depth_m": 2.0}"#),
             row(
                 "b",
                 r#"{"id": 6, "depth_m": 3.0}, {"id": 7, "depth_m": 3.0}"#
-            )
+            ),
+            row("c", "")
         ),
     )
     .unwrap();
@@ -113,7 +116,7 @@ fn touching_chairs_merge_into_one_detection_and_cost_recall() {
         &ClassifySpec::default(),
     )
     .unwrap();
-    assert_eq!(e.frames, 2);
+    assert_eq!(e.frames, 3);
     let chair = &e.categories[Category::Chair.index()];
     assert_eq!((chair.truth, chair.detections), (3, 2));
     // Frame a: IoU 1. Frame b: the region over both chairs has IoU 72/120 = 0.6 with the wider
@@ -142,10 +145,11 @@ fn touching_chairs_merge_into_one_detection_and_cost_recall() {
     assert!(e.ms_per_frame_median > 0.0);
     let md = report_md(&e);
     assert!(md.contains("| chair | 3 | 2 | 0.663 |"), "{md}");
-    // The noise fit: the narrow chair (48 px) is the one miss; nothing false.
+    // The noise fit: the narrow chair (48 px) is the one miss; nothing false in any of the
+    // three frames (the empty one included).
     let fit = e.noise_fit.as_ref().expect("the index has depths");
     assert_eq!((fit.instances, fit.missed), (3, 1));
-    assert_eq!((fit.frames, fit.frames_with_false_positive), (2, 0));
+    assert_eq!((fit.frames, fit.frames_with_false_positive), (3, 0));
     assert_eq!(fit.spec.false_positive_rate, 0.0);
     assert_eq!(fit.chairs_and_couches_found, 2);
     assert_eq!(fit.spec.confusion_chair_couch, 0.0);

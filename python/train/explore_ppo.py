@@ -32,8 +32,8 @@ frontier explorer's goals (``MapExploreVectorEnv.frontier_goals``: the nearest r
 frontier cell) where it has one (cross-entropy of its cell, or the squared error of the
 sigmoid output for ``gaussian``) and the returns (the critic), at ``--imitate-lr``. The
 teacher acts with a probability falling from 1 to 0 over the K rollouts and the network's
-own sample otherwise (DAgger: the network learns on the states it reaches itself), a random
-goal where neither has one. PPO then starts from there with a fresh optimiser. The release
+own sample otherwise and wherever the teacher has no goal (DAgger: the network learns on the
+states it reaches itself). PPO then starts from there with a fresh optimiser. The release
 trains by PPO alone over some 10⁷ frames; at this CPU's budget (~10⁴ decisions an hour) PPO
 from scratch learns a fixed goal direction and explores less than random goals
 (``assets/policies/README.md``).
@@ -316,7 +316,7 @@ def train(args: argparse.Namespace) -> dict:
             if phase == "imitate":
                 # The frontier explorer's goals are the labels (where it has one); it acts
                 # with probability beta, falling from 1 to 0 over the imitation (DAgger), the
-                # network's sample otherwise, and a random goal where neither has one.
+                # network's sample otherwise and wherever the teacher has no goal.
                 goal = env.frontier_goals()
                 none = ~np.isfinite(goal).all(axis=1)
                 labels[t] = torch.from_numpy(np.where(none[:, None], 0.5, goal))

@@ -232,6 +232,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--val-limit", type=int, default=300, help="val frames for the IoU curve")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--init", type=Path, default=None,
+                   help="start from this model.pt (a further run of the schedule)")
     p.add_argument("--precision", choices=["auto", "f32", "bf16"], default="auto",
                    help="auto: bf16 autocast where the CPU has AMX or AVX512-BF16")
     p.add_argument("--max-wall-s", type=float, default=None,
@@ -256,6 +258,8 @@ def main(argv=None) -> int:
     weights = class_weights(sem)
     bf16 = args.precision == "bf16"
     net = network()
+    if args.init is not None:
+        net.load_state_dict(torch.load(args.init))
     if bf16:
         net = net.to(memory_format=torch.channels_last)
     steps_per_epoch = math.ceil(len(rgb) / args.batch)

@@ -66,6 +66,33 @@ def test_the_onnx_file_computes_the_networks_goal(trained):
     assert 3.5e6 < size < 5e6, f"{size} bytes: the float16 weights are ~4.2 MB"
 
 
+def test_the_release_gaussian_head_trains_and_exports(tmp_path):
+    out = train(tmp_path / "gaussian", "--head", "gaussian")
+    policy = explore_ppo.Policy(240, head="gaussian")
+    policy.load_state_dict(torch.load(out / "policy.pt"))
+    with torch.no_grad():
+        for p in policy.parameters():
+            if p.numel() >= 64:
+                p.copy_(p.half().float())
+    maps = (np.random.default_rng(1).random((2, 14, 240, 240)) < 0.2).astype(np.float32)
+    extras = np.array([[3, 1], [60, 4]], np.float32)
+    session = onnxruntime.InferenceSession(str(out / "explore-rl.onnx"))
+    (got,) = session.run(["goal"], {"map": maps, "extras": extras})
+    with torch.no_grad():
+        _, mean = policy.eval()(torch.from_numpy(maps), torch.from_numpy(extras).long())
+    np.testing.assert_allclose(got, torch.sigmoid(mean).numpy(), atol=1e-4)
+
+
+def test_a_cell_goal_is_its_cells_centre():
+    policy = explore_ppo.Policy(240)
+    goals = torch.tensor([[0.0, 0.0], [0.999, 0.5], [0.41, 0.07]])
+    cells = policy.cell_of(goals)
+    assert cells.tolist() == [0, 14 * 15 + 7, 6 * 15 + 1]
+    centres = policy.goal(cells)
+    np.testing.assert_allclose(centres.numpy(), [[0.5 / 15, 0.5 / 15], [14.5 / 15, 7.5 / 15],
+                                                 [6.5 / 15, 1.5 / 15]], atol=1e-6)
+
+
 def test_the_same_seed_trains_the_same_weights(tmp_path, trained):
     again = train(tmp_path / "again")
     a = torch.load(trained / "policy.pt")
