@@ -61,17 +61,19 @@ pub struct NoiseFit {
     pub miss_by_area: Vec<MissBin>,
 }
 
+/// The log-likelihood of `o`'s outcome under a miss probability `p` (kept off 0 and 1).
+fn bernoulli_ll(p: f64, o: &Observation) -> f64 {
+    let p = p.clamp(1e-6, 1.0 - 1e-6);
+    if o.found_as.is_none() {
+        p.ln()
+    } else {
+        (1.0 - p).ln()
+    }
+}
+
 fn log_likelihood(spec: &NoiseSpec, obs: &[Observation]) -> f64 {
-    const EPS: f64 = 1e-6;
     obs.iter()
-        .map(|o| {
-            let p = (spec.miss_probability(o.depth_m, o.area_px) as f64).clamp(EPS, 1.0 - EPS);
-            if o.found_as.is_none() {
-                p.ln()
-            } else {
-                (1.0 - p).ln()
-            }
-        })
+        .map(|o| bernoulli_ll(spec.miss_probability(o.depth_m, o.area_px) as f64, o))
         .sum::<f64>()
         / obs.len().max(1) as f64
 }
@@ -110,13 +112,7 @@ fn grid(
                     .iter()
                     .zip(&factor)
                     .map(|(o, f)| {
-                        let p = ((b as f64 + m as f64 * o.depth_m.max(0.0) as f64) * f)
-                            .clamp(1e-6, 1.0 - 1e-6);
-                        if o.found_as.is_none() {
-                            p.ln()
-                        } else {
-                            (1.0 - p).ln()
-                        }
+                        bernoulli_ll((b as f64 + m as f64 * o.depth_m.max(0.0) as f64) * f, o)
                     })
                     .sum();
                 if ll > best.1 {
