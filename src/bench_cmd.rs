@@ -32,6 +32,10 @@ pub struct BenchRunArgs {
     /// all of them).
     #[arg(long)]
     pub limit: Option<usize>,
+    /// Run an evenly spaced N of the planned episodes before the others (same plan, same
+    /// results; a run stopped on the way then holds an evenly spread subset to report).
+    #[arg(long)]
+    pub first: Option<usize>,
     /// Run shard I of N (0-based): the episodes at positions ≡ I mod N.
     #[arg(long, default_value = "0/1")]
     pub shard: Shard,
@@ -60,6 +64,7 @@ pub fn run(a: BenchRunArgs) -> Result<()> {
         episodes: a.episodes,
         scenes: a.scenes,
         limit: a.limit,
+        first: a.first,
         shard: a.shard,
         threads: a.threads,
         out: out.clone(),
@@ -89,8 +94,10 @@ pub fn run(a: BenchRunArgs) -> Result<()> {
 
 /// `ieve run`: one agent over episodes, a one-variant plan of the same runner written straight
 /// into `out` (records, `summary.json`, IEVE's traces); prints the summaries.
+#[allow(clippy::too_many_arguments)]
 pub fn run_single(
     agent: AgentSpec,
+    env: ieve_sim::env::EnvSpec,
     episodes: PathBuf,
     scenes: Option<PathBuf>,
     limit: Option<usize>,
@@ -100,14 +107,7 @@ pub fn run_single(
 ) -> Result<()> {
     let name = agent.kind_name().to_string();
     let description = format!("ieve run --agent {name}");
-    let suite = Suite::single(
-        &name,
-        &name,
-        description,
-        &episodes,
-        Default::default(),
-        agent,
-    )?;
+    let suite = Suite::single(&name, &name, description, &episodes, env, agent)?;
     let opts = RunOptions::single(suite, scenes, limit, threads, out.clone(), outputs);
     let outcome = run_with_progress(&opts, name.clone())?;
     eprintln!(

@@ -40,7 +40,7 @@ use ieve_scenes::Split;
 use ieve_sim::physics::STRETCH_CAMERA_HEIGHT_M;
 use ieve_sim::render::{BenchOptions, CameraSpec, Renderer, RendererOptions, camera_pose};
 use values::{
-    ExploreArg, MatcherArg, PerceptionArg, PrecisionArg, RuntimeArg, SplitArg, SwitchArg,
+    CameraArg, ExploreArg, MatcherArg, PerceptionArg, PrecisionArg, RuntimeArg, SplitArg, SwitchArg,
 };
 
 #[derive(Parser)]
@@ -217,6 +217,9 @@ struct RunArgs {
     /// Worker threads (default: one per core).
     #[arg(long)]
     threads: Option<usize>,
+    /// The head camera (default: iin-challenge, Habitat's IIN challenge camera).
+    #[arg(long, value_enum)]
+    camera: Option<CameraArg>,
     /// Output folder: plan.json, episodes.jsonl, summary.json (and for IEVE traces/,
     /// agent_summary.json); a folder with results of the same agent in it is resumed.
     #[arg(long)]
@@ -624,8 +627,12 @@ fn run(cli: Cli) -> Result<()> {
                 viz: a.viz,
                 frames: a.frames,
             };
+            let mut env = ieve_sim::env::EnvSpec::default();
+            if let Some(c) = a.camera {
+                env.camera = ieve_sim::render::CameraPreset::from(c).spec();
+            }
             bench_cmd::run_single(
-                agent, a.episodes, a.scenes, a.limit, a.threads, a.out, outputs,
+                agent, env, a.episodes, a.scenes, a.limit, a.threads, a.out, outputs,
             )
         }
         Command::Perf {

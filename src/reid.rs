@@ -13,7 +13,7 @@ use ieve_reid::{EvaluateOptions, GenerateEvent, GenerateRequest, ReidSpec};
 use ieve_scenes::Split;
 
 use crate::progress::{Progress, Spec};
-use crate::values::{MatcherArg, OmegaArg, PrecisionArg, RuntimeArg, SplitArg};
+use crate::values::{CameraArg, MatcherArg, OmegaArg, PrecisionArg, RuntimeArg, SplitArg};
 
 #[derive(Subcommand)]
 pub enum ReidCommand {
@@ -49,6 +49,10 @@ pub enum ReidCommand {
         /// Positives and negatives per level (default: the spec's, 10 each).
         #[arg(long)]
         per_level: Option<usize>,
+        /// The agent camera of the views (replaces the spec's; default: the spec's,
+        /// iin-challenge).
+        #[arg(long, value_enum)]
+        camera: Option<CameraArg>,
         /// Approach sequences instead of per-level samples: per anchor, a view every 0.25 m
         /// along a navigable path from 5 m to 0.5 m towards the target and towards up to 3
         /// same-category look-alikes (the spec's `sequences`, default settings unless the spec
@@ -98,6 +102,10 @@ pub enum ReidCommand {
         /// matcher's).
         #[arg(long)]
         input_scale: Option<f32>,
+        /// Shrink the views by this integer factor before extraction (2 = Mod-IIN's release
+        /// frame, the view its fitted threshold needs; default 1, IEVE's).
+        #[arg(long, default_value_t = 1)]
+        view_downscale: u32,
     },
     /// Fit the switch thresholds on train, score val; writes thresholds.json and report.md.
     #[command(
@@ -134,13 +142,15 @@ pub enum ReidCommand {
         #[arg(long)]
         monotone: bool,
         /// Evaluation folder of train approach sequences (`ieve reid generate --sequences`):
-        /// also fit the upper threshold for whole approaches (thresholds-approach.json).
+        /// also fit the upper threshold for whole approaches (thresholds-approach.json) and,
+        /// from the pairs' summed confidences, Mod-IIN's threshold (mod-iin-threshold.json).
         #[arg(long, requires = "val_sequences")]
         train_sequences: Option<PathBuf>,
         /// Evaluation folder of val approach sequences, scored with every rule.
         #[arg(long, requires = "train_sequences")]
         val_sequences: Option<PathBuf>,
-        /// Most share of train look-alike approaches the approach fit may end confirmed.
+        /// Most share of train look-alike approaches the approach fit (EE's and Mod-IIN's
+        /// too) may end confirmed.
         #[arg(long, default_value_t = 0.05)]
         max_lookalike_approaches: f32,
     },
@@ -207,6 +217,7 @@ pub fn run(command: ReidCommand) -> Result<()> {
             seed,
             spec,
             per_level,
+            camera,
             sequences,
             out,
         } => {
@@ -230,6 +241,9 @@ pub fn run(command: ReidCommand) -> Result<()> {
                 None => ReidSpec::default(),
             };
             spec.seed = seed;
+            if let Some(c) = camera {
+                spec.camera = ieve_sim::render::CameraPreset::from(c).spec();
+            }
             if let Some(n) = per_level {
                 spec.positives_per_level = n;
                 spec.negatives_per_level = n;
@@ -279,6 +293,7 @@ pub fn run(command: ReidCommand) -> Result<()> {
             precision,
             max_keypoints,
             input_scale,
+            view_downscale,
         } => {
             let matcher = MatcherKind::from(matcher);
             let out = out.unwrap_or_else(|| data.join(format!("eval-{}", matcher.name())));
@@ -294,9 +309,13 @@ pub fn run(command: ReidCommand) -> Result<()> {
             spec.validate()
                 .map_err(|e| anyhow::anyhow!("--runtime / --precision: {e}"))?;
             let m = Matcher::new(&spec).with_context(|| format!("loading matcher {matcher}"))?;
+            if !(1..=8).contains(&view_downscale) {
+                bail!("--view-downscale {view_downscale}: must be between 1 and 8");
+            }
             let options = EvaluateOptions {
                 restrict_to_box: mask,
                 limit_anchors,
+                view_downscale,
                 ..EvaluateOptions::default()
             };
             // Made on the first report, which brings the total (pairs left to match).
@@ -427,6 +446,19 @@ fn print_summary(r: &ieve_reid::CalibrationReport, out: &Path) -> Result<()> {
                 row.lookalike.approaches
             );
         }
+    }
+    match (&r.mod_iin, &r.mod_iin_skipped) {
+        (Some(m), _) => outln!(
+            "Mod-IIN threshold: Σ confidences ≥ {:.2} ({}, view downscale {}; train look-alike \
+             approaches confirmed {} of {})",
+            m.threshold.score_sum,
+            m.threshold.matcher,
+            m.threshold.view_downscale,
+            m.train.lookalike_confirmed,
+            m.train.lookalike_approaches
+        ),
+        (None, Some(why)) => outln!("Mod-IIN threshold: not fitted: {why}"),
+        (None, None) => {}
     }
     for row in r.rates.iter().filter(|x| x.split == "val") {
         outln!(

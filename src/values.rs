@@ -45,6 +45,16 @@ value_enum! {
 }
 
 value_enum! {
+    /// A named head camera (`ieve_sim::render::CameraPreset`).
+    CameraArg => ieve_sim::render::CameraPreset {
+        /// Habitat's IIN challenge: 480 × 640, hfov 42°, depth 0.5–5 m (the default).
+        IinChallenge,
+        /// The IEVE release as run: 480 × 640, hfov 79°, depth 0–30 m.
+        IeveRelease,
+    }
+}
+
+value_enum! {
     /// The IEVE agent's perception (`ieve_agent::PerceptionKind`).
     PerceptionArg => ieve_agent::PerceptionKind {
         /// Ground-truth instances of every category.
@@ -141,6 +151,9 @@ mod tests {
     #[test]
     fn command_line_names_are_the_libraries_names() {
         same_names::<SplitArg, ieve_scenes::Split>(ieve_scenes::Split::name);
+        same_names::<CameraArg, ieve_sim::render::CameraPreset>(
+            ieve_sim::render::CameraPreset::name,
+        );
         same_names::<PerceptionArg, ieve_agent::PerceptionKind>(ieve_agent::PerceptionKind::name);
         same_names::<SwitchArg, ieve_agent::SwitchKind>(ieve_agent::SwitchKind::name);
         same_names::<ExploreArg, ieve_agent::ExploreKind>(ieve_agent::ExploreKind::name);

@@ -24,7 +24,7 @@ use crate::global_policy::ExplorePolicy;
 use crate::mapping::SemanticMap;
 use crate::matching::{Features, Matcher};
 use crate::motion::{self, Motion};
-use crate::perception::{Perception, PerceptionKind};
+use crate::perception::{Perception, PerceptionKind, Segmentation};
 use crate::segmenter::Segmenter;
 use crate::switch::{Decision, Mode, StepDecision};
 use crate::synthetic::OmegaDistributions;
@@ -97,6 +97,9 @@ struct Episode {
     /// `rl`: the policy's long-term goal and the step it was asked.
     rl_goal: Option<(usize, u32)>,
     want_rgb: bool,
+    /// This step's segmentation when [`Agent::wants_rgb_now`] ran it before the step (and its
+    /// seconds), taken by the `perceive` stage.
+    early_seg: Option<(u32, Segmentation, f64)>,
     report: EpisodeReport,
     map_plan_total_ms: f64,
     cost: AgentCost,
@@ -250,7 +253,7 @@ impl IeveAgent {
         s.secs.motion = lap.next();
         stages::perceive(ep, obs, &mut s)?;
         s.secs.perceive = lap.next();
-        stages::update_map(ep, obs, &mut s);
+        stages::update_map(cfg, ep, obs, &mut s);
         s.secs.map = lap.next();
         stages::find_candidate(cfg, ep, &mut s);
         s.secs.candidate = lap.next();
@@ -348,6 +351,7 @@ impl Agent for IeveAgent {
             random_goal: None,
             rl_goal: None,
             want_rgb: false,
+            early_seg: None,
             report: EpisodeReport {
                 episode_id: start.episode_id.to_string(),
                 scene_id: start.scene_id.to_string(),
@@ -373,6 +377,13 @@ impl Agent for IeveAgent {
 
     fn wants_rgb(&self) -> bool {
         self.ep.as_ref().is_some_and(|e| e.want_rgb)
+    }
+
+    fn wants_rgb_now(&mut self, obs: &Observations) -> Result<bool, AgentError> {
+        let Some(ep) = self.ep.as_deref_mut() else {
+            return Ok(false);
+        };
+        stages::colour_needed_now(&self.config, self.omega.is_some(), ep, obs)
     }
 
     fn act(

@@ -67,10 +67,12 @@ impl Default for ClassifySpec {
     }
 }
 
-/// The ways this project's EVE once differed from the release (`XiaohanLei/IEVE`,
-/// `agents/instance_exp.py` @ 5c177bc, `instance_discriminator`), each kept as a named option,
-/// off by default, so its effect can be measured on the same episodes (issue 14). All off is
-/// the release's rule; [`EveDeviations::ALL`] is the rule this project ran before.
+/// The ways this project's IEVE once differed from the release (`XiaohanLei/IEVE`,
+/// `agents/instance_exp.py` @ 5c177bc: `instance_discriminator` for EVE,
+/// `instance_discriminator_v1` for EE, `_plan` for the stuck rule), each kept as a named
+/// option, off by default, so its effect can be measured on the same episodes (issues 14 and
+/// 34). All off is the release's rule; [`EveDeviations::ALL`] is the rule this project ran
+/// before issue 14.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EveDeviations {
@@ -103,6 +105,34 @@ pub struct EveDeviations {
     /// fixed once set: `elif self.global_goal is not None: ... goal_map =
     /// pu.threshold_pose_map(self.global_goal, ...)`.
     pub refine_confirmed_goal: bool,
+    /// EE recovers when stuck, as EVE does. The release's EE (`instance_discriminator_v1`)
+    /// has no `elif self.been_stuck:` branch: stuck or not, it matches every detection and
+    /// otherwise explores.
+    pub ee_recovers_when_stuck: bool,
+    /// Stay in recovery (no matching) until the recovery goal is reached, unplannable or
+    /// `unstuck_max_steps` old. The release ends it at the first step that moved the agent
+    /// 5 cm: `if abs(x1 - x2) >= 0.05 or abs(y1 - y2) >= 0.05: self.been_stuck = False;
+    /// self.stuck_goal = None` (`_plan`), and matching resumes.
+    pub recover_until_goal: bool,
+    /// With ground-truth perception, render colour only when the previous step had a
+    /// candidate or a temporary goal, so the frame where a candidate first appears is never
+    /// matched. The release matches every frame with a goal-class detection
+    /// (`planner_inputs["found_goal"] = (id_lo_whwh_speci != [])`, then
+    /// `self.local_feature_match_lightglue()`); the agent asks for that frame's colour.
+    pub colour_after_candidate: bool,
+    /// A candidate's cells only from points within the map's vision range (5 m), and no cells
+    /// for a detection none of whose sampled points has depth. The release projects every
+    /// pixel of the detection by its depth and bearing (`compute_ins_goal_map`: `goal_dis =
+    /// self.obs[3, :, :][depth_h, depth_w] / self.args.map_resolution`, no range cut), and
+    /// when none lands, a disk of 10 cells at the box's depth peak
+    /// (`skimage.draw.ellipse(goal[0], goal[1], 10, 10, ...)`).
+    pub candidates_within_vision_range: bool,
+    /// Mark every rejected object's cells grown to a 7 × 7 square as rejected. The release
+    /// dilates by `skimage.morphology.disk(1)` when a close candidate has too few matches and
+    /// by `disk(3)` when it is unreachable or a temporary goal is rejected without a detection
+    /// (`selem = skimage.morphology.disk(1); goal_map = skimage.morphology.dilation(goal_map,
+    /// selem); self.goal_map_mask[gx1:gx2, gy1:gy2][goal_map > 0] = 0`).
+    pub square_rejection: bool,
 }
 
 impl EveDeviations {
@@ -115,6 +145,11 @@ impl EveDeviations {
         distance_to_object: true,
         candidate_by_area: true,
         refine_confirmed_goal: true,
+        ee_recovers_when_stuck: true,
+        recover_until_goal: true,
+        colour_after_candidate: true,
+        candidates_within_vision_range: true,
+        square_rejection: true,
     };
 }
 

@@ -111,11 +111,23 @@ pub fn run_episode(
         let mut agent_wants_rgb = true;
         let mut env_step_secs = 0.0;
         while !env.is_done() {
-            let hidden_rgb = if agent_wants_rgb {
+            let mut hidden_rgb = if agent_wants_rgb {
                 None
             } else {
                 obs.rgb.take()
             };
+            // Colour the agent did not foresee needing (a candidate's first frame): shown if
+            // an observer had it rendered, else rendered now for the same pose.
+            if obs.rgb.is_none()
+                && agent
+                    .wants_rgb_now(&obs)
+                    .map_err(|e| failed(e.to_string(), env.steps()))?
+            {
+                obs.rgb = match hidden_rgb.take() {
+                    Some(rgb) => Some(rgb),
+                    None => Some(env.render_rgb(renderer)?),
+                };
+            }
             let granted = Granted {
                 oracle: privileges.geodesic_oracle.then(|| GeodesicOracle {
                     state: env.state(),

@@ -16,8 +16,11 @@
 //!   map, and [`global_policy::MapEnv`], the map-level environment it is trained in (geometry
 //!   instead of rendering, the agent's planner and motion).
 //! - [`planner`]: traversible map, FMM distance field, short-term goal on a ring, frontier.
-//! - [`mod_iin`]: [`mod_iin::ModIinAgent`], the Mod-IIN baseline on the same map, planner and
-//!   matcher (frontier every step, summed match confidences, keypoint goal map).
+//! - [`mod_iin`]: [`mod_iin::ModIinAgent`], the Mod-IIN baseline as home-robot released it, on
+//!   the same map, planner and matcher (frontier until found; matching every step; summed
+//!   confidences against a [`mod_iin::ScoreThreshold`]; goal pixels inside the goal image's
+//!   object mask, dilated and projected into an accumulating goal channel; its largest DBSCAN
+//!   cluster as the goal).
 //! - `motion`: the per-step body both agents share (collision map, stuck detection, steering,
 //!   the velocity action, the recovery goal).
 //! - [`policy`]: the [`Agent`] trait (observations and granted privileges in, an action out,

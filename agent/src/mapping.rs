@@ -25,6 +25,17 @@ use serde::{Deserialize, Serialize};
 
 use crate::perception::Segmentation;
 
+/// How far a segment's cells reach in [`SemanticMap::update`]; the map's own layers always
+/// stop at the vision range.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SegmentReach {
+    /// Points within the vision range only (what the map holds).
+    VisionRange,
+    /// Every point with depth inside the camera's range: the release projects a detection's
+    /// pixels by their depth with no range cut (`compute_ins_goal_map`).
+    DepthRange,
+}
+
 /// Map settings (plain data).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -243,9 +254,90 @@ impl SemanticMap {
         }
     }
 
+    /// The release's cells for a detection none of whose pixels landed (`if not
+    /// np.any(goal_map>0):` in `instance_discriminator`): a disk of `radius_cells` (the
+    /// release's `skimage.draw.ellipse(goal[0], goal[1], 10, 10, ...)`) at the peak of the
+    /// box's depth histogram (`compute_ins_dis_v1`: 10 cm bins up to 20 m, the top three bins,
+    /// the one whose count with its two neighbours is largest, its lower edge), along the box
+    /// centre's bearing. Empty when no pixel of the box has depth in the camera's range (the
+    /// release's histogram is then empty too and places the disk at 19.7 m, at its window's
+    /// edge, where its planner finds it unreachable).
+    pub fn fallback_cells(
+        &self,
+        camera: &CameraSpec,
+        pose: Pose,
+        depth_m: &[f32],
+        bbox_px: [u32; 4],
+        radius_cells: usize,
+    ) -> Vec<u32> {
+        const BIN_M: f32 = 0.1;
+        const BINS: usize = 200;
+        let (w, h) = (camera.width_px, camera.height_px);
+        if depth_m.len() != (w * h) as usize {
+            return Vec::new();
+        }
+        let eps = 1e-3;
+        let mut hist = [0u32; BINS];
+        for row in bbox_px[1]..=bbox_px[3].min(h - 1) {
+            for col in bbox_px[0]..=bbox_px[2].min(w - 1) {
+                let d = depth_m[(row * w + col) as usize];
+                if d > camera.depth_min_m + eps && d < camera.depth_max_m - eps {
+                    let b = (d / BIN_M) as usize;
+                    if b < BINS {
+                        hist[b] += 1;
+                    }
+                }
+            }
+        }
+        if hist.iter().all(|&c| c == 0) {
+            return Vec::new();
+        }
+        let mut order: Vec<usize> = (0..BINS).collect();
+        order.sort_by_key(|&b| (hist[b], b));
+        let area = |b: usize| hist[b] + hist[b.saturating_sub(1)] + hist[(b + 1).min(BINS - 1)];
+        let top = &order[BINS - 3..];
+        let peak = top
+            .iter()
+            .copied()
+            .rev()
+            .max_by_key(|&b| area(b))
+            .unwrap_or(0);
+        let dist_m = peak as f32 * BIN_M;
+        let f = camera.focal_px();
+        let (cx, _) = camera.principal_point_px();
+        let centre_col = (bbox_px[0] + bbox_px[2]) as f32 * 0.5;
+        let bearing = pose.yaw_rad + ((cx - centre_col) / f).atan();
+        let (px, py) = (
+            pose.x_m + dist_m * bearing.cos(),
+            pose.y_m + dist_m * bearing.sin(),
+        );
+        let Some((gx, gy)) = self.cell_of(px, py) else {
+            return Vec::new();
+        };
+        let r = radius_cells as i64;
+        let mut cells = Vec::new();
+        for dy in -r..=r {
+            for dx in -r..=r {
+                let (x, y) = (gx as i64 + dx, gy as i64 + dy);
+                if dx * dx + dy * dy <= r * r
+                    && x >= 0
+                    && y >= 0
+                    && (x as usize) < self.size
+                    && (y as usize) < self.size
+                {
+                    cells.push(self.index(x as usize, y as usize) as u32);
+                }
+            }
+        }
+        cells.sort_unstable();
+        cells
+    }
+
     /// Projects one frame (eq. 1) and merges it (eq. 2). `depth_m` is the z-depth image of
     /// `camera`; `seg` its segmentation (same size), if any. Returns, per segment, the cells its
-    /// sampled points fell on.
+    /// sampled points fell on, as far as `reach` says (the map's layers stop at the vision
+    /// range either way).
+    #[allow(clippy::too_many_arguments)]
     pub fn update(
         &mut self,
         camera: &CameraSpec,
@@ -254,6 +346,7 @@ impl SemanticMap {
         pose: Pose,
         depth_m: &[f32],
         seg: Option<&Segmentation>,
+        reach: SegmentReach,
     ) -> SegmentCells {
         let spec = self.spec.clone();
         let (w, h) = (camera.width_px, camera.height_px);
@@ -288,7 +381,8 @@ impl SemanticMap {
                 let forward = d * cp - yc * sp;
                 let up = yc * cp + d * sp;
                 let left = -xc;
-                if forward * forward + left * left > range_m * range_m {
+                let in_range = forward * forward + left * left <= range_m * range_m;
+                if !in_range && (reach == SegmentReach::VisionRange || seg.is_none()) {
                     continue;
                 }
                 let height = camera_height_m + up;
@@ -298,20 +392,24 @@ impl SemanticMap {
                     continue;
                 };
                 let c = self.index(gx, gy);
-                if self.scratch_explored[c] == 0 {
-                    self.scratch_touched.push(c as u32);
-                }
-                self.scratch_explored[c] = self.scratch_explored[c].saturating_add(1);
-                if height >= band.0 && height < band.1 {
-                    self.scratch_obstacle[c] = self.scratch_obstacle[c].saturating_add(1);
+                if in_range {
+                    if self.scratch_explored[c] == 0 {
+                        self.scratch_touched.push(c as u32);
+                    }
+                    self.scratch_explored[c] = self.scratch_explored[c].saturating_add(1);
+                    if height >= band.0 && height < band.1 {
+                        self.scratch_obstacle[c] = self.scratch_obstacle[c].saturating_add(1);
+                    }
                 }
                 if height >= spec.category_min_height_m
                     && let Some(s) = seg
                     && let Some((i, segment)) = s.segment_at(col - spec.frame_stride_px, row)
                 {
-                    let ci = category_index(segment.category);
-                    let sc = &mut self.scratch_category[ci * n + c];
-                    *sc = sc.saturating_add(1);
+                    if in_range {
+                        let ci = category_index(segment.category);
+                        let sc = &mut self.scratch_category[ci * n + c];
+                        *sc = sc.saturating_add(1);
+                    }
                     let list = &mut cells[i];
                     if list.last() != Some(&(c as u32)) {
                         list.push(c as u32);
@@ -365,7 +463,15 @@ mod tests {
             y_m: 0.5,
             yaw_rad: std::f32::consts::FRAC_PI_2,
         };
-        map.update(&cam, 1.31, 0.0, pose, &depth, None);
+        map.update(
+            &cam,
+            1.31,
+            0.0,
+            pose,
+            &depth,
+            None,
+            SegmentReach::VisionRange,
+        );
         // Facing +Y: the wall is the row y = 0.5 + 3 m.
         let (_, wy) = map.cell_of(1.0, 3.5).unwrap();
         let obst: Vec<(usize, usize)> = (0..map.size * map.size)

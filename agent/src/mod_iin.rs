@@ -1,68 +1,119 @@
-//! [`ModIinAgent`]: the Mod-IIN baseline (Krantz et al. 2023, home-robot's first release) on the
-//! IEVE modules. It shares the online map ([`crate::mapping`]), the planner (traversible map,
-//! FMM, ring short-term goal, frontier: [`crate::planner`]) and the matcher with IEVE; only its
-//! decision rule and goal map differ:
+//! [`ModIinAgent`]: the Mod-IIN baseline (Krantz et al. 2023) as home-robot released it
+//! (`facebookresearch/home-robot`, `src/home_robot/home_robot/agent/imagenav_agent/` —
+//! `obs_preprocessor.py`, `imagenav_agent.py`; `projects/instanceimagenav/configs/
+//! instance_imagenav_hm3d.yaml`; `navigation_planner/discrete_planner.py`), on the IEVE
+//! modules: the online map ([`crate::mapping`], depth only), the planner ([`crate::planner`])
+//! and the matcher. Per step:
 //!
-//! - it explores the FMM-nearest frontier **every step** (no verification, no candidates, no
-//!   semantic channels: depth and RGB only, no ground truth);
-//! - every `match_every_steps` steps it matches the whole view against the whole goal image; the
-//!   goal is **found** when the summed match confidences reach `score_sum_threshold` *and* at
-//!   least `min_projected_keypoints` of the matched view keypoints project into the map (valid
-//!   depth within the vision range);
-//! - the goal map is those projected keypoint cells, dilated by `goal_dilation_cells` (disk(11)
-//!   in the release); the agent drives there and stops when the FMM distance is below the
-//!   planner's stop distance.
+//! 1. **Match every step** (`match_every_steps`, release 1): the view, shrunk to the release's
+//!    frame (`frame_width: 240` of the 480-pixel camera: `view_downscale` 2, box-averaged as
+//!    `cv2.INTER_AREA`), against the goal image at its own size (`get_goal_image_keypoints` runs
+//!    on `img_goal` as given); score = Σ match confidences (`score_function: confidence_sum`,
+//!    `score = confidence[e][matches[e] != -1].sum()`).
+//! 2. **Goal pixels** ([`goal::goal_pixels`]): matches whose goal-image keypoint lies inside the
+//!    goal object's mask and whose confidence ≥ `match_projection_threshold` (0.2), dilated by
+//!    `disk(preprojection_kp_dilation)` (4) in the match frame. The mask comes from the run's
+//!    perception applied to the goal image ([`goal::goal_mask_of`], Detic's `get_goal_mask`
+//!    rule): with ground truth, the goal image's instance render; never more than the backend
+//!    gives.
+//! 3. **Goal channel** ([`goal::GoalTracker`]): the goal pixels' map cells; reset every step
+//!    until the goal is found, accumulated after. Found when the score ≥ the threshold and the
+//!    channel is not empty; the goal map then follows the channel at every step whose score
+//!    passes again.
+//! 4. **Goal filter**: the planner heads for the goal map's largest DBSCAN cluster (`eps` 4
+//!    cells, `goal_filtering: True`; [`dbscan`]); dilated by 11 (`goal_dilation_selem_radius`).
+//! 5. **Stops** (the release's planner and agent): at the goal (FMM distance below the stop
+//!    distance); with the goal found but unreachable, replan to the frontier, and with that
+//!    unreachable too, STOP ("Nowhere left to explore. Stopping."); exploring with no frontier
+//!    left, STOP (the release's FMM has no zero contour to march from and `plan` answers
+//!    "Planner crashed" with STOP); and STOP at the last step (`if self.timesteps[0] >=
+//!    (self.max_steps - 1): action = DiscreteNavigationAction.STOP`).
 //!
-//! The release's threshold, 24.5 summed SuperGlue confidences, was set for SuperPoint with 1,024
-//! keypoints. Summed confidences grow roughly with the keypoint budget, so the default here is
-//! 24.5 · max_keypoints / 1024 for whichever matcher is configured (24.5 for XFeat at 1,024, 49
-//! for DISK at 2,048); `score_sum_threshold` overrides it. This is a scaling argument, not a
-//! calibration on our re-ID data.
+//! The threshold is data ([`ScoreThreshold`]): the release's 24.5 (set for SuperPoint's 1,024
+//! keypoints + SuperGlue) by default, or the one `ieve reid calibrate` fits for our matcher on
+//! train approach sequences under EE's bound on wrong confirmations (`mod-iin-threshold.json`,
+//! pasted as the config's `threshold`).
 //!
-//! Differences from the release, on purpose: the goal image's keypoints are not masked to the
-//! Detic segment of the goal object (the whole goal image is matched, as IEVE does); once found,
-//! the goal map is kept (no re-matching while approaching).
+//! Ours, not the release's: the collision map, stuck detection and random recovery goal shared
+//! with IEVE (`motion`); the release's obstacle-dilation shrinking on replans is not modelled.
+//! Named options keep the earlier behaviour where it is worth measuring: `mask_goal_keypoints:
+//! false` (every matched keypoint, the whole goal image), `goal_filtering: false` (no DBSCAN),
+//! `view_downscale: 1` (the view at full size).
+
+mod dbscan;
+pub mod goal;
+mod threshold;
 
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::policy::{Agent, AgentError, AgentStatus, EpisodeStart, Granted};
 use ieve_sim::env::Observations;
 use ieve_sim::nav::SplitMix64;
 use ieve_sim::physics::VelocityAction;
-use ieve_sim::render::CameraSpec;
 use serde::{Deserialize, Serialize};
 
-use crate::mapping::{MapSpec, Pose, SemanticMap};
+pub use goal::{
+    GoalMaskOrigin, GoalTracker, GoalUpdate, PixelMask, downscale_rgb, goal_mask_of, goal_pixels,
+    project_goal_pixels, project_px,
+};
+pub use threshold::{
+    RELEASE_MATCHER, RELEASE_SCORE_SUM, RELEASE_VIEW_DOWNSCALE, SCORE_THRESHOLD_FORMAT,
+    ScoreThreshold,
+};
+
+use crate::mapping::{MapSpec, Pose, SegmentReach, SemanticMap};
 use crate::matching::{Features, Matcher, MatcherKind, MatcherSpec};
 use crate::motion::{self, Motion};
+use crate::perception::{NoiseSpec, Perception, PerceptionKind};
 use crate::planner::{self, Plan, PlannerSpec, Window};
-use crate::policy::AgentCost;
+use crate::policy::{Agent, AgentCost, AgentError, AgentStatus, EpisodeStart, Granted, Privileges};
 use crate::switch::{Decision, Mode, StepDecision};
 
-/// The release's summed-confidence threshold (SuperPoint 1,024 keypoints + SuperGlue).
-pub const RELEASE_SCORE_SUM: f32 = 24.5;
-/// The keypoint budget that threshold was set for.
-pub const RELEASE_KEYPOINTS: u32 = 1024;
-
-/// Mod-IIN's settings (plain data; fields left out take their defaults).
+/// Mod-IIN's settings (plain data; fields left out take their defaults, the release's).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ModIinConfig {
     pub matcher: MatcherSpec,
-    /// Goal found when Σ match confidences ≥ this (`None`: 24.5 · max_keypoints / 1024).
+    /// The summed-confidence threshold and its source (default: the release's 24.5; `ieve
+    /// reid calibrate` writes a fitted one to `mod-iin-threshold.json`).
+    pub threshold: ScoreThreshold,
+    /// Overrides `threshold.score_sum` (configs written before the threshold was data, where
+    /// `None` meant 24.5 scaled by the keypoint budget, read as the release's number now).
     pub score_sum_threshold: Option<f32>,
-    /// ... and at least this many matched view keypoints project into the map.
+    /// A detection needs at least this many goal cells in the channel (release: 1,
+    /// `local_map[e, -1].any()`).
     pub min_projected_keypoints: usize,
-    /// Goal map = projected keypoint cells dilated by this, cells (release: 11).
+    /// The perception backend that segments the goal image for the goal mask (the release:
+    /// Detic): `gt-semantic` (default), `noisy-semantic` or `oracle` (the goal's own instance);
+    /// `onnx` is not wired for Mod-IIN.
+    pub perception: PerceptionKind,
+    /// `noisy-semantic`'s error model.
+    pub noise: NoiseSpec,
+    /// Only matches whose goal keypoint lies on the goal mask become goal pixels (release:
+    /// true); false: every match (the behaviour before issue 35).
+    pub mask_goal_keypoints: bool,
+    /// Matches below this confidence never become goal pixels (release:
+    /// `match_projection_threshold: 0.2`).
+    pub match_projection_threshold: f32,
+    /// Goal pixels are dilated by a disk of this radius, match-frame pixels, before projection
+    /// (release: `preprojection_kp_dilation: 4`).
+    pub preprojection_kp_dilation_px: u32,
+    /// The view is shrunk by this integer factor before matching (release: 2, `frame_width:
+    /// 240` of 480); the goal image is matched at its own size.
+    pub view_downscale: u32,
+    /// Keep only the goal map's largest DBSCAN cluster (release: `goal_filtering: True`).
+    pub goal_filtering: bool,
+    /// DBSCAN's `eps`, cells (release: `DBSCAN(eps=4, min_samples=1)`).
+    pub goal_filtering_eps_cells: f32,
+    /// Planner goal dilation once found, cells (release: `goal_dilation_selem_radius: 11`).
     pub goal_dilation_cells: usize,
-    /// Frontier goal dilation, cells (release: 11 as well; the IEVE planner's default is 3).
+    /// Frontier goal dilation, cells (the release plans to the dilated frontier too: 11).
     pub frontier_goal_dilation_cells: usize,
     /// Match every this many steps (release: 1).
     pub match_every_steps: u32,
     pub map: MapSpec,
     pub planner: PlannerSpec,
-    /// Mixed into each episode's seed (recovery goals).
+    /// Mixed into each episode's seed (recovery goals, noisy perception).
     pub seed: u64,
 }
 
@@ -70,8 +121,17 @@ impl Default for ModIinConfig {
     fn default() -> Self {
         ModIinConfig {
             matcher: MatcherSpec::for_kind(MatcherKind::DiskLightglue),
+            threshold: ScoreThreshold::default(),
             score_sum_threshold: None,
             min_projected_keypoints: 1,
+            perception: PerceptionKind::GtSemantic,
+            noise: NoiseSpec::default(),
+            mask_goal_keypoints: true,
+            match_projection_threshold: 0.2,
+            preprojection_kp_dilation_px: 4,
+            view_downscale: RELEASE_VIEW_DOWNSCALE,
+            goal_filtering: true,
+            goal_filtering_eps_cells: 4.0,
             goal_dilation_cells: 11,
             frontier_goal_dilation_cells: 11,
             match_every_steps: 1,
@@ -83,16 +143,60 @@ impl Default for ModIinConfig {
 }
 
 impl ModIinConfig {
-    /// The threshold in force: the configured one, or the release's scaled to the keypoint
-    /// budget.
+    /// The summed-confidence threshold in force.
     pub fn threshold(&self) -> f32 {
-        self.score_sum_threshold.unwrap_or(
-            RELEASE_SCORE_SUM * self.matcher.max_keypoints as f32 / RELEASE_KEYPOINTS as f32,
-        )
+        self.score_sum_threshold.unwrap_or(self.threshold.score_sum)
+    }
+
+    /// Where the threshold in force came from.
+    pub fn threshold_source(&self) -> String {
+        match self.score_sum_threshold {
+            Some(t) => format!("score_sum_threshold {t} (set in the config)"),
+            None => self.threshold.source.clone(),
+        }
+    }
+
+    /// Whether the goal image is segmented (a goal mask is used).
+    fn segments_goal_image(&self) -> bool {
+        self.mask_goal_keypoints
+    }
+
+    /// What the agent asks for: the goal mask's perception, and only it. `gt-semantic` and
+    /// `noisy-semantic` segment the goal image from its instance render and the category
+    /// table, `oracle` also knows the goal's id. The goal image's instance ids come only with
+    /// `ground_truth_instances`, which also renders every step's instance image; Mod-IIN never
+    /// reads those (its steps see depth and colour only). With `mask_goal_keypoints: false` it
+    /// asks for nothing.
+    pub fn privileges(&self) -> Privileges {
+        let truth = self.segments_goal_image() && self.perception.reads_ground_truth();
+        Privileges {
+            ground_truth_instances: truth,
+            category_table: truth,
+            goal_object_id: truth && self.perception == PerceptionKind::Oracle,
+            ..Privileges::default()
+        }
     }
 
     /// Checks every field; messages name the field.
     pub fn validate(&self) -> Result<(), String> {
+        self.threshold
+            .validate("threshold")
+            .map_err(|e| e.to_string())?;
+        if self.threshold.is_fitted() {
+            if self.threshold.matcher != self.matcher.kind.name() {
+                return Err(format!(
+                    "threshold.matcher = {}: fitted for another matcher than matcher.kind = {}",
+                    self.threshold.matcher, self.matcher.kind
+                ));
+            }
+            if self.threshold.view_downscale != self.view_downscale {
+                return Err(format!(
+                    "threshold.view_downscale = {}: fitted at another view size than \
+                     view_downscale = {}",
+                    self.threshold.view_downscale, self.view_downscale
+                ));
+            }
+        }
         if let Some(t) = self.score_sum_threshold
             && !(t.is_finite() && t > 0.0)
         {
@@ -104,6 +208,39 @@ impl ModIinConfig {
         if self.match_every_steps == 0 {
             return Err("match_every_steps = 0: must be ≥ 1".into());
         }
+        if !(0.0..=1.0).contains(&self.match_projection_threshold) {
+            return Err(format!(
+                "match_projection_threshold = {}: must lie in [0, 1]",
+                self.match_projection_threshold
+            ));
+        }
+        if !(1..=8).contains(&self.view_downscale) {
+            return Err(format!(
+                "view_downscale = {}: must lie in [1, 8]",
+                self.view_downscale
+            ));
+        }
+        if self.preprojection_kp_dilation_px > 64 {
+            return Err(format!(
+                "preprojection_kp_dilation_px = {}: must be ≤ 64",
+                self.preprojection_kp_dilation_px
+            ));
+        }
+        if !(self.goal_filtering_eps_cells.is_finite() && self.goal_filtering_eps_cells > 0.0) {
+            return Err(format!(
+                "goal_filtering_eps_cells = {}: must be finite and > 0",
+                self.goal_filtering_eps_cells
+            ));
+        }
+        if self.segments_goal_image() && self.perception == PerceptionKind::Onnx {
+            return Err(
+                "perception = onnx: not wired for Mod-IIN's goal mask (no segmentation model \
+                 is loaded for it); use gt-semantic, noisy-semantic or oracle, or \
+                 mask_goal_keypoints: false"
+                    .into(),
+            );
+        }
+        self.noise.validate().map_err(|m| format!("noise.{m}"))?;
         self.map.validate().map_err(|m| format!("map: {m}"))?;
         self.matcher
             .validate()
@@ -120,16 +257,19 @@ struct Episode {
     motion: Motion,
     map: SemanticMap,
     goal_features: Features,
+    /// The goal object's mask in the goal image (`None`: every goal keypoint counts).
+    goal_mask: Option<PixelMask>,
+    goal_mask_origin: Option<GoalMaskOrigin>,
+    goal: GoalTracker,
     rng: SplitMix64,
     step: u32,
+    max_steps: u32,
     unstuck: Option<(usize, u32)>,
-    goal_cells: Option<Vec<usize>>,
     want_rgb: bool,
     cost: AgentCost,
     last_mode: Option<Mode>,
     last_decision: Option<StepDecision>,
     best_score_sum: f32,
-    found_at_step: Option<u32>,
 }
 
 /// The Mod-IIN agent (see the module docs). Build once per batch (the matcher is shared);
@@ -158,12 +298,17 @@ impl ModIinAgent {
 
     /// The step at which the goal was found, if it was.
     pub fn found_at_step(&self) -> Option<u32> {
-        self.ep.as_ref().and_then(|e| e.found_at_step)
+        self.ep.as_ref().and_then(|e| e.goal.found_at_step())
     }
 
     /// The largest summed match confidence seen this episode.
     pub fn best_score_sum(&self) -> f32 {
         self.ep.as_ref().map_or(0.0, |e| e.best_score_sum)
+    }
+
+    /// How this episode's goal mask was found (`None` without one, or before `reset`).
+    pub fn goal_mask_origin(&self) -> Option<GoalMaskOrigin> {
+        self.ep.as_ref().and_then(|e| e.goal_mask_origin)
     }
 
     fn step(&mut self, obs: &Observations) -> Result<VelocityAction, AgentError> {
@@ -190,21 +335,24 @@ impl ModIinAgent {
             pose,
             &obs.depth_m,
             None,
+            SegmentReach::VisionRange,
         );
         let mapping_s = t_mapping.elapsed().as_secs_f64();
         let agent_cell = motion::agent_cell(&ep.map, pose)?;
 
-        // The decision rule: Σ confidences against the goal image, keypoints on the map.
+        // Matching: Σ confidences against the goal image, and this frame's goal cells.
         let mut matching_s = 0.0;
-        let was_found = ep.goal_cells.is_some();
         let mut score = None;
-        if ep.goal_cells.is_none()
+        let mut frame_cells = Vec::new();
+        if ep.step.is_multiple_of(cfg.match_every_steps)
             && let Some(rgb) = obs.rgb.as_deref()
         {
             let t = Instant::now();
+            let (small, w, h) = downscale_rgb(rgb, obs.width, obs.height, cfg.view_downscale)
+                .map_err(|m| AgentError(format!("view: {m}")))?;
             let view = self
                 .matcher
-                .extract(rgb, obs.width, obs.height)
+                .extract(&small, w, h)
                 .map_err(|e| AgentError(format!("matcher: {e}")))?;
             let found = self
                 .matcher
@@ -214,36 +362,42 @@ impl ModIinAgent {
             let score_sum: f32 = found.scores.iter().sum();
             score = Some(score_sum);
             ep.best_score_sum = ep.best_score_sum.max(score_sum);
-            if score_sum >= cfg.threshold() {
-                let mut cells: Vec<usize> = found
-                    .pairs
-                    .iter()
-                    .filter_map(|&[_, iv]| {
-                        let [u, v] = *view.keypoints_px.get(iv as usize)?;
-                        project_pixel(
-                            &ep.map,
-                            &ep.motion.camera,
-                            obs.camera_pitch_rad,
-                            pose,
-                            &obs.depth_m,
-                            u,
-                            v,
-                        )
-                    })
-                    .collect();
-                cells.sort_unstable();
-                cells.dedup();
-                if cells.len() >= cfg.min_projected_keypoints {
-                    ep.goal_cells = Some(cells);
-                    ep.found_at_step = Some(ep.step);
-                }
-            }
+            let pixels = goal_pixels(
+                &ep.goal_features,
+                ep.goal_mask.as_ref(),
+                &view,
+                &found,
+                cfg.match_projection_threshold,
+                cfg.preprojection_kp_dilation_px,
+            );
+            frame_cells = project_goal_pixels(
+                &pixels,
+                cfg.view_downscale,
+                &ep.map,
+                &ep.motion.camera,
+                obs.camera_pitch_rad,
+                pose,
+                &obs.depth_m,
+            );
         }
+        let update = ep.goal.update(
+            &frame_cells,
+            score,
+            cfg.threshold(),
+            cfg.min_projected_keypoints,
+            ep.step,
+        );
+        let goal_cells = ep.goal.found_at_step().map(|_| {
+            ep.goal.planner_goal(
+                size,
+                cfg.goal_filtering.then_some(cfg.goal_filtering_eps_cells),
+            )
+        });
 
-        // Plan: the goal map once found, else the nearest frontier (or a recovery goal).
+        // Plan: the goal once found, else the nearest frontier (or a recovery goal).
         let t_planning = Instant::now();
         let mut extra = vec![agent_cell];
-        if let Some(g) = &ep.goal_cells {
+        if let Some(g) = &goal_cells {
             extra.extend(g.iter().copied());
         }
         if let Some((k, _)) = ep.unstuck {
@@ -258,11 +412,14 @@ impl ModIinAgent {
             )
             .0
         };
+        let frontier = || planner::frontier(&ep.map, &win, spec.frontier_erosion_cells);
         if ep.motion.stuck && ep.unstuck.is_none() {
             ep.unstuck =
                 motion::recovery_goal(&ep.map, agent_cell, spec, &mut ep.rng).map(|k| (k, ep.step));
         }
         ep.motion.stuck = false;
+        // `true`: nothing left to explore (the release stops).
+        let mut nothing_left = false;
         let (mode, plan) = if let Some((k, since)) = ep.unstuck {
             let p = plan_to(&[k], spec.unstuck_goal_dilation_cells);
             if p.at_goal || p.short_term_goal.is_none() || ep.step >= since + spec.unstuck_max_steps
@@ -270,21 +427,40 @@ impl ModIinAgent {
                 ep.unstuck = None;
             }
             (Mode::Recover, p)
-        } else if let Some(goal) = &ep.goal_cells {
-            (Mode::Exploit, plan_to(goal, cfg.goal_dilation_cells))
-        } else {
-            let f = planner::frontier(&ep.map, &win, spec.frontier_erosion_cells);
-            let p = if f.is_empty() {
-                Plan::NONE
+        } else if let Some(goal) = &goal_cells {
+            let p = plan_to(goal, cfg.goal_dilation_cells);
+            if p.short_term_goal.is_none() && !p.at_goal {
+                // `if replan and not stop: ... if found_goal:` "Could not find a path to the
+                // high-level goal. Trying to explore more...": the dilated frontier; `if
+                // replan:` "Nowhere left to explore. Stopping."
+                let f = frontier();
+                let q = if f.is_empty() {
+                    Plan::NONE
+                } else {
+                    plan_to(&f, cfg.frontier_goal_dilation_cells)
+                };
+                nothing_left = q.short_term_goal.is_none();
+                (Mode::Explore, q)
             } else {
-                plan_to(&f, cfg.frontier_goal_dilation_cells)
-            };
-            (Mode::Explore, p)
+                (Mode::Exploit, p)
+            }
+        } else {
+            let f = frontier();
+            if f.is_empty() {
+                // The release's FMM marches from the frontier; with none it raises, and
+                // `plan` returns STOP ("Warning! Planner crashed with error").
+                nothing_left = true;
+                (Mode::Explore, Plan::NONE)
+            } else {
+                (Mode::Explore, plan_to(&f, cfg.frontier_goal_dilation_cells))
+            }
         };
         let planning_s = t_planning.elapsed().as_secs_f64();
 
-        // Action.
-        let stop = mode == Mode::Exploit && plan.at_goal;
+        // Action. `if self.timesteps[0] >= (self.max_steps - 1): STOP`, the release's step
+        // count taken after this step's increment: this step's number from 1 is `step + 1`.
+        let last_step = ep.step + 1 >= ep.max_steps.saturating_sub(1);
+        let stop = last_step || nothing_left || (mode == Mode::Exploit && plan.at_goal);
         let (forward_m, turn_rad) = if stop {
             (0.0, 0.0)
         } else {
@@ -295,13 +471,13 @@ impl ModIinAgent {
             .act(pose, forward_m, turn_rad, stop, obs.camera_pitch_rad, spec);
         ep.step += 1;
         // Colour for the next observation only when it will be matched.
-        ep.want_rgb = ep.goal_cells.is_none() && ep.step % cfg.match_every_steps == 0;
+        ep.want_rgb = ep.step.is_multiple_of(cfg.match_every_steps);
         let total_s = started.elapsed().as_secs_f64();
         ep.cost.mapping_secs += mapping_s;
         ep.cost.matching_secs += matching_s;
         ep.cost.planning_secs += planning_s.max(total_s - mapping_s - matching_s);
         ep.last_mode = Some(mode);
-        let found_now = ep.goal_cells.is_some() && !was_found;
+        let found_now = update == GoalUpdate::Found;
         let decision = match mode {
             _ if found_now => Decision::ExploitCandidate,
             Mode::Recover => Decision::Unstuck,
@@ -310,8 +486,7 @@ impl ModIinAgent {
         };
         ep.last_decision = Some(StepDecision {
             decision,
-            target_xy_m: ep
-                .goal_cells
+            target_xy_m: goal_cells
                 .as_ref()
                 .filter(|_| found_now)
                 .and_then(|g| ep.map.centroid_m(g.iter().copied())),
@@ -322,47 +497,14 @@ impl ModIinAgent {
     }
 }
 
-/// The map cell a view pixel (`u`, `v`: pixel coordinates, centres at integer + 0.5) projects
-/// to through its depth, as [`SemanticMap::update`] projects points; `None` without valid
-/// depth, beyond the vision range or off the map.
-pub fn project_pixel(
-    map: &SemanticMap,
-    camera: &CameraSpec,
-    pitch_rad: f32,
-    pose: Pose,
-    depth_m: &[f32],
-    u: f32,
-    v: f32,
-) -> Option<usize> {
-    let (w, h) = (camera.width_px, camera.height_px);
-    let (col, row) = ((u - 0.5).round(), (v - 0.5).round());
-    if !(col >= 0.0 && row >= 0.0 && (col as u32) < w && (row as u32) < h) {
-        return None;
-    }
-    let d = *depth_m.get((row as u32 * w + col as u32) as usize)?;
-    let eps = 1e-3;
-    if !(d > camera.depth_min_m + eps && d < camera.depth_max_m - eps) {
-        return None;
-    }
-    let f = camera.focal_px();
-    let (cx, cy) = camera.principal_point_px();
-    let (sp, cp) = pitch_rad.sin_cos();
-    let (sy, cyaw) = pose.yaw_rad.sin_cos();
-    let xc = (col - cx) / f * d;
-    let yc = (cy - row) / f * d;
-    let forward = d * cp - yc * sp;
-    let left = -xc;
-    let range_m = map.spec.vision_range_cells as f32 * map.spec.cell_m;
-    if forward * forward + left * left > range_m * range_m {
-        return None;
-    }
-    let px = pose.x_m + forward * cyaw - left * sy;
-    let py = pose.y_m + forward * sy + left * cyaw;
-    map.cell_of(px, py).map(|(x, y)| map.index(x, y))
-}
-
 impl Agent for ModIinAgent {
+    /// [`ModIinConfig::privileges`].
+    fn privileges(&self) -> Privileges {
+        self.config.privileges()
+    }
+
     fn reset(&mut self, start: &EpisodeStart) -> Result<(), AgentError> {
+        let cfg = &self.config;
         let g = start.goal_image;
         let rgb = g
             .rgb
@@ -372,21 +514,51 @@ impl Agent for ModIinAgent {
             .matcher
             .extract(rgb, g.width, g.height)
             .map_err(|e| AgentError(format!("matcher, goal image: {e}")))?;
-        let seed = motion::episode_seed(start.seed, self.config.seed);
+        let seed = motion::episode_seed(start.seed, cfg.seed);
+        let mut cost = AgentCost::default();
+        let (goal_mask, goal_mask_origin) = if cfg.segments_goal_image() {
+            let t = Instant::now();
+            let perception = Perception::new(
+                cfg.perception,
+                cfg.noise.clone(),
+                start.category_table,
+                start.goal_object_id,
+                None,
+                seed,
+            )
+            .map_err(|e| AgentError(format!("goal mask: {e}")))?;
+            let seg = perception
+                .segment(
+                    g.width,
+                    g.height,
+                    Some(rgb),
+                    (!g.instance.is_empty()).then_some(g.instance.as_slice()),
+                    &g.depth_m,
+                    u64::MAX,
+                )
+                .map_err(|e| AgentError(format!("goal mask, goal image: {e}")))?;
+            let (mask, origin) = goal_mask_of(&seg, cfg.perception == PerceptionKind::Oracle);
+            cost.perception_secs += t.elapsed().as_secs_f64();
+            (Some(mask), Some(origin))
+        } else {
+            (None, None)
+        };
         self.ep = Some(Box::new(Episode {
             motion: Motion::new(start),
-            map: SemanticMap::new(&self.config.map),
+            map: SemanticMap::new(&cfg.map),
             goal_features,
+            goal_mask,
+            goal_mask_origin,
+            goal: GoalTracker::default(),
             rng: SplitMix64::new(seed),
             step: 0,
+            max_steps: start.max_steps,
             unstuck: None,
-            goal_cells: None,
             want_rgb: true,
-            cost: AgentCost::default(),
+            cost,
             last_mode: None,
             last_decision: None,
             best_score_sum: 0.0,
-            found_at_step: None,
         }));
         Ok(())
     }
@@ -404,8 +576,8 @@ impl Agent for ModIinAgent {
     }
 
     /// The mode (explore, exploit or recover), the decision (on the step the goal is found:
-    /// `ExploitCandidate` with the summed confidences as ω) and the cost (perception is always
-    /// 0: Mod-IIN segments nothing).
+    /// `ExploitCandidate` with the summed confidences as ω) and the cost (perception: the goal
+    /// image's segmentation at reset).
     fn status(&self) -> AgentStatus {
         self.ep
             .as_ref()
@@ -420,21 +592,92 @@ impl Agent for ModIinAgent {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ieve_sim::render::CameraSpec;
 
     #[test]
-    fn threshold_scales_with_the_keypoint_budget() {
-        let mut c = ModIinConfig {
-            matcher: MatcherSpec::for_kind(MatcherKind::XfeatLighterglue),
-            ..ModIinConfig::default()
-        };
-        c.matcher.max_keypoints = 1024;
-        assert_eq!(c.threshold(), 24.5);
-        c.matcher.max_keypoints = 2048;
-        assert_eq!(c.threshold(), 49.0);
+    fn the_threshold_is_the_release_number_unless_fitted_or_set() {
+        let mut c = ModIinConfig::default();
+        assert_eq!(c.threshold(), RELEASE_SCORE_SUM);
+        assert!(c.threshold_source().contains("not fitted"));
+        assert!(c.validate().is_ok());
         c.score_sum_threshold = Some(10.0);
         assert_eq!(c.threshold(), 10.0);
-        c.match_every_steps = 0;
-        assert!(c.validate().unwrap_err().contains("match_every_steps"));
+        assert!(c.threshold_source().contains("score_sum_threshold 10"));
+        // A fit for XFeat refuses a DISK config, and another view size.
+        let fitted = ScoreThreshold {
+            score_sum: 31.5,
+            matcher: "xfeat-lighterglue".into(),
+            source: "test fit".into(),
+            ..ScoreThreshold::default()
+        };
+        let c = ModIinConfig {
+            threshold: fitted.clone(),
+            ..ModIinConfig::default()
+        };
+        let e = c.validate().unwrap_err();
+        assert!(
+            e.contains("threshold.matcher") && e.contains("disk-lightglue"),
+            "{e}"
+        );
+        let c = ModIinConfig {
+            matcher: MatcherSpec::for_kind(MatcherKind::XfeatLighterglue),
+            threshold: fitted,
+            ..ModIinConfig::default()
+        };
+        assert!(c.validate().is_ok());
+        assert_eq!(c.threshold(), 31.5);
+        let e = ModIinConfig {
+            view_downscale: 1,
+            ..c.clone()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.contains("threshold.view_downscale"), "{e}");
+        let e = ModIinConfig {
+            match_every_steps: 0,
+            ..c.clone()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.contains("match_every_steps"), "{e}");
+        let e = ModIinConfig {
+            perception: PerceptionKind::Onnx,
+            ..c
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.contains("perception = onnx"), "{e}");
+    }
+
+    #[test]
+    fn configs_written_before_issue_35_still_read() {
+        // The fields of the earlier config (a run's plan.json holds them all).
+        let old = r#"{"score_sum_threshold": null, "min_projected_keypoints": 1,
+            "goal_dilation_cells": 11, "frontier_goal_dilation_cells": 11,
+            "match_every_steps": 3}"#;
+        let c: ModIinConfig = serde_json::from_str(old).unwrap();
+        assert_eq!(c.match_every_steps, 3);
+        assert_eq!(c.threshold, ScoreThreshold::default());
+        assert!(c.mask_goal_keypoints && c.goal_filtering);
+        let e = serde_json::from_str::<ModIinConfig>(r#"{"goal_filter": true}"#).unwrap_err();
+        assert!(e.to_string().contains("goal_filter"), "{e}");
+    }
+
+    #[test]
+    fn privileges_follow_the_goal_masks_perception() {
+        let p = ModIinConfig::default().privileges();
+        assert!(p.ground_truth_instances && p.category_table);
+        assert!(!p.goal_object_id && !p.geodesic_oracle);
+        let oracle = ModIinConfig {
+            perception: PerceptionKind::Oracle,
+            ..ModIinConfig::default()
+        };
+        assert!(oracle.privileges().goal_object_id);
+        let whole = ModIinConfig {
+            mask_goal_keypoints: false,
+            ..ModIinConfig::default()
+        };
+        assert_eq!(whole.privileges(), Privileges::default());
     }
 
     #[test]
@@ -453,8 +696,7 @@ mod tests {
             y_m: 0.0,
             yaw_rad: 0.0,
         };
-        // Pixel centre (49.5 + 0.5 = 50 is off the exact centre by half a pixel; use 50.0).
-        let k = project_pixel(&map, &camera, 0.0, pose, &depth, 50.0, 50.0).unwrap();
+        let k = project_px(&map, &camera, 0.0, pose, &depth, 50, 50).unwrap();
         let (x, y) = (k % map.size, k / map.size);
         let (cx, cy) = map.cell_centre_m(x, y);
         assert!((cx - 2.0).abs() <= map.spec.cell_m, "{cx}");
@@ -464,14 +706,12 @@ mod tests {
             yaw_rad: std::f32::consts::FRAC_PI_2,
             ..pose
         };
-        let k = project_pixel(&map, &camera, 0.0, left, &depth, 50.0, 50.0).unwrap();
+        let k = project_px(&map, &camera, 0.0, left, &depth, 50, 50).unwrap();
         let (cx, cy) = map.cell_centre_m(k % map.size, k / map.size);
         assert!(cx.abs() <= map.spec.cell_m && (cy - 2.0).abs() <= map.spec.cell_m);
-        // No depth, no cell.
+        // No depth, no cell; off the frame, no cell.
         let far = vec![5.0; 100 * 100];
-        assert_eq!(
-            project_pixel(&map, &camera, 0.0, pose, &far, 50.0, 50.0),
-            None
-        );
+        assert_eq!(project_px(&map, &camera, 0.0, pose, &far, 50, 50), None);
+        assert_eq!(project_px(&map, &camera, 0.0, pose, &depth, 100, 50), None);
     }
 }

@@ -37,14 +37,28 @@ pub struct PlannerSpec {
     pub exploit_goal_dilation_cells: usize,
     pub explore_goal_dilation_cells: usize,
     pub unstuck_goal_dilation_cells: usize,
+    /// Take only a ring cell that improves on the field at the agent; with none, the agent
+    /// turns on the spot and after three such steps is stuck (the rule before issue 34). The
+    /// release heads for the best ring cell of radius 2 anyway (`planner.rs` `follow`).
+    pub require_improving_ring: bool,
     /// Frontier: unexplored cells farther than this from explored ones (erosion by a disk).
     pub frontier_erosion_cells: usize,
-    /// A forward command collided when the agent moved less than this share of it.
-    pub collision_moved_fraction: f32,
+    /// After a forward command that moved the agent less than this, a blocked block is drawn
+    /// ahead of it (the release's `collision_threshold`, 0.20 m).
+    pub collision_threshold_m: f32,
+    /// A forward command that moved the agent less than this along both axes counts toward
+    /// stuck (the release's `abs(x1 - x2) < 0.05 and abs(y1 - y2) < 0.05`).
+    pub collision_still_m: f32,
+    /// `None`: the release's collision rule (see `Motion::note_collision`). `Some(f)`: the rule
+    /// this project ran before issue 34 (a deviation): a forward command collided when the agent
+    /// moved less than this share of it, block widths 1, 3, 5, stuck at the `stuck_collisions`th
+    /// collision in a row.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub collision_moved_fraction: Option<f32>,
     /// Blocked block drawn ahead of the agent after a collision: its distance ahead and length.
     pub collision_block_offset_cells: usize,
     pub collision_block_length_cells: usize,
-    /// Consecutive collisions that make the agent stuck (block width 1, 3, 5, 7: the 4th).
+    /// With `collision_moved_fraction`: consecutive collisions that make the agent stuck.
     pub stuck_collisions: u32,
     /// An unstuck goal is a visited cell at least this far away, cells; pursued at most
     /// `unstuck_max_steps` steps.
@@ -73,8 +87,11 @@ impl Default for PlannerSpec {
             exploit_goal_dilation_cells: 10,
             explore_goal_dilation_cells: 3,
             unstuck_goal_dilation_cells: 1,
+            require_improving_ring: false,
             frontier_erosion_cells: 10,
-            collision_moved_fraction: 0.5,
+            collision_threshold_m: 0.20,
+            collision_still_m: 0.05,
+            collision_moved_fraction: None,
             collision_block_offset_cells: 4,
             collision_block_length_cells: 2,
             stuck_collisions: 4,
@@ -96,7 +113,12 @@ impl PlannerSpec {
             ("stop_distance_cells", self.stop_distance_cells),
             ("turn_threshold_deg", self.turn_threshold_deg),
             ("forward_m", self.forward_m),
-            ("collision_moved_fraction", self.collision_moved_fraction),
+            ("collision_threshold_m", self.collision_threshold_m),
+            ("collision_still_m", self.collision_still_m),
+            (
+                "collision_moved_fraction",
+                self.collision_moved_fraction.unwrap_or(1.0),
+            ),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{name} = {v} must be positive"));
@@ -414,8 +436,18 @@ pub fn follow(
         return Plan::NONE;
     }
     let at_goal = d_agent < spec.stop_distance_cells;
-    let stg = ring_goal(field, agent, spec.step_ring_cells)
-        .or_else(|| ring_goal(field, agent, 2.min(spec.step_ring_cells)));
+    // The release (`_get_stg`): `stg_x, stg_y, replan, stop = planner.get_short_term_goal(state);
+    // if replan: stg_x, stg_y, _, stop = planner.get_short_term_goal(state, 2)` — the second
+    // answer is taken even when it does not improve (`np.argmin(subset)`), so the agent always
+    // moves.
+    let near = 2.min(spec.step_ring_cells);
+    let stg = ring_goal(field, agent, spec.step_ring_cells, true)
+        .or_else(|| ring_goal(field, agent, near, true))
+        .or_else(|| {
+            (!spec.require_improving_ring)
+                .then(|| ring_goal(field, agent, near, false))
+                .flatten()
+        });
     Plan {
         short_term_goal: stg.map(|l| win.global(size, l)),
         distance_at_agent_cells: Some(d_agent),
@@ -423,9 +455,10 @@ pub fn follow(
     }
 }
 
-/// The ring cell (within `r` of `agent`) with the smallest field value that improves on the
-/// agent's, skipping cells whose drop per cell is below −1.5 (an artefact, not a path).
-fn ring_goal(field: &GridMarch, agent: usize, r: usize) -> Option<usize> {
+/// The ring cell (within `r` of `agent`) with the smallest field value — one that improves on
+/// the agent's when `improving` — skipping cells whose drop per cell is below −1.5 (an
+/// artefact, not a path).
+fn ring_goal(field: &GridMarch, agent: usize, r: usize, improving: bool) -> Option<usize> {
     let (w, h) = (field.width, field.height);
     let (ax, ay) = ((agent % w) as isize, (agent / w) as isize);
     let d0 = field.dist_cells[agent];
@@ -446,7 +479,7 @@ fn ring_goal(field: &GridMarch, agent: usize, r: usize) -> Option<usize> {
             if !d.is_finite() || (d - d0) / (e2 as f32).sqrt() < -1.5 {
                 continue;
             }
-            if d < d0 && best.is_none_or(|(b, _)| d < b) {
+            if (d < d0 || !improving) && best.is_none_or(|(b, _)| d < b) {
                 best = Some((d, l));
             }
         }
@@ -578,5 +611,41 @@ mod tests {
         assert_eq!((stg % w, stg / w), (10, 20));
         assert!((p.distance_at_agent_cells.unwrap() - 30.0).abs() < 0.5);
         assert!(!p.at_goal);
+    }
+
+    #[test]
+    fn on_the_goal_the_release_still_moves_and_the_earlier_rule_does_not() {
+        let (w, h) = (40, 40);
+        let passable = vec![true; w * h];
+        let win = Window { x0: 0, y0: 0, w, h };
+        // The agent stands on the (dilated) goal: no ring cell improves on 0.
+        let on_goal = |spec: &PlannerSpec| {
+            plan(
+                &win,
+                w,
+                &passable,
+                20 * w + 20,
+                &[20 * w + 20],
+                3,
+                None,
+                spec,
+            )
+            .0
+        };
+        let release = on_goal(&PlannerSpec::default());
+        let stg = release
+            .short_term_goal
+            .expect("the release heads for a ring cell");
+        let (dx, dy) = ((stg % w) as i64 - 20, (stg / w) as i64 - 20);
+        assert!(
+            dx * dx + dy * dy <= 4,
+            "a cell of the radius-2 ring: ({dx}, {dy})"
+        );
+        assert!(release.at_goal);
+        let earlier = on_goal(&PlannerSpec {
+            require_improving_ring: true,
+            ..PlannerSpec::default()
+        });
+        assert_eq!(earlier.short_term_goal, None);
     }
 }

@@ -119,6 +119,12 @@ pub trait Agent {
     fn wants_rgb(&self) -> bool {
         false
     }
+    /// Called before [`Agent::act`] when this step's observation came without colour: whether
+    /// the agent needs this very frame's colour after all (the episode loop then renders it
+    /// for the same pose). The agent may keep what it computed to decide for `act`.
+    fn wants_rgb_now(&mut self, _obs: &Observations) -> Result<bool, AgentError> {
+        Ok(false)
+    }
     /// The action for this step; an error ends the episode as errored.
     fn act(&mut self, obs: &Observations, granted: &Granted) -> Result<VelocityAction, AgentError>;
     /// The mode, decision and cost of the last action.

@@ -22,7 +22,8 @@
 //!
 //! `ee` (exploration–exploitation, the release's `instance_discriminator_v1`): exploit the
 //! detection once ω exceeds one fixed threshold (`if match_points > 100:`); never verify,
-//! never reject.
+//! never reject, and no stuck branch (`if self.global_goal is not None: ... elif
+//! planner_inputs['found_goal'] == 1:`; named deviation: `ee_recovers_when_stuck`).
 
 use serde::{Deserialize, Serialize};
 
@@ -141,6 +142,8 @@ pub enum SwitchPolicy<'a> {
     },
     Ee {
         threshold_matches: f32,
+        /// Take the stuck branch too (a deviation; the release's EE has none).
+        recovers_when_stuck: bool,
     },
 }
 
@@ -149,11 +152,20 @@ pub fn f_switch(input: &SwitchInput, policy: SwitchPolicy) -> Decision {
     if input.confirmed {
         return Decision::ExploitConfirmed;
     }
-    if input.stuck {
+    let stuck_branch = match policy {
+        SwitchPolicy::Eve { .. } => true,
+        SwitchPolicy::Ee {
+            recovers_when_stuck,
+            ..
+        } => recovers_when_stuck,
+    };
+    if input.stuck && stuck_branch {
         return Decision::Unstuck;
     }
     match policy {
-        SwitchPolicy::Ee { threshold_matches } => match input.candidate {
+        SwitchPolicy::Ee {
+            threshold_matches, ..
+        } => match input.candidate {
             Some(c) if c.matches > threshold_matches => Decision::ExploitCandidate,
             _ => Decision::Explore,
         },

@@ -9,7 +9,7 @@ use ieve_agent::config::ExploreKind;
 use ieve_agent::config::{EveDeviations, IeveConfig, SwitchKind};
 use ieve_agent::episode_loop::{NoObserver, run_episode};
 use ieve_agent::global_policy::ExplorePolicy;
-use ieve_agent::mapping::{MapSpec, Pose, SemanticMap};
+use ieve_agent::mapping::{MapSpec, Pose, SegmentReach, SemanticMap};
 use ieve_agent::matching::{MatcherKind, MatcherSpec};
 use ieve_agent::switch::{
     CandidateEvidence, Decision, Mode, SwitchInput, SwitchPolicy, TempGoalEvidence, f_switch,
@@ -139,7 +139,15 @@ fn mapping_puts_rendered_walls_within_one_cell_of_truth() {
             y_m: 0.0,
             yaw_rad: yaw - start_yaw,
         };
-        map.update(&cam, 1.31, pitch, pose, &frame.depth_m, None);
+        map.update(
+            &cam,
+            1.31,
+            pitch,
+            pose,
+            &frame.depth_m,
+            None,
+            SegmentReach::VisionRange,
+        );
     }
     // Start frame → world: X along the start heading, Y to its left.
     let fwd = Vec2::new(-start_yaw.sin(), -start_yaw.cos());
@@ -401,6 +409,7 @@ fn f_switch_takes_every_branch() {
 
     let ee = SwitchPolicy::Ee {
         threshold_matches: 60.0,
+        recovers_when_stuck: false,
     };
     let ee_cases: Vec<(&str, SwitchInput, Decision)> = vec![
         ("nothing", none, Decision::Explore),
@@ -425,17 +434,35 @@ fn f_switch_takes_every_branch() {
             Decision::ExploitConfirmed,
         ),
         (
-            "stuck",
+            "stuck: the release's EE has no stuck branch and judges the detection",
             SwitchInput {
                 stuck: true,
                 ..cand(Some(1.0), 90.0)
             },
-            Decision::Unstuck,
+            Decision::ExploitCandidate,
+        ),
+        (
+            "stuck, nothing in view: explore",
+            SwitchInput {
+                stuck: true,
+                ..none
+            },
+            Decision::Explore,
         ),
     ];
     for (name, input, want) in ee_cases {
         assert_eq!(f_switch(&input, ee), want, "ee: {name}");
     }
+    // As this project ran it before issue 34: EE recovers too.
+    let ee_recovering = SwitchPolicy::Ee {
+        threshold_matches: 60.0,
+        recovers_when_stuck: true,
+    };
+    let stuck = SwitchInput {
+        stuck: true,
+        ..cand(Some(1.0), 90.0)
+    };
+    assert_eq!(f_switch(&stuck, ee_recovering), Decision::Unstuck);
 }
 
 // ---------------------------------------------------------------------------------------------

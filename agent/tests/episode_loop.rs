@@ -68,6 +68,35 @@ fn the_follower_solves_the_smoke_episodes_through_its_oracle() {
     assert!(s.success >= 0.99 && s.spl >= 0.9, "{s:?}");
 }
 
+/// Runs the first smoke episode with `agent`, watched by `observer`.
+fn run_first_smoke_episode(
+    spec: &EnvSpec,
+    agent: &mut dyn Agent,
+    observer: &mut dyn Observer,
+) -> EpisodeResult {
+    let data = EpisodeDataset::read(repo().join("scenes/smoke/episodes/smoke")).unwrap();
+    let mut renderer = Renderer::new(&RendererOptions::default()).expect("a wgpu adapter");
+    let world = Arc::new(
+        World::new(
+            ieve_scenes::load_scene(&repo().join("scenes/smoke/smoke-000.glb")).unwrap(),
+            spec,
+        )
+        .unwrap(),
+    );
+    let gpu = Arc::new(renderer.upload(&world.scene).unwrap());
+    let e = &data.episodes[0];
+    run_episode(
+        &world,
+        &gpu,
+        spec,
+        &mut renderer,
+        e,
+        data.goal(e).unwrap(),
+        agent,
+        observer,
+    )
+}
+
 /// Drives straight on and records what the loop handed it.
 #[derive(Default)]
 struct Witness {
@@ -119,28 +148,8 @@ fn an_agent_gets_only_what_it_asked_for_and_the_observer_what_it_wants() {
     };
     let mut seen = Vec::new();
     let mut frames = Frames::default();
-    let data = EpisodeDataset::read(repo().join("scenes/smoke/episodes/smoke")).unwrap();
-    let mut renderer = Renderer::new(&RendererOptions::default()).expect("a wgpu adapter");
-    let world = Arc::new(
-        World::new(
-            ieve_scenes::load_scene(&repo().join("scenes/smoke/smoke-000.glb")).unwrap(),
-            &spec,
-        )
-        .unwrap(),
-    );
-    let gpu = Arc::new(renderer.upload(&world.scene).unwrap());
-    let e = &data.episodes[0];
     let mut w = Witness::default();
-    let r = run_episode(
-        &world,
-        &gpu,
-        &spec,
-        &mut renderer,
-        e,
-        data.goal(e).unwrap(),
-        &mut w,
-        &mut frames,
-    );
+    let r = run_first_smoke_episode(&spec, &mut w, &mut frames);
     assert!(r.error.is_none(), "{r:?}");
     seen.push((w.steps, w.with_rgb, w.granted_oracle));
     // Colour only on the first observation (the agent never asked), no oracle; the observer
@@ -175,4 +184,56 @@ fn the_random_agent_depends_only_on_the_episode() {
             .any(|w| w[0].path_length_m != w[1].path_length_m),
         "{a:?}"
     );
+}
+
+/// Asks for the colour of every other frame only once it has seen the frame (never in
+/// advance); keeps a hash of each colour it got.
+#[derive(Default)]
+struct OnDemand {
+    steps: u32,
+    colour: Vec<(u32, u64)>,
+}
+
+impl Agent for OnDemand {
+    fn wants_rgb_now(&mut self, _obs: &Observations) -> Result<bool, AgentError> {
+        Ok(self.steps % 2 == 1)
+    }
+    fn act(
+        &mut self,
+        obs: &Observations,
+        _granted: &Granted,
+    ) -> Result<VelocityAction, AgentError> {
+        if let Some(rgb) = &obs.rgb {
+            self.colour.push((self.steps, ieve_io::fnv1a64(rgb)));
+        }
+        self.steps += 1;
+        Ok(VelocityAction {
+            angular_velocity: 0.5,
+            velocity_stop: -1.0,
+            ..VelocityAction::default()
+        })
+    }
+}
+
+#[test]
+fn colour_asked_for_after_the_frame_is_rendered_for_that_frame() {
+    let spec = EnvSpec {
+        max_steps: 6,
+        ..EnvSpec::default()
+    };
+    let run = |observer: &mut dyn Observer| {
+        let mut agent = OnDemand::default();
+        let r = run_first_smoke_episode(&spec, &mut agent, observer);
+        assert!(r.error.is_none(), "{r:?}");
+        agent.colour
+    };
+    let rendered_now = run(&mut NoObserver);
+    // The first frame always has colour; then the frames it asked for, and only those.
+    let steps: Vec<u32> = rendered_now.iter().map(|(s, _)| *s).collect();
+    assert_eq!(steps, [0, 1, 3, 5]);
+    // The same pixels as the colour an observer had rendered with the frame.
+    let mut frames = Frames::default();
+    let with_frame = run(&mut frames);
+    assert_eq!(rendered_now, with_frame);
+    assert_eq!(frames.with_rgb, 6);
 }

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use glam::Vec3;
 use ieve_agent::global_policy::{CHANNELS, MapEnv, MapEnvSpec, MapStep};
-use ieve_agent::mapping::{MapSpec, Pose, SemanticMap};
+use ieve_agent::mapping::{MapSpec, Pose, SegmentReach, SemanticMap};
 use ieve_scenes::Category;
 use ieve_sim::env::{EnvSpec, World};
 use ieve_sim::episode::{Episode, EpisodeDataset};
@@ -179,7 +179,15 @@ fn agreement(scene: &str) {
                 false,
             )
             .unwrap();
-        m.update(&cam, h, pitch, pose, &frame.depth_m, None);
+        m.update(
+            &cam,
+            h,
+            pitch,
+            pose,
+            &frame.depth_m,
+            None,
+            SegmentReach::VisionRange,
+        );
     };
     let q = glam::Quat::from_array(e.start_rotation);
     let (f, l) = (q * Vec3::NEG_Z, q * Vec3::NEG_X);

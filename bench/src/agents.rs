@@ -48,8 +48,9 @@ pub enum AgentSpec {
         /// What it was granted beyond its sensors.
         #[serde(default)]
         privileges: Privileges,
-        /// A single-agent run folder (`ieve.evaluate(out=…)`, `ieve run --out`) whose
-        /// `episodes.jsonl` this variant shows; its environment must be this suite's.
+        /// A single-agent run folder (`ieve.evaluate(out=…)`, `ieve run --out`), or one
+        /// variant's folder in a suite's run folder (`runs/bench/eve-powered/eve`), whose
+        /// `episodes.jsonl` this variant shows; its environment must be this variant's.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         records: Option<PathBuf>,
     },
@@ -218,10 +219,35 @@ fn import_records(
     env: &EnvSpec,
 ) -> Result<BTreeMap<EpisodeKey, EpisodeRecord>, String> {
     let plan_path = dir.join("plan.json");
+    // A variant's folder in a suite's run folder: the suite's plan is one level up.
+    if !plan_path.exists()
+        && let (Some(parent), Some(name)) = (dir.parent(), dir.file_name().and_then(|n| n.to_str()))
+        && parent.join("plan.json").exists()
+    {
+        let suite_plan = parent.join("plan.json");
+        let plan = RunPlan::read(&suite_plan).map_err(|e| format!("records: {e:#}"))?;
+        let Some(v) = plan.suite.variant(name).filter(|_| plan.layout.is_suite()) else {
+            return Err(format!(
+                "records: {} has no variant {name:?}",
+                suite_plan.display()
+            ));
+        };
+        if v.env(&plan.suite.env) != *env {
+            return Err(format!(
+                "records: variant {name} of {} ran in another environment than this variant's \
+                 (its suite.env, seen through its camera, differs)",
+                suite_plan.display()
+            ));
+        }
+        return record::read_records(&plan.layout.episodes_file(parent, name))
+            .map_err(|e| format!("records: {e:#}"));
+    }
     let plan = RunPlan::read(&plan_path).map_err(|e| format!("records: {e:#}"))?;
     if plan.layout.is_suite() {
         return Err(format!(
-            "records: {} is a suite's run folder; name one variant's single-agent folder",
+            "records: {} is a suite's run folder; name one variant's folder in it \
+             ({}/<variant>) or a single-agent folder",
+            dir.display(),
             dir.display()
         ));
     }

@@ -101,7 +101,11 @@ impl RunPlan {
                 .suite
                 .variants
                 .iter()
-                .map(|v| serde_json::to_value(&v.agent))
+                .map(|v| match &v.camera {
+                    // A variant's own camera decides its results as much as its agent.
+                    Some(c) => serde_json::to_value((&v.agent, c)),
+                    None => serde_json::to_value(&v.agent),
+                })
                 .collect::<Result<_, _>>()?;
             Ok(serde_json::json!({ "env": p.suite.env, "variants": agents }))
         };

@@ -45,6 +45,10 @@ pub struct RunOptions {
     pub episodes: Option<PathBuf>,
     pub scenes: Option<PathBuf>,
     pub limit: Option<usize>,
+    /// Run an evenly spaced `first` of the plan's episodes before the rest (the plan is the
+    /// same; only the order changes), so a run stopped on the way holds an evenly spread
+    /// subset for an interim report.
+    pub first: Option<usize>,
     pub shard: Shard,
     /// Worker threads (default: one per core).
     pub threads: Option<usize>,
@@ -71,6 +75,7 @@ impl RunOptions {
             suite,
             scenes,
             limit,
+            first: None,
             shard: Shard::ALL,
             threads,
             out,
@@ -132,11 +137,11 @@ pub fn select_episodes(dataset: &EpisodeDataset, limit: Option<usize>) -> Vec<Ep
     let mut all = dataset.episodes.clone();
     all.sort_by(|a, b| (&a.scene_id, &a.episode_id).cmp(&(&b.scene_id, &b.episode_id)));
     match limit {
-        Some(n) if n < all.len() => {
-            let total = all.len();
-            (0..n).map(|i| all[i * total / n].clone()).collect()
-        }
-        _ => all,
+        Some(n) => crate::suite::evenly_spaced(all.len(), n)
+            .into_iter()
+            .map(|i| all[i].clone())
+            .collect(),
+        None => all,
     }
 }
 
@@ -280,22 +285,36 @@ pub fn run_with(
         }
     }
 
-    // What is left to do, per variant.
+    // What is left to do, per variant, in passes: a variant with a `limit` runs on that
+    // evenly spaced subset of the whole plan (before sharding), and the smaller subsets run
+    // first, scene by scene within a pass.
+    let passes = run_passes(&plan.suite.variants, opts.first, selected.len());
+    let key_of = |e: &Episode| (e.scene_id.clone(), e.episode_id.clone());
+    let index_of: BTreeMap<EpisodeKey, usize> = selected
+        .iter()
+        .enumerate()
+        .map(|(i, e)| (key_of(e), i))
+        .collect();
     let mut logs = Vec::new();
     let mut resumed = 0;
-    let mut todo: BTreeMap<PathBuf, Vec<(usize, &Episode)>> = BTreeMap::new();
+    let mut todo: BTreeMap<(usize, PathBuf), Vec<(usize, &Episode)>> = BTreeMap::new();
     for (vi, v) in plan.suite.variants.iter().enumerate() {
         let dir = opts.layout.dir(&opts.out, &v.name);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let path = opts.layout.episodes_file(&opts.out, &v.name);
+        let runs: BTreeSet<usize> = v.episode_indices(selected.len()).into_iter().collect();
         // Errored records are retried.
         let done = record::read_records(&path)?;
         for e in &mine {
-            let key = (e.scene_id.clone(), e.episode_id.clone());
+            let key = key_of(e);
+            let i = index_of[&key];
+            if !runs.contains(&i) {
+                continue;
+            }
             if done.get(&key).is_some_and(|r| r.result.error.is_none()) {
                 resumed += 1;
             } else {
-                todo.entry(scene_path(&e.scene_id, opts.scenes.as_deref()))
+                todo.entry((passes[i], scene_path(&e.scene_id, opts.scenes.as_deref())))
                     .or_default()
                     .push((vi, e));
             }
@@ -331,14 +350,14 @@ pub fn run_with(
         .enumerate()
         .map(|(vi, v)| {
             if needed.contains(&vi) {
-                v.agent.prepare(&plan.suite.env)
+                v.agent.prepare(&v.env(&plan.suite.env))
             } else {
                 Ok(Prepared::default())
             }
         })
         .collect();
     pool.install(|| {
-        for (path, units) in &todo {
+        for ((_, path), units) in &todo {
             let world = load_world(path, env_spec);
             // After a failed write no further episode starts (its record could not be kept).
             let _ = units.par_iter().try_for_each(|&(vi, e)| {
@@ -349,7 +368,7 @@ pub fn run_with(
                 let dir = opts.layout.dir(&opts.out, &variant.name);
                 let rec = run_one(
                     &world,
-                    env_spec,
+                    &variant.env(env_spec),
                     &dataset,
                     e,
                     variant,
@@ -421,6 +440,31 @@ pub fn run_with(
         threads,
         plan,
     })
+}
+
+/// The pass of each of the plan's `len` episodes: 0 for those in the smallest subset (of the
+/// variants' limits and `first`), 1 for the rest of the next smallest, and so on (all in pass
+/// 0 when there is no limit).
+fn run_passes(variants: &[Variant], first: Option<usize>, len: usize) -> Vec<usize> {
+    let mut limits: Vec<usize> = variants
+        .iter()
+        .map(|v| v.limit)
+        .chain([first, None])
+        .map(|l| l.unwrap_or(len).min(len))
+        .collect();
+    limits.sort_unstable();
+    limits.dedup();
+    let mut pass = vec![usize::MAX; len];
+    for (k, &n) in limits.iter().enumerate() {
+        for i in crate::suite::evenly_spaced(len, n) {
+            if pass[i] == usize::MAX {
+                pass[i] = k;
+            }
+        }
+    }
+    pass.iter_mut()
+        .for_each(|p| *p = (*p).min(limits.len().saturating_sub(1)));
+    pass
 }
 
 /// Per variant `summary.json` (habitat-style means over the plan's episodes).
@@ -636,4 +680,45 @@ pub fn collect(
             Ok((v.name.clone(), recs))
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agents::AgentSpec;
+
+    fn variant(name: &str, limit: Option<usize>) -> Variant {
+        Variant {
+            name: name.into(),
+            label: name.into(),
+            agent: AgentSpec::Random,
+            camera: None,
+            limit,
+            paper: None,
+        }
+    }
+
+    #[test]
+    fn the_smaller_subset_runs_first_and_lies_inside_the_larger() {
+        let vs = [variant("all", None), variant("some", Some(3))];
+        let passes = run_passes(&vs, None, 10);
+        let first: Vec<usize> = (0..10).filter(|&i| passes[i] == 0).collect();
+        assert_eq!(first, vs[1].episode_indices(10));
+        assert_eq!(first, [0, 3, 6]);
+        assert!((0..10).all(|i| passes[i] <= 1));
+        // No limits: one pass.
+        assert!(
+            run_passes(&[variant("a", None)], None, 4)
+                .iter()
+                .all(|&p| p == 0)
+        );
+        // --first orders a run without limits the same way.
+        let first = run_passes(&[variant("a", None)], Some(3), 10);
+        assert_eq!(
+            (0..10).filter(|&i| first[i] == 0).collect::<Vec<_>>(),
+            [0, 3, 6]
+        );
+        // A limit above the plan is the whole plan.
+        assert_eq!(variant("x", Some(50)).episode_indices(4), [0, 1, 2, 3]);
+    }
 }

@@ -163,6 +163,30 @@ pub fn newcombe_paired(t: &PairedTable) -> Estimate {
     }
 }
 
+/// Newcombe's (1998, method 10) 95% interval for p1 − p2 of two independent proportions
+/// (k1 of n1, k2 of n2): for figures whose pairing is unknown, such as a paper's; no interval
+/// when either sample is empty.
+pub fn newcombe_unpaired(k1: usize, n1: usize, k2: usize, n2: usize) -> Estimate {
+    if n1 == 0 || n2 == 0 {
+        return Estimate {
+            value: 0.0,
+            ci95: None,
+            n: n1.min(n2),
+        };
+    }
+    let (a, b) = (wilson(k1, n1), wilson(k2, n2));
+    let ([l1, u1], [l2, u2]) = (a.ci95.unwrap_or([0.0; 2]), b.ci95.unwrap_or([0.0; 2]));
+    let (p1, p2) = (a.value, b.value);
+    let diff = p1 - p2;
+    let lower = diff - ((p1 - l1).powi(2) + (u2 - p2).powi(2)).sqrt();
+    let upper = diff + ((u1 - p1).powi(2) + (p2 - l2).powi(2)).sqrt();
+    Estimate {
+        value: diff,
+        ci95: Some([lower.max(-1.0), upper.min(1.0)]),
+        n: n1.min(n2),
+    }
+}
+
 /// The exact McNemar test's two-sided p-value: the binomial(b + c, 1/2) probability of a split
 /// of the discordant pairs at least as uneven as the one seen (1 without discordant pairs).
 pub fn mcnemar_exact(t: &PairedTable) -> f64 {
@@ -293,6 +317,22 @@ pub fn ln_gamma(x: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn unpaired_newcombe_matches_the_published_example() {
+        // Newcombe (1998), Table II, example (a): 56/70 vs 48/80 → 0.2 [0.0524, 0.3339].
+        let e = newcombe_unpaired(56, 70, 48, 80);
+        let [lo, hi] = e.ci95.unwrap();
+        assert!((e.value - 0.2).abs() < 1e-12);
+        assert!(
+            (lo - 0.0524).abs() < 5e-4 && (hi - 0.3339).abs() < 5e-4,
+            "{lo} {hi}"
+        );
+        // The paper's EVE vs EE at 100 episodes each cannot exclude 0.
+        let [lo, _] = newcombe_unpaired(67, 100, 59, 100).ci95.unwrap();
+        assert!(lo < 0.0);
+        assert!(newcombe_unpaired(1, 0, 1, 1).ci95.is_none());
+    }
+
     use super::*;
 
     #[test]

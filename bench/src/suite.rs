@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use ieve_sim::env::EnvSpec;
+use ieve_sim::render::{CameraSpec, opt_spec_or_preset};
 use serde::{Deserialize, Serialize};
 
 use crate::agents::AgentSpec;
@@ -46,9 +47,49 @@ pub struct Variant {
     /// What the table shows.
     pub label: String,
     pub agent: AgentSpec,
+    /// The head camera this variant sees through when it is not the suite's `env.camera`
+    /// (its numbers or a preset's name, e.g. `"ieve-release"`).
+    #[serde(
+        default,
+        deserialize_with = "opt_spec_or_preset",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub camera: Option<CameraSpec>,
+    /// Run this variant on only `limit` of the plan's episodes, evenly spaced through the
+    /// plan's order (as `--limit` picks them). The runner takes the smaller subsets first, so
+    /// a run cut short holds every variant on the same episodes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit: Option<usize>,
     /// The paper's numbers for the corresponding row, if it has one.
     #[serde(default)]
     pub paper: Option<PaperNumbers>,
+}
+
+/// Indices of `n` of `len` items evenly spaced through them (all of them when `n ≥ len`): the
+/// one rule of `--limit` and [`Variant::limit`].
+pub fn evenly_spaced(len: usize, n: usize) -> Vec<usize> {
+    if n >= len {
+        (0..len).collect()
+    } else {
+        (0..n).map(|i| i * len / n).collect()
+    }
+}
+
+impl Variant {
+    /// Which of the plan's `len` episodes (in run order) this variant runs.
+    pub fn episode_indices(&self, len: usize) -> Vec<usize> {
+        evenly_spaced(len, self.limit.unwrap_or(len))
+    }
+
+    /// The environment this variant runs in: the suite's, seen through its own camera if it
+    /// names one.
+    pub fn env(&self, suite_env: &EnvSpec) -> EnvSpec {
+        let mut env = suite_env.clone();
+        if let Some(c) = self.camera {
+            env.camera = c;
+        }
+        env
+    }
 }
 
 /// A row of the paper's tables (Lei et al., CVPR 2024, HM3D-SEM val, 1,000 episodes), as
@@ -60,6 +101,41 @@ pub struct PaperNumbers {
     pub row: String,
     pub success: f64,
     pub spl: f64,
+    /// Episodes the paper's figure was measured on (default [`PAPER_EPISODES`]).
+    #[serde(default = "paper_episodes")]
+    pub episodes: u32,
+    /// Where that sample size is stated (default [`PAPER_EPISODES_SOURCE`]).
+    #[serde(default = "paper_episodes_source")]
+    pub episodes_source: String,
+}
+
+/// Episodes behind Lei et al.'s Table 1 and 2 figures.
+pub const PAPER_EPISODES: u32 = 100;
+/// Where [`PAPER_EPISODES`] is stated.
+pub const PAPER_EPISODES_SOURCE: &str = "the first author, XiaohanLei/IEVE issue #10: \"the \
+                                         evaluation results in the paper is conducted under \
+                                         100 episodes\"";
+
+fn paper_episodes() -> u32 {
+    PAPER_EPISODES
+}
+
+fn paper_episodes_source() -> String {
+    PAPER_EPISODES_SOURCE.into()
+}
+
+impl PaperNumbers {
+    /// The paper's success as an estimate over its own episodes: the Wilson interval a
+    /// sample of that size allows.
+    pub fn success_estimate(&self) -> crate::stats::Estimate {
+        self.estimate(self.success)
+    }
+
+    /// The same for any of its success-like figures.
+    pub fn estimate(&self, value: f64) -> crate::stats::Estimate {
+        let n = self.episodes as usize;
+        crate::stats::wilson((value * n as f64).round() as usize, n)
+    }
 }
 
 /// Closed set of the measures a report compares.
@@ -141,6 +217,8 @@ impl Suite {
                 name: name.into(),
                 label: label.into(),
                 agent,
+                camera: None,
+                limit: None,
                 paper: None,
             }],
             orderings: Vec::new(),
@@ -283,6 +361,13 @@ impl Suite {
             v.agent
                 .validate()
                 .with_context(|| format!("variants[{i}] ({}).agent", v.name))?;
+            if v.limit == Some(0) {
+                bail!("variants[{i}] ({}).limit = 0: must be at least 1", v.name);
+            }
+            if let Some(c) = &v.camera {
+                c.validate()
+                    .map_err(|e| anyhow::anyhow!("variants[{i}] ({}).camera: {e}", v.name))?;
+            }
         }
         for (i, o) in self.orderings.iter().enumerate() {
             for (field, name) in [("better", &o.better), ("worse", &o.worse)] {
@@ -326,16 +411,18 @@ mod tests {
                 .map(|v| v.name.clone())
                 .collect::<Vec<_>>()
         };
-        let cut = s
-            .clone()
-            .only(&["ee".into(), "eve".into(), "eve-before".into()])
-            .unwrap();
-        assert_eq!(names(&cut), ["eve", "eve-before", "ee"]);
-        let claims: Vec<&str> = cut.orderings.iter().map(|o| o.claim.as_str()).collect();
-        assert_eq!(claims, ["EVE > EE", "the release > our earlier EVE"]);
-        cut.validate().unwrap();
+        let cut = s.clone().only(&["ee".into(), "eve".into()]).unwrap();
+        assert_eq!(names(&cut), ["eve", "ee"]);
+        assert_eq!(cut.orderings.len(), 2);
+        let one = s.clone().only(&["ee".into()]).unwrap();
+        assert_eq!(names(&one), ["ee"]);
+        assert!(
+            one.orderings.is_empty(),
+            "no ordering without its other side"
+        );
+        one.validate().unwrap();
         let e = format!("{:#}", s.only(&["nope".into()]).unwrap_err());
-        assert!(e.contains("\"nope\"") && e.contains("eve-synthetic"), "{e}");
+        assert!(e.contains("\"nope\"") && e.contains("eve, ee"), "{e}");
     }
 
     #[test]

@@ -33,6 +33,7 @@ fn options(
         episodes: None,
         scenes: None,
         limit,
+        first: None,
         shard,
         threads: Some(threads),
         out: out.to_path_buf(),

@@ -227,6 +227,53 @@ fn an_external_agent_runs_through_its_caller_and_a_suite_shows_its_records() {
     );
     ieve_bench::report::write_report(&suite_out).unwrap();
 
+    // A variant's folder inside a suite's run folder is read the same way.
+    let again = scratch("ext-suite-variant");
+    let mut opts = single(
+        external(Some(suite_out.join("mine"))),
+        300,
+        4,
+        &again,
+        Outputs::default(),
+    );
+    opts.layout = Layout::Suite;
+    let shown = runner::run(&opts, &|_| {}).unwrap();
+    assert_eq!((shown.ran, shown.errors), (4, 2));
+    assert_eq!(
+        comparable(&again.join("external").join("episodes.jsonl")),
+        comparable(&suite_out.join("mine").join("episodes.jsonl"))
+    );
+    // Seen through another camera, the same variant's records are refused.
+    let wide = scratch("ext-suite-variant-camera");
+    let mut opts = single(
+        external(Some(suite_out.join("mine"))),
+        300,
+        1,
+        &wide,
+        Outputs::default(),
+    );
+    opts.layout = Layout::Suite;
+    opts.suite.variants[0].camera = Some(ieve_sim::render::CameraPreset::IeveRelease.spec());
+    runner::run(&opts, &|_| {}).unwrap();
+    let recs = record::read_records(&wide.join("external").join("episodes.jsonl")).unwrap();
+    let err = recs.values().next().unwrap().result.error.clone().unwrap();
+    assert!(err.contains("ran in another environment"), "{err}");
+    // A name that is no variant of that suite is named.
+    let none = scratch("ext-suite-no-variant");
+    let mut opts = single(
+        external(Some(suite_out.join("theirs"))),
+        300,
+        1,
+        &none,
+        Outputs::default(),
+    );
+    opts.layout = Layout::Suite;
+    std::fs::create_dir_all(suite_out.join("theirs")).unwrap();
+    runner::run(&opts, &|_| {}).unwrap();
+    let recs = record::read_records(&none.join("external").join("episodes.jsonl")).unwrap();
+    let err = recs.values().next().unwrap().result.error.clone().unwrap();
+    assert!(err.contains("has no variant \"theirs\""), "{err}");
+
     // Records of another environment are refused.
     let other = scratch("ext-other-env");
     let mut opts = single(external(Some(ext)), 200, 1, &other, Outputs::default());

@@ -107,6 +107,23 @@ def test_privileged_helpers_lead_to_the_goal_and_the_ground_truth_is_consistent(
         ieve.IINEnv(SMOKE).geodesic_distance()
 
 
+def test_a_camera_preset_names_the_release_camera_and_depth_follows_its_range():
+    env = ieve.IINEnv(SMOKE, obs_keys=("depth",), env_spec={"camera": "ieve-release"})
+    cam = env.env_spec["camera"]
+    assert (cam["width_px"], cam["height_px"], cam["hfov_deg"]) == (480, 640, 79.0)
+    assert (cam["depth_min_m"], cam["depth_max_m"]) == (0.0, 30.0)
+    obs, _ = env.reset(options={"episode_index": 0})
+    assert env.observation_space.contains(obs)
+    assert obs["depth"].shape == (640, 480, 1)
+    # The same pose through the challenge camera sees a narrower field: another image.
+    narrow = ieve.IINEnv(SMOKE, obs_keys=("depth",))
+    narrow_obs, _ = narrow.reset(options={"episode_index": 0})
+    assert narrow.env_spec["camera"]["hfov_deg"] == 42.0
+    assert not np.array_equal(obs["depth"], narrow_obs["depth"])
+    with pytest.raises(ValueError, match="unknown camera preset"):
+        ieve.IINEnv(SMOKE, env_spec={"camera": "habitat"})
+
+
 def test_bad_construction_names_the_problem():
     with pytest.raises(ValueError, match="no-such-folder"):
         ieve.IINEnv("no-such-folder")

@@ -311,7 +311,18 @@ pub struct CalibrationReport {
     /// With approach sequences: the approach fit and every rule's approach outcomes.
     #[serde(default)]
     pub approach: Option<crate::approach::ApproachReport>,
+    /// With approach sequences carrying `score_sum`: Mod-IIN's summed-confidence threshold
+    /// under the same bound ([`crate::mod_iin_fit`]).
+    #[serde(default)]
+    pub mod_iin: Option<crate::mod_iin_fit::ModIinReport>,
+    /// Why Mod-IIN's threshold was not fitted, when it was not.
+    #[serde(default)]
+    pub mod_iin_skipped: Option<String>,
 }
+
+/// Why [`CalibrationReport::mod_iin`] is empty without sequences.
+const MOD_IIN_NEEDS_SEQUENCES: &str =
+    "it is fitted on approach sequences (--train-sequences, --val-sequences)";
 
 /// Over the pairs that have an ω: (positives, negatives, positives with `hit`, negatives with
 /// `hit`).
@@ -558,6 +569,8 @@ pub fn fit(
         lower_rule,
         auc,
         approach: None,
+        mod_iin: None,
+        mod_iin_skipped: Some(MOD_IIN_NEEDS_SEQUENCES.into()),
     })
 }
 
@@ -711,6 +724,8 @@ pub fn report_markdown(r: &CalibrationReport, train: &PairSet, val: &PairSet) ->
         s += "\n";
         s += &crate::approach::markdown(a);
     }
+    s += "\n";
+    s += &crate::mod_iin_fit::markdown(r.mod_iin.as_ref(), r.mod_iin_skipped.as_deref());
     s
 }
 
@@ -773,7 +788,9 @@ pub fn omega_distributions(
 
 /// `ieve reid calibrate`: fits on `train`, scores `val`, writes `thresholds.json`,
 /// `report.md`, `report.json` and the Fig. 6 plots into `out`. With `sequences` (evaluated
-/// approach sequences of train and val) also the approach fit, `thresholds-approach.json`.
+/// approach sequences of train and val) also the approach fit, `thresholds-approach.json`, and
+/// Mod-IIN's summed-confidence threshold under the same bound, `mod-iin-threshold.json` (when
+/// the sequences' pairs carry `score_sum`).
 pub fn calibrate(
     train_dir: &Path,
     val_dir: &Path,
@@ -794,6 +811,16 @@ pub fn calibrate(
             &report.thresholds,
             options.max_lookalike_approaches_confirmed,
         )?);
+        report.mod_iin = crate::mod_iin_fit::calibrate_mod_iin(
+            &st,
+            &sv,
+            options.max_lookalike_approaches_confirmed,
+        )?;
+        report.mod_iin_skipped = report.mod_iin.is_none().then(|| {
+            "the sequences' pairs carry no score_sum (evaluated before it was recorded): rerun \
+             `ieve reid evaluate` on them"
+                .into()
+        });
     }
     std::fs::create_dir_all(out).map_err(|e| crate::record::io_err(out, e))?;
     let mut files = Vec::new();
@@ -806,6 +833,13 @@ pub fn calibrate(
     if let Some(a) = &report.approach {
         let p = out.join("thresholds-approach.json");
         a.thresholds
+            .write(&p)
+            .map_err(|e| ReidError::Other(e.to_string()))?;
+        files.push(p);
+    }
+    if let Some(m) = &report.mod_iin {
+        let p = out.join("mod-iin-threshold.json");
+        m.threshold
             .write(&p)
             .map_err(|e| ReidError::Other(e.to_string()))?;
         files.push(p);

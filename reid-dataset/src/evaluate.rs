@@ -7,9 +7,13 @@
 //!   the candidate's bounding box (what a detector gives, padded by `box_margin_px`) before
 //!   matching, so the matcher sees only the candidate.
 //!
-//! Views without a candidate get 0 for the restricted forms. Anchor features are extracted once
-//! per anchor; results are appended to `pairs.jsonl` as they come and a rerun skips the views
-//! already there.
+//! Views without a candidate get 0 for the restricted forms. Each pair also records
+//! `score_sum`, the summed confidences of the whole-image matches (Mod-IIN's score, the
+//! release's `confidence[e][matches[e] != -1].sum()`), and with
+//! [`EvaluateOptions::view_downscale`] the view is matched at Mod-IIN's size (shrunk by that
+//! factor, the goal image at its own). Anchor features are extracted once per anchor; results
+//! are appended to `pairs.jsonl` as they come and a rerun skips the views already there (a
+//! pair written before `score_sum` was recorded is matched again).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -85,6 +89,16 @@ pub struct EvaluateOptions {
     pub box_margin_px: u32,
     /// Evaluate only the first N anchors (all when `None`).
     pub limit_anchors: Option<usize>,
+    /// Views are shrunk by this integer factor (box averaging) before extraction; the anchor is
+    /// matched at its own size. 1 = IEVE's (both at their own size); 2 = Mod-IIN's release
+    /// (`frame_width: 240` of the 480-pixel camera, `ieve_agent::mod_iin::ModIinConfig::
+    /// view_downscale`). Keypoints are mapped back to the view's pixels for the mask and box.
+    #[serde(default = "one")]
+    pub view_downscale: u32,
+}
+
+fn one() -> u32 {
+    1
 }
 
 impl Default for EvaluateOptions {
@@ -93,6 +107,7 @@ impl Default for EvaluateOptions {
             restrict_to_box: false,
             box_margin_px: 8,
             limit_anchors: None,
+            view_downscale: 1,
         }
     }
 }
@@ -134,6 +149,10 @@ pub struct PairScore {
     pub anchor_keypoints: u32,
     pub view_keypoints: u32,
     pub box_keypoints: Option<u32>,
+    /// Σ confidences of the whole-image matches (Mod-IIN's score; absent in pairs written
+    /// before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub score_sum: Option<f32>,
     /// The view's approach sequence and step ([`IndexRow::sequence`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sequence: Option<String>,
@@ -143,25 +162,7 @@ pub struct PairScore {
 
 /// The keypoints of `f` inside `[x0, y0, x1, y1)` (pixels), as a new feature set.
 pub fn restrict_features(f: &Features, bbox_px: [f32; 4]) -> Features {
-    let [x0, y0, x1, y1] = bbox_px;
-    let mut out = Features {
-        image_size: f.image_size,
-        keypoints_px: Vec::new(),
-        scores: Vec::new(),
-        descriptors: Vec::new(),
-        dim: f.dim,
-    };
-    for (i, k) in f.keypoints_px.iter().enumerate() {
-        if k[0] >= x0 && k[0] < x1 && k[1] >= y0 && k[1] < y1 {
-            out.keypoints_px.push(*k);
-            if let Some(s) = f.scores.get(i) {
-                out.scores.push(*s);
-            }
-            out.descriptors
-                .extend_from_slice(&f.descriptors[i * f.dim..(i + 1) * f.dim]);
-        }
-    }
-    out
+    restrict_by_view_box(f, f, bbox_px)
 }
 
 /// The bounding box `[x0, y0, x1, y1)` of `id` in the mask, padded by `margin_px` and clipped.
@@ -226,6 +227,9 @@ pub fn evaluate(
     progress: &(dyn Fn(EvalProgress) + Sync),
 ) -> Result<EvalInfo, ReidError> {
     let started = Instant::now();
+    if options.view_downscale == 0 {
+        return Err(ReidError::Spec("view_downscale = 0: must be ≥ 1".into()));
+    }
     let config: GenerateConfig = read_json(&data.join("spec.json"))?;
     let mut anchors: Vec<AnchorInfo> = read_jsonl(&data.join("anchors.jsonl"))?;
     if let Some(n) = options.limit_anchors {
@@ -252,10 +256,19 @@ pub fn evaluate(
                 ),
             });
         }
+        if before.options.view_downscale != options.view_downscale {
+            return Err(ReidError::Format {
+                path: info_path.clone(),
+                message: format!(
+                    "options.view_downscale {} there, {} asked: use another output folder",
+                    before.options.view_downscale, options.view_downscale
+                ),
+            });
+        }
     }
     let done: BTreeSet<String> = ieve_io::jsonl::read::<PairScore>(&log_path)?
         .into_iter()
-        .filter(|p| options.restrict_to_box <= p.omega_box.is_some())
+        .filter(|p| options.restrict_to_box <= p.omega_box.is_some() && p.score_sum.is_some())
         .map(|p| p.image)
         .collect();
     let mut todo: BTreeMap<&str, Vec<&IndexRow>> = BTreeMap::new();
@@ -329,18 +342,26 @@ fn score_pair(
             message: format!("mask {mw}×{mh} does not match its image {w}×{h}"),
         });
     }
-    let fv = matcher.extract(&rgb, w, h)?;
+    let k = options.view_downscale.max(1);
+    let (small, sw, sh) =
+        ieve_agent::mod_iin::downscale_rgb(&rgb, w, h, k).map_err(|message| ReidError::Image {
+            path: data.join(&row.image),
+            message,
+        })?;
+    // `fv` in the matched image's pixels; `fv_px` in the view's (the masks' and boxes').
+    let fv = matcher.extract(&small, sw, sh)?;
+    let fv_px = upscale_keypoints(&fv, k);
     let m = matcher.match_features(anchor, &fv)?;
     let omega_in_mask = row
         .candidate_id
-        .map_or(0, |c| matches_in_mask(&m, &fv, &ids, w, c));
+        .map_or(0, |c| matches_in_mask(&m, &fv_px, &ids, w, c));
     let (omega_box, box_keypoints) = if options.restrict_to_box {
         match row
             .candidate_id
             .and_then(|c| mask_bbox(&ids, w, h, c, options.box_margin_px))
         {
             Some(bbox) => {
-                let fb = restrict_features(&fv, bbox);
+                let fb = restrict_by_view_box(&fv, &fv_px, bbox);
                 let n = if fb.is_empty() {
                     0
                 } else {
@@ -363,6 +384,7 @@ fn score_pair(
         negative_kind: row.negative_kind,
         candidate_id: row.candidate_id,
         omega_whole: m.len() as u32,
+        score_sum: Some(m.scores.iter().sum()),
         omega_in_mask,
         omega_box,
         anchor_keypoints: anchor.len() as u32,
@@ -371,6 +393,48 @@ fn score_pair(
         sequence: row.sequence.clone(),
         step: row.step,
     })
+}
+
+/// `f` with its keypoints in the pixels of an image `factor` times larger (pixel centres at
+/// integers, as the extractors report them: `(p + 0.5) · factor − 0.5`).
+pub fn upscale_keypoints(f: &Features, factor: u32) -> Features {
+    if factor <= 1 {
+        return f.clone();
+    }
+    let k = factor as f32;
+    Features {
+        image_size: f.image_size.map(|v| v * factor),
+        keypoints_px: f
+            .keypoints_px
+            .iter()
+            .map(|p| p.map(|v| (v + 0.5) * k - 0.5))
+            .collect(),
+        ..f.clone()
+    }
+}
+
+/// The keypoints of `f` (in the matched image's pixels) whose position in the view's pixels
+/// (`f_px`, the same keypoints) lies inside `bbox_px`, as a new feature set of `f`.
+fn restrict_by_view_box(f: &Features, f_px: &Features, bbox_px: [f32; 4]) -> Features {
+    let [x0, y0, x1, y1] = bbox_px;
+    let mut out = Features {
+        image_size: f.image_size,
+        keypoints_px: Vec::new(),
+        scores: Vec::new(),
+        descriptors: Vec::new(),
+        dim: f.dim,
+    };
+    for (i, k) in f_px.keypoints_px.iter().enumerate() {
+        if k[0] >= x0 && k[0] < x1 && k[1] >= y0 && k[1] < y1 {
+            out.keypoints_px.push(f.keypoints_px[i]);
+            if let Some(s) = f.scores.get(i) {
+                out.scores.push(*s);
+            }
+            out.descriptors
+                .extend_from_slice(&f.descriptors[i * f.dim..(i + 1) * f.dim]);
+        }
+    }
+    out
 }
 
 /// Reads an evaluation folder: its info and its pairs, sorted by (anchor, image), one per image
@@ -422,5 +486,32 @@ mod tests {
         };
         assert_eq!(matches_in_mask(&m, &f, &ids, 4, 5), 2);
         assert_eq!(matches_in_mask(&m, &f, &ids, 4, 0), 2);
+    }
+
+    #[test]
+    fn a_shrunk_views_keypoints_are_judged_in_the_views_pixels() {
+        // Keypoints of a view shrunk by 2: pixel 0 of the small image covers pixels 0–1.
+        let small = Features {
+            image_size: [2, 2],
+            ..features(&[[0.0, 0.0], [1.0, 1.0]])
+        };
+        let px = upscale_keypoints(&small, 2);
+        assert_eq!(px.image_size, [4, 4]);
+        assert_eq!(px.keypoints_px, vec![[0.5, 0.5], [2.5, 2.5]]);
+        assert_eq!(upscale_keypoints(&small, 1), small);
+        // The box [2, 4)² of the view holds the second keypoint only, kept in small pixels
+        // (what the matcher is given).
+        let r = restrict_by_view_box(&small, &px, [2.0, 2.0, 4.0, 4.0]);
+        assert_eq!(r.keypoints_px, vec![[1.0, 1.0]]);
+        assert_eq!(
+            (r.image_size, r.descriptors.as_slice()),
+            ([2, 2], &[2.0, 3.0][..])
+        );
+        // Old pairs (no score_sum, no view_downscale) still read.
+        let old: EvaluateOptions = serde_json::from_str(
+            r#"{"restrict_to_box": false, "box_margin_px": 8, "limit_anchors": null}"#,
+        )
+        .unwrap();
+        assert_eq!(old.view_downscale, 1);
     }
 }

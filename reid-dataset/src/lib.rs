@@ -13,14 +13,17 @@
 //!    towards the target and towards each same-category look-alike, in the same index format.
 //! 2. [`evaluate`]: every anchor/view pair through a [`PairMatcher`] (the agent's
 //!    [`ieve_agent::matching::Matcher`]): ω = matches of the whole images, ω inside the
-//!    candidate's mask, and ω with the view's keypoints restricted to the candidate's box →
-//!    `pairs.jsonl` (append-only, resumable), anchor features extracted once per anchor.
+//!    candidate's mask, and ω with the view's keypoints restricted to the candidate's box, and
+//!    Mod-IIN's score (Σ confidences) → `pairs.jsonl` (append-only, resumable), anchor
+//!    features extracted once per anchor.
 //! 3. [`calibrate`]: TP/TN/FN/FP rates against the threshold per level (the paper's Fig. 6),
 //!    the fit of the upper threshold per distance band and of the lower rejection threshold on
 //!    train, written as the agent's [`ieve_agent::thresholds::SwitchThresholds`], and the val
 //!    rates at the fitted and the released (100 / 60) thresholds in a report. With evaluated
 //!    approach sequences, [`approach`] fits the upper threshold per band for whole approaches
-//!    (monotone in distance, a bound on look-alike approaches that end confirmed).
+//!    (monotone in distance, a bound on look-alike approaches that end confirmed), and
+//!    [`mod_iin_fit`] fits Mod-IIN's summed-confidence threshold under the same bound
+//!    (`mod-iin-threshold.json`, from each pair's `score_sum`).
 //!
 //! Everything is deterministic from the spec's seed, whatever the thread count; libraries here
 //! never print (progress goes through callbacks).
@@ -30,6 +33,7 @@ pub mod calibrate;
 pub mod compare;
 pub mod evaluate;
 pub mod generate;
+pub mod mod_iin_fit;
 pub mod plot;
 pub mod record;
 pub mod spec;

@@ -97,7 +97,9 @@ pub struct ReidSpec {
     pub min_target_share: f32,
     /// A look-alike negative needs the look-alike on at least this share of the frame.
     pub min_lookalike_share: f32,
-    /// The agent's camera (intrinsics and image size); its height is `camera_height_m`.
+    /// The agent's camera (intrinsics and image size; its numbers or a preset's name); its
+    /// height is `camera_height_m`.
+    #[serde(deserialize_with = "ieve_sim::render::spec_or_preset")]
     pub camera: CameraSpec,
     /// Camera height above the floor, m (the embodiment's).
     pub camera_height_m: f32,

@@ -430,6 +430,7 @@ fn synthetic(levels: &[(Level, u32, u32)], scene: &str) -> Vec<PairScore> {
                 anchor_keypoints: 2048,
                 view_keypoints: 2048,
                 box_keypoints: None,
+                score_sum: None,
                 sequence: None,
                 step: None,
             })
@@ -645,6 +646,8 @@ fn calibrate_writes_the_agent_thresholds_file() {
                 p.label = label;
                 p.distance_m = d;
                 p.omega_whole = w;
+                // Mod-IIN's score: a quarter of a confidence per match.
+                p.score_sum = Some(w as f32 / 4.0);
                 p.sequence = Some(seq.clone());
                 p.step = Some(k as u32);
                 pairs.push(p);
@@ -713,6 +716,22 @@ fn calibrate_writes_the_agent_thresholds_file() {
     assert_eq!(row("EE fixed 100").goal.confirmed, 0);
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("## Whole approaches"), "{md}");
+    // Mod-IIN's threshold under the same bound: look-alikes peak at 7.5..=12.25, goals at 20;
+    // one of 20 look-alikes may confirm, so it lies between 12 and 12.25.
+    let m = done
+        .report
+        .mod_iin
+        .as_ref()
+        .expect("the sequences carry score_sum");
+    let file =
+        ieve_agent::mod_iin::ScoreThreshold::read(&out.join("mod-iin-threshold.json")).unwrap();
+    assert_eq!(file, m.threshold);
+    assert_eq!(file.score_sum, 12.125);
+    assert_eq!(
+        (m.train.goal_confirmed, m.train.lookalike_confirmed),
+        (10, 1)
+    );
+    assert!(md.contains("## Mod-IIN's threshold"), "{md}");
     // A per-view folder given as sequences is refused, naming the view.
     let e = ieve_reid::calibrate(
         &dir.join("train"),

@@ -28,7 +28,9 @@ use crate::render::{CameraSpec, Frame, GpuScene, RenderError, Renderer, camera_p
 #[serde(default, deny_unknown_fields)]
 pub struct EnvSpec {
     pub embodiment: EmbodimentSpec,
-    /// The head camera (its height comes from the embodiment).
+    /// The head camera (its height comes from the embodiment); in JSON its numbers or a
+    /// [`CameraPreset`](crate::render::CameraPreset)'s name (`"ieve-release"`).
+    #[serde(deserialize_with = "crate::render::spec_or_preset")]
     pub camera: CameraSpec,
     /// Side of the square goal image, pixels.
     pub goal_image_px: u32,
@@ -305,7 +307,21 @@ impl Env {
         Ok((self.observe(renderer, want_rgb)?, info))
     }
 
-    fn observe(&self, renderer: &mut Renderer, want_rgb: bool) -> Result<Observations, EnvError> {
+    /// Colour of the current view, rendered now (for an agent that learns only from a frame's
+    /// depth and ids that it needs that frame's colour); the same pixels a colour observation
+    /// of this pose has. Counted in the render time.
+    pub fn render_rgb(&self, renderer: &mut Renderer) -> Result<Vec<u8>, EnvError> {
+        self.render_view(renderer, true)?
+            .rgb
+            .ok_or_else(|| EnvError::Episode {
+                episode: self.episode_id.clone(),
+                message: "the renderer returned no colour".into(),
+            })
+    }
+
+    /// The head camera's frame at the current state (colour only if `want_rgb`), its time
+    /// added to the render time.
+    fn render_view(&self, renderer: &mut Renderer, want_rgb: bool) -> Result<Frame, EnvError> {
         let s = &self.state;
         let eye = s.position + Vec3::Y * self.spec.embodiment.camera_height_m;
         let render_started = Instant::now();
@@ -323,6 +339,12 @@ impl Env {
         let mut t = self.timings.get();
         t.render_secs += render_started.elapsed().as_secs_f64();
         self.timings.set(t);
+        Ok(frame)
+    }
+
+    fn observe(&self, renderer: &mut Renderer, want_rgb: bool) -> Result<Observations, EnvError> {
+        let s = &self.state;
+        let frame = self.render_view(renderer, want_rgb)?;
         let instance = self
             .spec
             .ground_truth_instances

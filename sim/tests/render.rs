@@ -5,7 +5,7 @@ mod support;
 
 use glam::{Mat4, Vec3};
 use ieve_scenes::SceneBuilder;
-use ieve_sim::render::{NEAR_M, SHADER_SOURCES, SOFTWARE_RENDERER_HINT};
+use ieve_sim::render::{CameraPreset, NEAR_M, SHADER_SOURCES, SOFTWARE_RENDERER_HINT};
 use ieve_sim::{
     BackendChoice, BenchOptions, CameraSpec, CameraView, Frame, RenderError, RendererOptions,
     bench, camera_pose,
@@ -91,6 +91,52 @@ fn depth_matches_the_pinhole_model_on_a_wall() {
             "{}×{}: worst depth error {worst:e} m",
             camera.width_px, camera.height_px
         );
+    }
+}
+
+#[test]
+fn camera_presets_image_a_known_point_where_their_intrinsics_say() {
+    let mut r = renderer();
+    let scene = r.upload(&wall_scene()).expect("upload");
+    // The box's front face straight ahead of the camera's position, the camera turned 30° to
+    // the left: the face is 30° right of the optical axis, inside the release's 79° field and
+    // outside the challenge's 42°.
+    let eye = Vec3::new(0.0, 1.0, 0.0);
+    let pose = camera_pose(eye, 30f32.to_radians(), 0.0);
+    let point = Vec3::new(0.0, 1.0, BOX_MAX.z);
+    let in_camera = pose.inverse().transform_point3(point);
+    for preset in CameraPreset::ALL {
+        let camera = preset.spec();
+        let frame = r.render(&scene, &camera, pose, false).expect("render");
+        assert_eq!((frame.width, frame.height), (480, 640), "{}", preset.name());
+        let (col, row) = camera.project_px(in_camera).expect("in front");
+        // Known intrinsics: f = (W/2)/tan(hfov/2), principal point ((W-1)/2, (H-1)/2).
+        let f = 240.0 / (camera.hfov_deg.to_radians() / 2.0).tan();
+        let want_col = 239.5 + f * 30f32.to_radians().tan();
+        assert!(
+            (col - want_col).abs() < 1e-2,
+            "{}: col {col}",
+            preset.name()
+        );
+        assert!((row - 319.5).abs() < 1e-2, "{}: row {row}", preset.name());
+        let inside = col >= 0.0 && col < camera.width_px as f32;
+        assert_eq!(
+            inside,
+            preset == CameraPreset::IeveRelease,
+            "{}: col {col}",
+            preset.name()
+        );
+        if inside {
+            let (c, rw) = (col.round() as u32, row.round() as u32);
+            assert_eq!(frame.instance_at(c, rw), BOX_ID, "{}", preset.name());
+            let z = -in_camera.z;
+            let got = frame.depth_at(c, rw);
+            assert!(
+                (got - z).abs() < 0.02,
+                "{}: depth {got} vs {z}",
+                preset.name()
+            );
+        }
     }
 }
 

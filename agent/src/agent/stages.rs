@@ -34,7 +34,7 @@ use super::{Episode, StageSecs, TraceStep};
 use crate::classify::GoalClass;
 use crate::config::{ExploreKind, IeveConfig, SwitchKind};
 use crate::global_policy::{ExplorePolicy, policy_input};
-use crate::mapping::{Pose, SegmentCells, SemanticMap};
+use crate::mapping::{Pose, SegmentCells, SegmentReach, SemanticMap};
 use crate::matching::Matcher;
 use crate::motion;
 use crate::perception::{PerceptionKind, Segment, Segmentation};
@@ -157,6 +157,10 @@ impl Lap {
     }
 }
 
+/// A recovery ends once a step moved the agent this far along either axis, metres (the
+/// release's `>= 0.05`).
+const STUCK_RELIEF_M: f32 = 0.05;
+
 /// Stage 1. The collision map and stuck detection, the visited trajectory, the agent's cell
 /// (an error once it has left the map); starts this step's [`StepState`].
 pub(super) fn track_motion(
@@ -165,21 +169,31 @@ pub(super) fn track_motion(
     obs: &Observations,
 ) -> Result<StepState, AgentError> {
     let pose = Pose::from_gps(obs.gps_m, obs.compass_rad);
+    let dev = cfg.deviations;
+    // The release relieves the stuck goal before its collision check, both on the last
+    // step's motion: `if abs(x1 - x2) >= 0.05 or abs(y1 - y2) >= 0.05: self.been_stuck =
+    // False; self.stuck_goal = None` (`_plan`).
+    if !dev.recover_until_goal
+        && ep.unstuck.is_some()
+        && ep.motion.moved_from_last(pose, STUCK_RELIEF_M)
+    {
+        ep.unstuck = None;
+    }
     ep.motion.note_collision(&mut ep.map, pose, &cfg.planner);
+    // The release's EE never takes the stuck branch (`instance_discriminator_v1`).
+    if cfg.switch == SwitchKind::Ee && !dev.ee_recovers_when_stuck {
+        ep.motion.stuck = false;
+    }
     ep.map.mark_agent(ep.motion.prev_pose, pose);
     let agent_cell = motion::agent_cell(&ep.map, pose)?;
     let stuck = ep.motion.stuck || ep.unstuck.is_some();
     Ok(StepState::new(pose, agent_cell, stuck))
 }
 
-/// Stage 2. The frame through the perception backend (the call is `perception_s`).
-pub(super) fn perceive(
-    ep: &mut Episode,
-    obs: &Observations,
-    s: &mut StepState,
-) -> Result<(), AgentError> {
+/// The frame through the perception backend, and the seconds it took.
+fn segment_frame(ep: &Episode, obs: &Observations) -> Result<(Segmentation, f64), AgentError> {
     let t = Instant::now();
-    s.seg = ep
+    let seg = ep
         .perception
         .segment(
             obs.width,
@@ -190,14 +204,72 @@ pub(super) fn perceive(
             ep.step as u64,
         )
         .map_err(|e| AgentError(e.to_string()))?;
-    s.perception_s = t.elapsed().as_secs_f64();
+    Ok((seg, t.elapsed().as_secs_f64()))
+}
+
+/// Stage 2. The frame through the perception backend (the call is `perception_s`), or the
+/// segmentation [`colour_needed_now`] made of it.
+pub(super) fn perceive(
+    ep: &mut Episode,
+    obs: &Observations,
+    s: &mut StepState,
+) -> Result<(), AgentError> {
+    (s.seg, s.perception_s) = match ep.early_seg.take() {
+        Some((step, seg, secs)) if step == ep.step => (seg, secs),
+        _ => segment_frame(ep, obs)?,
+    };
     Ok(())
 }
 
+/// Before the step, for a frame rendered without colour: whether the matcher will want this
+/// frame after all — a detection of the goal's class is in view (the release matches every
+/// frame that has one) or a temporary goal is set — so the episode loop renders its colour.
+/// Only the ground-truth backends see without colour; their segmentation of the frame is kept
+/// for [`perceive`]. Frames with neither have nothing to match in the release either: the
+/// saving stays there. Off with `colour_after_candidate` (the rule before issue 34: colour
+/// only when the previous step had a candidate).
+pub(super) fn colour_needed_now(
+    cfg: &IeveConfig,
+    synthetic_omega: bool,
+    ep: &mut Episode,
+    obs: &Observations,
+) -> Result<bool, AgentError> {
+    let oracle = cfg.perception == PerceptionKind::Oracle;
+    if cfg.deviations.colour_after_candidate
+        || !cfg.perception.reads_ground_truth()
+        || oracle
+        || synthetic_omega
+        || ep.confirmed.is_some()
+    {
+        return Ok(false);
+    }
+    let (seg, secs) = segment_frame(ep, obs)?;
+    let in_view = seg
+        .segments
+        .iter()
+        .any(|x| ep.goal_class.admits(x.category));
+    ep.early_seg = Some((ep.step, seg, secs));
+    Ok(in_view || ep.temp_goal.is_some())
+}
+
 /// Stage 3. Depth and segments into the online map (eq. 1–2); each segment's cells (the
-/// update is `mapping_s`).
-pub(super) fn update_map(ep: &mut Episode, obs: &Observations, s: &mut StepState) {
+/// update is `mapping_s`): as the release projects a detection, by its depth with no range
+/// cut, and for a goal-class detection none of whose sampled pixels landed, the release's
+/// disk at its depth peak ([`SemanticMap::fallback_cells`]); with
+/// `candidates_within_vision_range`, within the map's vision range only.
+pub(super) fn update_map(
+    cfg: &IeveConfig,
+    ep: &mut Episode,
+    obs: &Observations,
+    s: &mut StepState,
+) {
     let t = Instant::now();
+    let within = cfg.deviations.candidates_within_vision_range;
+    let reach = if within {
+        SegmentReach::VisionRange
+    } else {
+        SegmentReach::DepthRange
+    };
     s.cells = ep.map.update(
         &ep.motion.camera,
         ep.motion.camera_height_m,
@@ -205,9 +277,32 @@ pub(super) fn update_map(ep: &mut Episode, obs: &Observations, s: &mut StepState
         s.pose,
         &obs.depth_m,
         Some(&s.seg),
+        reach,
     );
+    if !within {
+        let oracle = cfg.perception == PerceptionKind::Oracle;
+        for (i, seg) in s.seg.segments.iter().enumerate() {
+            let wanted = if oracle {
+                seg.is_goal
+            } else {
+                ep.goal_class.admits(seg.category)
+            };
+            if wanted && s.cells[i].is_empty() {
+                s.cells[i] = ep.map.fallback_cells(
+                    &ep.motion.camera,
+                    s.pose,
+                    &obs.depth_m,
+                    seg.bbox_px,
+                    FALLBACK_RADIUS_CELLS,
+                );
+            }
+        }
+    }
     s.mapping_s = t.elapsed().as_secs_f64();
 }
+
+/// Radius of the release's fallback disk for a detection with no projected pixel, cells.
+const FALLBACK_RADIUS_CELLS: usize = 10;
 
 /// How [`select_candidate`] chooses.
 pub(super) struct CandidateRule<'a> {
@@ -484,6 +579,7 @@ fn policy(cfg: &IeveConfig) -> SwitchPolicy<'_> {
         },
         SwitchKind::Ee => SwitchPolicy::Ee {
             threshold_matches: cfg.ee_threshold_matches,
+            recovers_when_stuck: cfg.deviations.ee_recovers_when_stuck,
         },
     }
 }
@@ -528,16 +624,24 @@ pub(super) fn switch(cfg: &IeveConfig, ep: &mut Episode, s: &mut StepState) {
     s.mode = mode;
 }
 
-/// Marks the cells within 3 cells (Chebyshev) of `set` rejected, and counts the rejection.
-fn reject(ep: &mut Episode, set: &[u32]) {
+/// Marks the cells of `set` dilated by `disk(radius)` rejected, and counts the rejection. The
+/// release dilates by `skimage.morphology.disk(1)` for a close candidate with too few matches
+/// and by `disk(3)` for an unreachable one or a temporary goal rejected without a detection;
+/// with `square_rejection` (the earlier rule) every rejection is a 7 × 7 square.
+fn reject(ep: &mut Episode, set: &[u32], radius: i64, square: bool) {
     let size = ep.map.size;
-    let r = 3i64;
+    let (r, square) = if square { (3, true) } else { (radius, false) };
     for &k in set {
         let (x, y) = ((k as usize % size) as i64, (k as usize / size) as i64);
         for dy in -r..=r {
             for dx in -r..=r {
                 let (nx, ny) = (x + dx, y + dy);
-                if nx >= 0 && ny >= 0 && (nx as usize) < size && (ny as usize) < size {
+                if (square || dx * dx + dy * dy <= r * r)
+                    && nx >= 0
+                    && ny >= 0
+                    && (nx as usize) < size
+                    && (ny as usize) < size
+                {
                     ep.rejected[ny as usize * size + nx as usize] = true;
                 }
             }
@@ -545,6 +649,10 @@ fn reject(ep: &mut Episode, set: &[u32]) {
     }
     ep.report.rejected_candidates += 1;
 }
+
+/// The release's rejection dilations: `disk(1)` close up, `disk(3)` otherwise.
+const REJECT_CLOSE_RADIUS_CELLS: i64 = 1;
+const REJECT_RADIUS_CELLS: i64 = 3;
 
 /// The decision's effect on the episode: rejections, the temporary goal (verify), the confirmed
 /// goal (exploit), the recovery goal (unstuck, an RNG draw).
@@ -572,12 +680,17 @@ fn apply_decision(cfg: &IeveConfig, ep: &mut Episode, s: &StepState, decision: D
             }
         }
         Decision::RejectUnreachable | Decision::RejectClose => {
+            let radius = if decision == Decision::RejectClose {
+                REJECT_CLOSE_RADIUS_CELLS
+            } else {
+                REJECT_RADIUS_CELLS
+            };
             if s.keep_temp {
                 if let Some(t) = ep.temp_goal.take() {
-                    reject(ep, &t);
+                    reject(ep, &t, radius, dev.square_rejection);
                 }
             } else if let Some(c) = candidate {
-                reject(ep, c);
+                reject(ep, c, radius, dev.square_rejection);
                 if !dev.retarget_temp_goal {
                     ep.temp_goal = None;
                 }
@@ -623,7 +736,7 @@ fn apply_decision(cfg: &IeveConfig, ep: &mut Episode, s: &StepState, decision: D
         Decision::KeepVerifying | Decision::Explore => {}
         Decision::RejectTempGoal => {
             if let Some(t) = ep.temp_goal.take() {
-                reject(ep, &t);
+                reject(ep, &t, REJECT_RADIUS_CELLS, dev.square_rejection);
             }
         }
         Decision::ExploitTempGoal => {
@@ -919,7 +1032,273 @@ fn reachable_cell(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::IeveAgent;
+    use crate::config::EveDeviations;
+    use crate::policy::{Agent, EpisodeStart};
     use ieve_scenes::Category;
+    use ieve_sim::physics::EmbodimentSpec;
+    use ieve_sim::render::{CameraPreset, CameraSpec, Frame};
+
+    /// A small camera, so hand-made frames stay small (the release's hfov).
+    fn camera() -> CameraSpec {
+        CameraSpec {
+            width_px: 40,
+            height_px: 30,
+            ..CameraPreset::IeveRelease.spec()
+        }
+    }
+
+    /// Instance 1 is a chair, instance 2 a bed.
+    const TABLE: [Option<Category>; 3] = [None, Some(Category::Chair), Some(Category::Bed)];
+
+    /// An episode of `cfg` started on a goal image that shows a chair (no matcher: ω is never
+    /// needed by these tests).
+    fn episode(cfg: IeveConfig) -> Box<Episode> {
+        let cam = camera();
+        let n = (cam.width_px * cam.height_px) as usize;
+        let goal = Frame {
+            width: cam.width_px,
+            height: cam.height_px,
+            rgb: Some(vec![128; n * 3]),
+            depth_m: vec![2.0; n],
+            instance: vec![1; n],
+            drawn_triangles: 0,
+        };
+        let mut agent = IeveAgent {
+            config: cfg,
+            matcher: None,
+            omega: None,
+            segmenter: None,
+            explore: None,
+            ep: None,
+        };
+        agent
+            .reset(&EpisodeStart {
+                episode_id: "0",
+                scene_id: "test",
+                goal_image: &goal,
+                goal_hfov_deg: 79.0,
+                camera: &cam,
+                embodiment: &EmbodimentSpec::default(),
+                max_steps: 100,
+                category_table: Some(&TABLE),
+                goal_object_id: Some(1),
+                seed: 1,
+            })
+            .expect("reset");
+        agent.ep.take().expect("an episode")
+    }
+
+    /// A frame at `(x, y)` (start frame) facing along x: depth `depth_m` everywhere, ids `id`
+    /// in the columns `cols` and 0 elsewhere, no colour.
+    fn frame_at(
+        x_m: f32,
+        y_m: f32,
+        depth_m: f32,
+        id: u32,
+        cols: std::ops::Range<u32>,
+    ) -> Observations {
+        let cam = camera();
+        let (w, h) = (cam.width_px, cam.height_px);
+        let instance = (0..w * h)
+            .map(|k| if cols.contains(&(k % w)) { id } else { 0 })
+            .collect();
+        Observations {
+            width: w,
+            height: h,
+            rgb: None,
+            depth_m: vec![depth_m; (w * h) as usize],
+            instance: Some(instance),
+            gps_m: [x_m, -y_m],
+            compass_rad: 0.0,
+            camera_pitch_rad: 0.0,
+        }
+    }
+
+    fn gt(deviations: EveDeviations, switch: SwitchKind) -> IeveConfig {
+        IeveConfig {
+            perception: PerceptionKind::GtSemantic,
+            switch,
+            deviations,
+            ..IeveConfig::default()
+        }
+    }
+
+    #[test]
+    fn recovery_ends_once_a_step_moved_5_cm_as_in_the_release() {
+        let still = frame_at(0.0, 0.0, 3.0, 0, 0..0);
+        for (dev, moved_m, recovering) in [
+            (EveDeviations::default(), 0.06, false),
+            (EveDeviations::default(), 0.03, true),
+            (
+                EveDeviations {
+                    recover_until_goal: true,
+                    ..EveDeviations::default()
+                },
+                0.06,
+                true,
+            ),
+        ] {
+            let cfg = gt(dev, SwitchKind::Eve);
+            let mut ep = episode(cfg.clone());
+            track_motion(&cfg, &mut ep, &still).unwrap();
+            ep.motion.prev_pose = Some(Pose::default());
+            ep.motion.last_forward_m = 0.0;
+            ep.unstuck = Some((0, 0));
+            let moved = frame_at(moved_m, 0.0, 3.0, 0, 0..0);
+            let s = track_motion(&cfg, &mut ep, &moved).unwrap();
+            assert_eq!(s.stuck, recovering, "{dev:?}, moved {moved_m} m");
+            assert_eq!(
+                ep.unstuck.is_some(),
+                recovering,
+                "{dev:?}, moved {moved_m} m"
+            );
+        }
+    }
+
+    #[test]
+    fn the_releases_ee_is_never_stuck() {
+        let still = frame_at(0.0, 0.0, 3.0, 0, 0..0);
+        for (recovers, want) in [(false, false), (true, true)] {
+            let dev = EveDeviations {
+                ee_recovers_when_stuck: recovers,
+                ..EveDeviations::default()
+            };
+            let cfg = gt(dev, SwitchKind::Ee);
+            let mut ep = episode(cfg.clone());
+            ep.motion.stuck = true;
+            let s = track_motion(&cfg, &mut ep, &still).unwrap();
+            assert_eq!(s.stuck, want, "ee_recovers_when_stuck {recovers}");
+        }
+    }
+
+    #[test]
+    fn a_candidates_first_frame_asks_for_its_colour() {
+        let cfg = gt(EveDeviations::default(), SwitchKind::Eve);
+        let mut ep = episode(cfg.clone());
+        assert_eq!(ep.goal_class, GoalClass::Category(Category::Chair));
+        // A bed in view: nothing to match.
+        let bed = frame_at(0.0, 0.0, 3.0, 2, 10..20);
+        assert!(!colour_needed_now(&cfg, false, &mut ep, &bed).unwrap());
+        // A chair appears: this frame's colour is wanted, and its segmentation is kept.
+        let chair = frame_at(0.0, 0.0, 3.0, 1, 10..20);
+        assert!(colour_needed_now(&cfg, false, &mut ep, &chair).unwrap());
+        let mut s = track_motion(&cfg, &mut ep, &chair).unwrap();
+        perceive(&mut ep, &chair, &mut s).unwrap();
+        assert!(
+            ep.early_seg.is_none(),
+            "perceive took the early segmentation"
+        );
+        assert!(s.seg.segments.iter().any(|x| x.category == Category::Chair));
+        // Synthetic ω, or the rule before issue 34, never ask.
+        assert!(!colour_needed_now(&cfg, true, &mut ep, &chair).unwrap());
+        let before = gt(
+            EveDeviations {
+                colour_after_candidate: true,
+                ..EveDeviations::default()
+            },
+            SwitchKind::Eve,
+        );
+        let mut ep = episode(before.clone());
+        assert!(!colour_needed_now(&before, false, &mut ep, &chair).unwrap());
+    }
+
+    #[test]
+    fn candidates_beyond_the_vision_range_have_cells_as_the_release_projects_them() {
+        // A chair 8 m ahead: past the 5 m vision range, inside the release camera's depth.
+        let far = frame_at(0.0, 0.0, 8.0, 1, 15..25);
+        for (within, has_cells) in [(false, true), (true, false)] {
+            let cfg = gt(
+                EveDeviations {
+                    candidates_within_vision_range: within,
+                    ..EveDeviations::default()
+                },
+                SwitchKind::Eve,
+            );
+            let mut ep = episode(cfg.clone());
+            let mut s = track_motion(&cfg, &mut ep, &far).unwrap();
+            perceive(&mut ep, &far, &mut s).unwrap();
+            update_map(&cfg, &mut ep, &far, &mut s);
+            let chair = s
+                .seg
+                .segments
+                .iter()
+                .position(|x| x.category == Category::Chair)
+                .expect("the chair is segmented");
+            assert_eq!(!s.cells[chair].is_empty(), has_cells, "within {within}");
+            if has_cells {
+                let [x, _] = ep
+                    .map
+                    .centroid_m(s.cells[chair].iter().map(|&k| k as usize))
+                    .unwrap();
+                assert!(
+                    (x - 8.0).abs() < 0.3,
+                    "the chair's cells centre {x} m ahead"
+                );
+            }
+            // The map itself stops at the vision range either way.
+            let far_cells = (0..ep.map.size * ep.map.size)
+                .filter(|&k| ep.map.explored[k] > 0.0)
+                .filter_map(|k| ep.map.centroid_m([k]))
+                .filter(|[x, _]| *x > 5.5)
+                .count();
+            assert_eq!(far_cells, 0, "within {within}");
+        }
+    }
+
+    #[test]
+    fn rejections_dilate_by_the_releases_disks() {
+        let rejected = |square: bool, radius: i64| {
+            let cfg = gt(EveDeviations::default(), SwitchKind::Eve);
+            let mut ep = episode(cfg);
+            let k = (ep.map.size * ep.map.size / 2 + ep.map.size / 2) as u32;
+            reject(&mut ep, &[k], radius, square);
+            (
+                ep.rejected.iter().filter(|&&r| r).count(),
+                ep.report.rejected_candidates,
+            )
+        };
+        // disk(1) is a cross of 5 cells, disk(3) 29 cells, the earlier square 49.
+        assert_eq!(rejected(false, REJECT_CLOSE_RADIUS_CELLS), (5, 1));
+        assert_eq!(rejected(false, REJECT_RADIUS_CELLS), (29, 1));
+        assert_eq!(rejected(true, REJECT_CLOSE_RADIUS_CELLS), (49, 1));
+    }
+
+    #[test]
+    fn a_detection_with_no_projected_pixel_gets_the_releases_disk_at_its_depth_peak() {
+        let cfg = gt(EveDeviations::default(), SwitchKind::Eve);
+        let ep = episode(cfg);
+        let cam = camera();
+        let (w, h) = (cam.width_px, cam.height_px);
+        // Depth 3.04 m in the box's right half, 6.0 m in its left: the peak is the larger part.
+        let depth: Vec<f32> = (0..w * h)
+            .map(|k| if k % w >= 24 { 3.04 } else { 6.0 })
+            .collect();
+        let cells = ep
+            .map
+            .fallback_cells(&cam, Pose::default(), &depth, [20, 10, 29, 19], 10);
+        assert!(!cells.is_empty());
+        let [x, y] = ep
+            .map
+            .centroid_m(cells.iter().map(|&k| k as usize))
+            .unwrap();
+        // The box centre's bearing: column 24.5, right of the centre (19.5), so y < 0.
+        let bearing = ((19.5f32 - 24.5) / cam.focal_px()).atan();
+        let (wx, wy) = (3.0 * bearing.cos(), 3.0 * bearing.sin());
+        assert!(
+            (x - wx).abs() < 0.06 && (y - wy).abs() < 0.06,
+            "({x}, {y}) vs ({wx}, {wy})"
+        );
+        // About π·10² cells.
+        assert!((280..=350).contains(&cells.len()), "{}", cells.len());
+        // No depth in range: no cells.
+        let none = vec![cam.depth_max_m; (w * h) as usize];
+        assert!(
+            ep.map
+                .fallback_cells(&cam, Pose::default(), &none, [20, 10, 29, 19], 10)
+                .is_empty()
+        );
+    }
 
     fn segment(category: Category, bbox_px: [u32; 4], area_px: u32) -> Segment {
         Segment {

@@ -9,7 +9,9 @@ use ieve_sim::metrics::spl;
 use serde::Serialize;
 
 use crate::record::{self, EpisodeKey, EpisodeRecord, Mode, RunPlan, Session};
-use crate::stats::{Estimate, PairedTable, mcnemar_exact, mean_t, newcombe_paired, wilson};
+use crate::stats::{
+    Estimate, PairedTable, mcnemar_exact, mean_t, newcombe_paired, newcombe_unpaired, wilson,
+};
 use crate::suite::{Metric, OrderingClaim, PaperNumbers, Variant};
 use crate::taxonomy::{self, Outcome};
 
@@ -86,6 +88,10 @@ pub struct OrderingResult {
     pub metric: Metric,
     pub paper_better: Option<f64>,
     pub paper_worse: Option<f64>,
+    /// Success measures: the paper's difference better − worse with Newcombe's interval for
+    /// independent samples of its episode counts (how precise the paper's own claim is).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub paper_difference: Option<Estimate>,
     /// Ours: means over the shared episodes, and the paired difference (better − worse).
     pub ours_better: f64,
     pub ours_worse: f64,
@@ -246,7 +252,7 @@ impl Report {
             .variants
             .iter()
             .zip(collected)
-            .map(|(v, (_, recs))| row(v, recs, planned))
+            .map(|(v, (_, recs))| row(v, recs, v.episode_indices(planned).len()))
             .collect();
         let by_variant: BTreeMap<&str, &BTreeMap<EpisodeKey, EpisodeRecord>> =
             collected.iter().map(|(n, r)| (n.as_str(), r)).collect();
@@ -449,7 +455,20 @@ fn ordering(
         None => mean_t(&pairs.iter().map(|(x, y)| x - y).collect::<Vec<_>>()),
     };
     let mcnemar_p = table.as_ref().map(mcnemar_exact);
+    let paper_difference = match (suite_variant(&claim.better), suite_variant(&claim.worse)) {
+        (Some(pb), Some(pw)) if binary => {
+            let k = |p: &PaperNumbers| (p.success * p.episodes as f64).round() as usize;
+            Some(newcombe_unpaired(
+                k(&pb),
+                pb.episodes as usize,
+                k(&pw),
+                pw.episodes as usize,
+            ))
+        }
+        _ => None,
+    };
     OrderingResult {
+        paper_difference,
         claim: claim.claim.clone(),
         better: claim.better.clone(),
         worse: claim.worse.clone(),
@@ -746,6 +765,8 @@ mod tests {
             name: name.into(),
             label: name.to_uppercase(),
             agent,
+            camera: None,
+            limit: None,
             paper: None,
         };
         let suite = Suite {

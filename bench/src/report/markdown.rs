@@ -61,6 +61,18 @@ fn fmt_paper(p: &Option<PaperNumbers>, f: impl Fn(&PaperNumbers) -> f64) -> Stri
     p.as_ref().map_or("—".into(), |p| format!("{:.3}", f(p)))
 }
 
+/// The paper's success with the Wilson interval its sample allows: `0.684 [0.587, 0.767],
+/// n = 100`.
+fn fmt_paper_success(p: &Option<PaperNumbers>) -> String {
+    p.as_ref().map_or("—".into(), |p| {
+        let e = p.success_estimate();
+        match e.ci95 {
+            Some([lo, hi]) => format!("{:.3} [{lo:.3}, {hi:.3}], n = {}", p.success, p.episodes),
+            None => format!("{:.3}", p.success),
+        }
+    })
+}
+
 fn results(w: &mut String, r: &Report) {
     let _ = writeln!(w, "## Results\n");
     let _ = writeln!(
@@ -70,8 +82,12 @@ fn results(w: &mut String, r: &Report) {
          SPL@1m uses Success@1m. Errored episodes count as failures. Brackets: 95% intervals \
          — Wilson score intervals for Success and Success@1m, Student-t intervals of the mean \
          for SPL, SoftSPL and steps (see `bench/src/stats.rs`). The paper's columns are the \
-         numbers printed in Lei et al. (CVPR 2024) for HM3D-SEM val (1,000 episodes, real \
-         scans), shown for comparison; they are data, not results of this code.\n"
+         numbers printed in Lei et al. (CVPR 2024) for HM3D-SEM val (real scans), shown for \
+         comparison; they are data, not results of this code. Each was measured on n \
+         episodes — 100 for Lei et al.'s own rows ({}) — and its success is shown with the \
+         Wilson interval a sample of that size allows, so a difference from ours that lies \
+         inside it is one the paper could not have detected.\n",
+        crate::suite::PAPER_EPISODES_SOURCE
     );
     let _ = writeln!(
         w,
@@ -98,7 +114,7 @@ fn results(w: &mut String, r: &Report) {
                 String::new()
             },
             r.errors,
-            fmt_paper(&r.paper, |p| p.success),
+            fmt_paper_success(&r.paper),
             fmt_paper(&r.paper, |p| p.spl),
             r.paper.as_ref().map_or("—".into(), |p| p.row.clone()),
         );
@@ -117,7 +133,9 @@ fn orderings(w: &mut String, r: &Report) {
         "Each claim is tested on the episodes both variants ran: the paired per-episode \
          difference (better − worse) with its 95% interval — Newcombe's interval for paired \
          proportions for the success measures (with the exact McNemar p and the discordant \
-         pairs, better-only / worse-only), Student's t for SPL. *holds* = in the paper's \
+         pairs, better-only / worse-only), Student's t for SPL. The paper's own difference \
+         for a success measure comes with Newcombe's interval for two independent samples of \
+         its episode counts (its pairing is not published). *holds* = in the paper's \
          direction with an interval above 0 (and, for success, McNemar p < 0.05); \
          *reversed* = the same against it; otherwise the direction is given as not \
          significant.\n"
@@ -128,8 +146,9 @@ fn orderings(w: &mut String, r: &Report) {
     );
     let _ = writeln!(w, "|---|---|---|---|---|---|---|");
     for o in &r.orderings {
-        let paper = match (o.paper_better, o.paper_worse) {
-            (Some(b), Some(x)) => format!("{b:.3} / {x:.3}"),
+        let paper = match (o.paper_better, o.paper_worse, &o.paper_difference) {
+            (Some(b), Some(x), Some(d)) => format!("{b:.3} / {x:.3}: {}", d.fmt(3)),
+            (Some(b), Some(x), None) => format!("{b:.3} / {x:.3}"),
             _ => "—".into(),
         };
         let _ = writeln!(

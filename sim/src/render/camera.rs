@@ -37,17 +37,113 @@ pub struct CameraSpec {
     pub depth_max_m: f32,
 }
 
-impl CameraSpec {
-    /// The agent's head camera of Habitat's IIN challenge: 480 wide × 640 tall (portrait),
-    /// hfov 42°, depth clipped to [0.5, 5.0] m.
-    pub fn agent() -> Self {
-        CameraSpec {
-            width_px: 480,
-            height_px: 640,
-            hfov_deg: 42.0,
-            depth_min_m: default_depth_min_m(),
-            depth_max_m: default_depth_max_m(),
+/// The named head cameras. Wherever a [`CameraSpec`] is read from JSON (`EnvSpec::camera`, a
+/// suite's or a variant's `camera`, the re-ID spec), the preset's name may stand in its place:
+/// `"camera": "ieve-release"`; records always hold the numbers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CameraPreset {
+    /// Habitat's IIN challenge (the Stretch head camera Mod-IIN was measured with): 480 wide ×
+    /// 640 tall, hfov 42°, depth clipped to [0.5, 5.0] m. The default.
+    IinChallenge,
+    /// The camera the IEVE release runs with (`XiaohanLei/IEVE` @ 5c177bc). Its task config
+    /// (`envs/habitat/configs/tasks/instance_imagenav.yaml`) says `width: 640, height: 480,
+    /// hfov: 79`, depth 0.5–10 m, but `envs/habitat/__init__.py` (`construct_envs`) overwrites
+    /// every one of those from the arguments before the simulator starts —
+    /// `rgb_sensor.width = args.env_frame_width`, `.height = args.env_frame_height`, `.hfov =
+    /// args.hfov`, `depth_sensor.min_depth = args.min_depth`, `.max_depth = args.max_depth` —
+    /// and `python main.py` (the README's only command) takes `arguments.py`'s defaults:
+    /// `--env_frame_width 480`, `--env_frame_height 640`, `--hfov 79`, `--min_depth 0.00`,
+    /// `--max_depth 30.0`. The mapping's 4× stride (`ds = args.env_frame_width //
+    /// args.frame_width`, 480 // 120) only fits that portrait frame. So: 480 wide × 640 tall,
+    /// hfov 79°, depth [0, 30] m — the challenge's frame with almost twice its field.
+    IeveRelease,
+}
+
+impl CameraPreset {
+    pub const ALL: [CameraPreset; 2] = [CameraPreset::IinChallenge, CameraPreset::IeveRelease];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            CameraPreset::IinChallenge => "iin-challenge",
+            CameraPreset::IeveRelease => "ieve-release",
         }
+    }
+
+    /// The preset's numbers.
+    pub fn spec(self) -> CameraSpec {
+        match self {
+            CameraPreset::IinChallenge => CameraSpec {
+                width_px: 480,
+                height_px: 640,
+                hfov_deg: 42.0,
+                depth_min_m: default_depth_min_m(),
+                depth_max_m: default_depth_max_m(),
+            },
+            CameraPreset::IeveRelease => CameraSpec {
+                width_px: 480,
+                height_px: 640,
+                hfov_deg: 79.0,
+                depth_min_m: 0.0,
+                depth_max_m: 30.0,
+            },
+        }
+    }
+
+    /// The preset whose numbers `spec` has, if any.
+    pub fn of(spec: &CameraSpec) -> Option<CameraPreset> {
+        CameraPreset::ALL.into_iter().find(|p| p.spec() == *spec)
+    }
+
+    /// Parses a preset's name; the error lists the names.
+    pub fn parse(name: &str) -> Result<CameraPreset, String> {
+        CameraPreset::ALL
+            .into_iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = CameraPreset::ALL.iter().map(|p| p.name()).collect();
+                format!(
+                    "unknown camera preset {name:?} (presets: {})",
+                    names.join(", ")
+                )
+            })
+    }
+}
+
+/// Deserializes a [`CameraSpec`] from its numbers or a [`CameraPreset`]'s name (use with
+/// `#[serde(deserialize_with = "spec_or_preset")]`).
+pub fn spec_or_preset<'de, D: serde::Deserializer<'de>>(d: D) -> Result<CameraSpec, D::Error> {
+    struct Visit;
+    impl<'de> serde::de::Visitor<'de> for Visit {
+        type Value = CameraSpec;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a camera preset's name or a camera object")
+        }
+        fn visit_str<E: serde::de::Error>(self, name: &str) -> Result<CameraSpec, E> {
+            CameraPreset::parse(name)
+                .map(CameraPreset::spec)
+                .map_err(E::custom)
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<CameraSpec, A::Error> {
+            CameraSpec::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+        }
+    }
+    d.deserialize_any(Visit)
+}
+
+/// The same for an optional camera (`null` or absent: none).
+pub fn opt_spec_or_preset<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<Option<CameraSpec>, D::Error> {
+    #[derive(Deserialize)]
+    struct Wrap(#[serde(deserialize_with = "spec_or_preset")] CameraSpec);
+    Ok(Option::<Wrap>::deserialize(d)?.map(|w| w.0))
+}
+
+impl CameraSpec {
+    /// The agent's head camera of Habitat's IIN challenge ([`CameraPreset::IinChallenge`]).
+    pub fn agent() -> Self {
+        CameraPreset::IinChallenge.spec()
     }
 
     /// The goal-image camera: 512 × 512 with the goal's own hfov.
@@ -216,6 +312,28 @@ mod tests {
             c.z / c.w
         };
         assert!(at(NEAR_M).abs() < 1e-6 && (at(FAR_M) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn presets_parse_by_name_and_from_json() {
+        for p in CameraPreset::ALL {
+            assert!(p.spec().validate().is_ok());
+            assert_eq!(CameraPreset::parse(p.name()), Ok(p));
+            assert_eq!(CameraPreset::of(&p.spec()), Some(p));
+            let json = serde_json::to_string(p.name()).unwrap();
+            let mut de = serde_json::Deserializer::from_str(&json);
+            assert_eq!(spec_or_preset(&mut de).unwrap(), p.spec());
+        }
+        let release = CameraPreset::IeveRelease.spec();
+        assert_eq!((release.width_px, release.height_px), (480, 640));
+        assert_eq!(release.hfov_deg, 79.0);
+        let numbers = serde_json::to_string(&release).unwrap();
+        let mut de = serde_json::Deserializer::from_str(&numbers);
+        assert_eq!(spec_or_preset(&mut de).unwrap(), release);
+        let mut de = serde_json::Deserializer::from_str("\"habitat\"");
+        let err = spec_or_preset(&mut de).unwrap_err().to_string();
+        assert!(err.contains("unknown camera preset \"habitat\""), "{err}");
+        assert!(err.contains("iin-challenge, ieve-release"), "{err}");
     }
 
     #[test]

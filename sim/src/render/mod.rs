@@ -29,7 +29,10 @@ mod renderer;
 mod texture;
 
 pub use bench::{BenchOptions, BenchReport, bench};
-pub use camera::{CameraSpec, CameraView, FAR_M, MAX_SIDE_PX, NEAR_M, camera_pose};
+pub use camera::{
+    CameraPreset, CameraSpec, CameraView, FAR_M, MAX_SIDE_PX, NEAR_M, camera_pose,
+    opt_spec_or_preset, spec_or_preset,
+};
 pub use renderer::{AdapterSummary, GpuScene, Renderer};
 
 use serde::{Deserialize, Serialize};
