@@ -231,16 +231,19 @@ fn agreement(scene: &str) {
         "{scene}: explored: precision {explored_precision:.3} recall {explored_recall:.3}; \
          obstacles: precision {obstacle_precision:.3} recall {obstacle_recall:.3}"
     );
-    // Measured when written (smoke-000 / 001 / 002): explored precision 0.952 / 0.989 / 0.970,
-    // recall 0.985 / 0.981 / 0.980; obstacles precision 0.811 / 0.838 / 0.837, recall 0.936 /
-    // 0.942 / 0.924. The geometry's extra obstacle cells come from its slab (the grid's is the
-    // body's, 0.10–1.41 m; the map's 0.25–1.32 m).
+    // Measured (smoke-000 / 001 / 002) since the walked path follows the release's collision
+    // rule and ring fallback (issue 34): explored precision 0.951 / 0.948 / 0.950, recall
+    // 0.981 / 0.986 / 0.986; obstacles precision 0.725 / 0.840 / 0.793, recall 0.934 / 0.940 /
+    // 0.934 (before, on other paths: 0.811 / 0.838 / 0.837 and 0.936 / 0.942 / 0.924). The
+    // geometry's extra obstacle cells come from its slab (the grid's is the body's, 0.10–1.41
+    // m; the map's 0.25–1.32 m), so their share depends on how much of the path hugs low
+    // furniture.
     assert!(
         explored_precision >= 0.92 && explored_recall >= 0.95,
         "{scene}: explored {explored_precision} / {explored_recall}"
     );
     assert!(
-        obstacle_precision >= 0.76 && obstacle_recall >= 0.88,
+        obstacle_precision >= 0.70 && obstacle_recall >= 0.88,
         "{scene}: obstacles {obstacle_precision} / {obstacle_recall}"
     );
 }
