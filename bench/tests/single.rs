@@ -163,6 +163,13 @@ fn comparable(path: &Path) -> Vec<(record::EpisodeKey, serde_json::Value)> {
         .collect()
 }
 
+/// A one-row suite showing the records of `records` over `limit` smoke episodes, into `out`.
+fn shown_in_a_suite(records: PathBuf, limit: usize, out: &Path) -> RunOptions {
+    let mut opts = single(external(Some(records)), 300, limit, out, Outputs::default());
+    opts.layout = Layout::Suite;
+    opts
+}
+
 #[test]
 fn an_external_agent_runs_through_its_caller_and_a_suite_shows_its_records() {
     let sp = scratch("ext-sp");
@@ -194,14 +201,7 @@ fn an_external_agent_runs_through_its_caller_and_a_suite_shows_its_records() {
 
     // A suite row reads the external run's records: the two it has, and says which are missing.
     let suite_out = scratch("ext-suite");
-    let mut opts = single(
-        external(Some(ext.clone())),
-        300,
-        4,
-        &suite_out,
-        Outputs::default(),
-    );
-    opts.layout = Layout::Suite;
+    let mut opts = shown_in_a_suite(ext.clone(), 4, &suite_out);
     opts.suite.variants[0].name = "mine".into();
     let shown = runner::run(&opts, &|_| {}).unwrap();
     assert_eq!((shown.ran, shown.errors), (4, 2));
@@ -229,14 +229,7 @@ fn an_external_agent_runs_through_its_caller_and_a_suite_shows_its_records() {
 
     // A variant's folder inside a suite's run folder is read the same way.
     let again = scratch("ext-suite-variant");
-    let mut opts = single(
-        external(Some(suite_out.join("mine"))),
-        300,
-        4,
-        &again,
-        Outputs::default(),
-    );
-    opts.layout = Layout::Suite;
+    let opts = shown_in_a_suite(suite_out.join("mine"), 4, &again);
     let shown = runner::run(&opts, &|_| {}).unwrap();
     assert_eq!((shown.ran, shown.errors), (4, 2));
     assert_eq!(
@@ -245,14 +238,7 @@ fn an_external_agent_runs_through_its_caller_and_a_suite_shows_its_records() {
     );
     // Seen through another camera, the same variant's records are refused.
     let wide = scratch("ext-suite-variant-camera");
-    let mut opts = single(
-        external(Some(suite_out.join("mine"))),
-        300,
-        1,
-        &wide,
-        Outputs::default(),
-    );
-    opts.layout = Layout::Suite;
+    let mut opts = shown_in_a_suite(suite_out.join("mine"), 1, &wide);
     opts.suite.variants[0].camera = Some(ieve_sim::render::CameraPreset::IeveRelease.spec());
     runner::run(&opts, &|_| {}).unwrap();
     let recs = record::read_records(&wide.join("external").join("episodes.jsonl")).unwrap();
@@ -260,14 +246,7 @@ fn an_external_agent_runs_through_its_caller_and_a_suite_shows_its_records() {
     assert!(err.contains("ran in another environment"), "{err}");
     // A name that is no variant of that suite is named.
     let none = scratch("ext-suite-no-variant");
-    let mut opts = single(
-        external(Some(suite_out.join("theirs"))),
-        300,
-        1,
-        &none,
-        Outputs::default(),
-    );
-    opts.layout = Layout::Suite;
+    let opts = shown_in_a_suite(suite_out.join("theirs"), 1, &none);
     std::fs::create_dir_all(suite_out.join("theirs")).unwrap();
     runner::run(&opts, &|_| {}).unwrap();
     let recs = record::read_records(&none.join("external").join("episodes.jsonl")).unwrap();
