@@ -14,6 +14,7 @@ for a in "$@"; do
 done
 case "$name" in
     ieve_* | fuzz_targets | scene_* | episodes | agent_config | thresholds | suite_env | match_png | \
+        reid_sequences | seg_index | run_config | \
         serde_json | gltf | gltf_json | flate2 | miniz_oxide | image | png | fdeflate | zune_jpeg | \
         zune_core | base64)
         exec "$rustc" "$@" --cfg fuzzing -Cpasses=sancov-module \

@@ -18,7 +18,8 @@ set -euo pipefail
 cd "$(dirname "$0")/../fuzz"
 minutes=${1:-5}
 shift || true
-all=(scene_annotation scene_glb hm3d episodes agent_config thresholds suite match_png match_onnx)
+all=(scene_annotation scene_glb hm3d episodes agent_config thresholds suite match_png match_onnx
+     reid_sequences seg_index run_config)
 targets=("${@:-${all[@]}}")
 triple=$(rustc -vV | sed -n 's/^host: //p')
 # Outside the repository's target/: instrumented objects must not mix with CI's.

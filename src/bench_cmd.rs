@@ -19,7 +19,7 @@ use crate::progress;
 /// `ieve bench run`'s arguments.
 #[derive(clap::Args)]
 pub struct BenchRunArgs {
-    /// smoke, table1, table2, eve (built in), or a suite FILE.json.
+    /// smoke, table1, table2, eve, cameras (built in), or a suite FILE.json.
     #[arg(long)]
     pub suite: SuiteRef,
     /// A split folder or its `<split>.json.gz` (default: the suite's).
@@ -30,17 +30,17 @@ pub struct BenchRunArgs {
     pub scenes: Option<PathBuf>,
     /// Run N episodes, evenly spaced through the (scene_id, episode_id) order (default:
     /// all of them).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub limit: Option<usize>,
     /// Run an evenly spaced N of the planned episodes before the others (same plan, same
     /// results; a run stopped on the way then holds an evenly spread subset to report).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub first: Option<usize>,
     /// Run shard I of N (0-based): the episodes at positions ≡ I mod N.
-    #[arg(long, default_value = "0/1")]
+    #[arg(long, default_value = "0/1", allow_hyphen_values = true)]
     pub shard: Shard,
     /// Worker threads (default: one per core).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub threads: Option<usize>,
     /// Run only these variants of the suite (comma-separated names; the plan is the suite
     /// cut down to them, and its orderings between them).

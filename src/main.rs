@@ -40,7 +40,8 @@ use ieve_scenes::Split;
 use ieve_sim::physics::STRETCH_CAMERA_HEIGHT_M;
 use ieve_sim::render::{BenchOptions, CameraSpec, Renderer, RendererOptions, camera_pose};
 use values::{
-    CameraArg, ExploreArg, MatcherArg, PerceptionArg, PrecisionArg, RuntimeArg, SplitArg, SwitchArg,
+    CameraArg, EmbodimentArg, ExploreArg, MatcherArg, PerceptionArg, PrecisionArg, RuntimeArg,
+    SplitArg, SwitchArg,
 };
 
 #[derive(Parser)]
@@ -212,14 +213,17 @@ struct RunArgs {
     scenes: Option<PathBuf>,
     /// Run N episodes, evenly spaced through the (scene_id, episode_id) order (default: all of
     /// them).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     limit: Option<usize>,
     /// Worker threads (default: one per core).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     threads: Option<usize>,
     /// The head camera (default: iin-challenge, Habitat's IIN challenge camera).
     #[arg(long, value_enum)]
     camera: Option<CameraArg>,
+    /// The body (default: stretch, 1.41 m × 0.17 m; ieve-release: the release's 0.10 m radius).
+    #[arg(long, value_enum)]
+    embodiment: Option<EmbodimentArg>,
     /// Output folder: plan.json, episodes.jsonl, summary.json (and for IEVE traces/,
     /// agent_summary.json); a folder with results of the same agent in it is resumed.
     #[arg(long)]
@@ -409,10 +413,10 @@ struct RenderArgs {
     position: Option<Vec3>,
     /// Yaw in degrees, 0 looks along −z, positive turns left (default: the standing pose's,
     /// else 0).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, value_parser = parse_finite_deg, allow_hyphen_values = true)]
     yaw: Option<f32>,
     /// Pitch in degrees (positive looks up).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, value_parser = parse_finite_deg, allow_hyphen_values = true)]
     pitch: f32,
     /// Image width, pixels (the agent camera's).
     #[arg(long, default_value_t = 480)]
@@ -470,29 +474,11 @@ enum PerfCommand {
     Sim(PerfSimArgs),
     /// Milliseconds per extraction and per match, both matchers, at the agent's settings.
     #[command(after_help = "Example:\n  ieve perf match --matcher xfeat-lighterglue --repeats 3")]
-    Match(matching::BenchMatchArgs),
+    Match(matching::PerfMatchArgs),
 }
 
 #[derive(Subcommand)]
 enum BenchCommand {
-    /// `ieve perf render` (an alias kept for one release).
-    #[command(
-        hide = true,
-        after_help = "Example:\n  ieve bench render --repeats 3 --out runs/render.json"
-    )]
-    Render(PerfRenderArgs),
-    /// `ieve perf sim` (an alias kept for one release).
-    #[command(
-        hide = true,
-        after_help = "Example:\n  ieve bench sim --steps 200 --out runs/sim.json"
-    )]
-    Sim(PerfSimArgs),
-    /// `ieve perf match` (an alias kept for one release).
-    #[command(
-        hide = true,
-        after_help = "Example:\n  ieve bench match --matcher xfeat-lighterglue --repeats 3"
-    )]
-    Match(matching::BenchMatchArgs),
     /// Run a suite of agent variants over the same episodes: `<out>/<variant>/episodes.jsonl`
     /// (resumable), `<out>/report.md` with the paper's numbers beside ours.
     #[command(
@@ -534,6 +520,14 @@ fn parse_vec3(s: &str) -> Result<Vec3, String> {
     match parts.as_slice() {
         [x, y, z] if parts.iter().all(|v| v.is_finite()) => Ok(Vec3::new(*x, *y, *z)),
         _ => Err(format!("expected X,Y,Z (three finite numbers), got {s:?}")),
+    }
+}
+
+/// An angle in degrees, finite (`NaN` would render an all-black frame).
+fn parse_finite_deg(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("expected a finite number of degrees, got {s:?}")),
     }
 }
 
@@ -598,10 +592,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Match(args) => matching::run_match(args),
         Command::Perf {
             command: PerfCommand::Match(args),
-        }
-        | Command::Bench {
-            command: BenchCommand::Match(args),
-        } => matching::bench_match(args),
+        } => matching::perf_match(args),
         Command::Episodes {
             command:
                 EpisodesCommand::Generate {
@@ -631,22 +622,19 @@ fn run(cli: Cli) -> Result<()> {
             if let Some(c) = a.camera {
                 env.camera = ieve_sim::render::CameraPreset::from(c).spec();
             }
+            if let Some(b) = a.embodiment {
+                env.embodiment = ieve_sim::physics::EmbodimentPreset::from(b).spec();
+            }
             bench_cmd::run_single(
                 agent, env, a.episodes, a.scenes, a.limit, a.threads, a.out, outputs,
             )
         }
         Command::Perf {
             command: PerfCommand::Render(a),
-        }
-        | Command::Bench {
-            command: BenchCommand::Render(a),
-        } => bench_render(&a.scene, a.out.as_deref(), a.repeats),
+        } => perf_render(&a.scene, a.out.as_deref(), a.repeats),
         Command::Perf {
             command: PerfCommand::Sim(a),
-        }
-        | Command::Bench {
-            command: BenchCommand::Sim(a),
-        } => bench_sim(&a.episodes, a.steps, a.out.as_deref()),
+        } => perf_sim(&a.episodes, a.steps, a.out.as_deref()),
         Command::Bench {
             command: BenchCommand::Run(a),
         } => bench_cmd::run(a),
@@ -761,7 +749,7 @@ fn render(a: RenderArgs) -> Result<()> {
     Ok(())
 }
 
-fn bench_render(scene_path: &Path, out: Option<&Path>, repeats: usize) -> Result<()> {
+fn perf_render(scene_path: &Path, out: Option<&Path>, repeats: usize) -> Result<()> {
     if repeats == 0 {
         bail!("--repeats must be at least 1");
     }
@@ -770,7 +758,7 @@ fn bench_render(scene_path: &Path, out: Option<&Path>, repeats: usize) -> Result
         repeats,
         ..BenchOptions::default()
     };
-    let poses = bench_poses(&scene);
+    let poses = perf_render_poses(&scene);
     let report = ieve_sim::render::bench(&scene, &poses, &options)?;
     let a = &report.adapter;
     outln!(
@@ -818,7 +806,7 @@ fn bench_render(scene_path: &Path, out: Option<&Path>, repeats: usize) -> Result
     Ok(())
 }
 
-fn bench_sim(episodes: &Path, steps: u32, out: Option<&Path>) -> Result<()> {
+fn perf_sim(episodes: &Path, steps: u32, out: Option<&Path>) -> Result<()> {
     let dataset = ieve_sim::episode::EpisodeDataset::read(episodes)?;
     let (episode, goal) = dataset
         .episodes
@@ -851,7 +839,7 @@ fn bench_sim(episodes: &Path, steps: u32, out: Option<&Path>) -> Result<()> {
 
 /// Camera poses for the render benchmark: in every room, its standing spot at the camera
 /// height, turned through eight headings (the centre of the scene when it has no rooms).
-fn bench_poses(scene: &ieve_scenes::Scene) -> Vec<glam::Mat4> {
+fn perf_render_poses(scene: &ieve_scenes::Scene) -> Vec<glam::Mat4> {
     let a = &scene.annotation;
     let spots: Vec<Vec3> = if a.rooms.is_empty() {
         let b = scene.bounds();
@@ -952,6 +940,20 @@ mod tests {
     }
 
     #[test]
+    fn performance_tests_run_under_perf_only() {
+        for what in ["render", "sim", "match"] {
+            assert!(
+                Cli::try_parse_from(["ieve", "perf", what]).is_ok(),
+                "ieve perf {what}"
+            );
+            assert!(
+                Cli::try_parse_from(["ieve", "bench", what]).is_err(),
+                "ieve bench {what} is not a command"
+            );
+        }
+    }
+
+    #[test]
     fn closed_sets_list_their_values() {
         let leaves = all_leaves();
         for (path, id, values) in [
@@ -976,16 +978,16 @@ mod tests {
             ("ieve reid compare", "omega", "whole in-mask box"),
             ("ieve match", "matcher", "disk-lightglue xfeat-lighterglue"),
             (
-                "ieve bench match",
+                "ieve perf match",
                 "matcher",
                 "disk-lightglue xfeat-lighterglue",
             ),
             (
-                "ieve bench match",
+                "ieve perf match",
                 "runtime",
                 "onnxruntime onnxruntime-cuda openvino",
             ),
-            ("ieve bench match", "precision", "f32 bf16"),
+            ("ieve perf match", "precision", "f32 bf16"),
             (
                 "ieve match",
                 "runtime",

@@ -1,4 +1,4 @@
-//! `ieve match` (two images → matches JSON + a side-by-side picture) and `ieve bench match`
+//! `ieve match` (two images → matches JSON + a side-by-side picture) and `ieve perf match`
 //! (per-call milliseconds of extraction and matching, and the agent's decision cost).
 
 use std::path::{Path, PathBuf};
@@ -40,7 +40,7 @@ pub struct MatchArgs {
 }
 
 #[derive(Args)]
-pub struct BenchMatchArgs {
+pub struct PerfMatchArgs {
     /// Repetitions whose median is reported.
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
@@ -73,7 +73,7 @@ pub struct BenchMatchArgs {
     pub max_views: usize,
 }
 
-impl BenchMatchArgs {
+impl PerfMatchArgs {
     /// The matcher specs measured: per matcher and runtime × precision (see [`engines`]), its
     /// default settings first, then the other settings of [`settings`], on `--threads` when
     /// given. `true` marks the agent's default (settings and engine).
@@ -141,7 +141,7 @@ fn engine_label(spec: &MatcherSpec) -> String {
 /// The matcher of a row. A GPU row that cannot start (no CUDA build set up, no GPU) is printed
 /// as not measured and skipped unless its runtime was asked for by name, so that a machine
 /// without a GPU still measures every CPU row.
-fn row_matcher(args: &BenchMatchArgs, spec: &MatcherSpec) -> Result<Option<Matcher>> {
+fn row_matcher(args: &PerfMatchArgs, spec: &MatcherSpec) -> Result<Option<Matcher>> {
     match Matcher::new(spec) {
         Ok(m) => Ok(Some(m)),
         Err(e) if spec.runtime.is_gpu() && args.runtime.is_none() => {
@@ -197,6 +197,21 @@ fn load_rgb(path: &Path) -> Result<RgbImage> {
     Ok(img)
 }
 
+/// Checks matcher settings made from flags; the error names the flag of the field at fault:
+/// `--` and the field's name in kebab case (`input_scale` → `--input-scale`) unless `flags`
+/// names another (`("threads", "--matcher-threads")`).
+pub fn validate_flags(spec: &MatcherSpec, flags: &[(&str, &str)]) -> Result<()> {
+    spec.validate().map_err(|e| {
+        // Every message starts with its field: `input_scale = 100: …`.
+        let field = e.split([' ', '=', ':']).next().unwrap_or_default();
+        let flag = flags.iter().find(|(f, _)| *f == field).map_or_else(
+            || format!("--{}", field.replace('_', "-")),
+            |(_, f)| f.to_string(),
+        );
+        anyhow::anyhow!("{flag}: {e}")
+    })
+}
+
 fn ms(t: Instant) -> f64 {
     (t.elapsed().as_secs_f64() * 1e4).round() / 10.0
 }
@@ -209,8 +224,7 @@ pub fn run_match(args: MatchArgs) -> Result<()> {
     if let Some(p) = args.precision {
         spec.precision = p.into();
     }
-    spec.validate()
-        .map_err(|e| anyhow::anyhow!("--runtime / --precision: {e}"))?;
+    validate_flags(&spec, &[])?;
     let t = Instant::now();
     let matcher = Matcher::new(&spec)?;
     let load_ms = ms(t);
@@ -317,9 +331,9 @@ fn within_3px(h: &[[f64; 3]; 3], fa: &Features, fb: &Features, m: &Matches) -> f
 /// homography (a positive: LightGlue runs its most layers), `c.png` another view of the same
 /// house without it (a negative: the common case while exploring). A decision = extracting the
 /// view + matching it against the goal's cached features; the positive's is reported.
-pub fn bench_match(args: BenchMatchArgs) -> Result<()> {
+pub fn perf_match(args: PerfMatchArgs) -> Result<()> {
     if let Some(data) = &args.views {
-        return bench_views(&args, data);
+        return perf_views(&args, data);
     }
     let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("agent/tests/fixtures/matching");
     let goal = load_rgb(&fixtures.join("a.png"))?;
@@ -425,10 +439,10 @@ fn write_json(out: &Path, value: &serde_json::Value) -> Result<()> {
     std::fs::rename(&tmp, out).with_context(|| format!("writing {}", out.display()))
 }
 
-/// `bench match --views DATA`: decisions (view extraction + match against the anchor's cached
+/// `perf match --views DATA`: decisions (view extraction + match against the anchor's cached
 /// features) on real re-ID views, one per picked index entry after one warm-up decision;
 /// median, 10th and 90th percentile, and the layers LightGlue ran.
-fn bench_views(args: &BenchMatchArgs, data: &Path) -> Result<()> {
+fn perf_views(args: &PerfMatchArgs, data: &Path) -> Result<()> {
     let index = data.join("index.jsonl");
     let text =
         std::fs::read_to_string(&index).with_context(|| format!("reading {}", index.display()))?;

@@ -306,8 +306,7 @@ pub fn run(command: ReidCommand) -> Result<()> {
                 precision: precision.map_or(defaults.precision, Into::into),
                 ..defaults
             };
-            spec.validate()
-                .map_err(|e| anyhow::anyhow!("--runtime / --precision: {e}"))?;
+            crate::matching::validate_flags(&spec, &[("threads", "--matcher-threads")])?;
             let m = Matcher::new(&spec).with_context(|| format!("loading matcher {matcher}"))?;
             if !(1..=8).contains(&view_downscale) {
                 bail!("--view-downscale {view_downscale}: must be between 1 and 8");

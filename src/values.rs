@@ -55,6 +55,16 @@ value_enum! {
 }
 
 value_enum! {
+    /// A named body (`ieve_sim::physics::EmbodimentPreset`).
+    EmbodimentArg => ieve_sim::physics::EmbodimentPreset {
+        /// Stretch as the paper and the IIN challenge model it: 1.41 m × 0.17 m (the default).
+        Stretch,
+        /// The IEVE release's body: Stretch's height with a 0.10 m radius.
+        IeveRelease,
+    }
+}
+
+value_enum! {
     /// The IEVE agent's perception (`ieve_agent::PerceptionKind`).
     PerceptionArg => ieve_agent::PerceptionKind {
         /// Ground-truth instances of every category.
@@ -153,6 +163,9 @@ mod tests {
         same_names::<SplitArg, ieve_scenes::Split>(ieve_scenes::Split::name);
         same_names::<CameraArg, ieve_sim::render::CameraPreset>(
             ieve_sim::render::CameraPreset::name,
+        );
+        same_names::<EmbodimentArg, ieve_sim::physics::EmbodimentPreset>(
+            ieve_sim::physics::EmbodimentPreset::name,
         );
         same_names::<PerceptionArg, ieve_agent::PerceptionKind>(ieve_agent::PerceptionKind::name);
         same_names::<SwitchArg, ieve_agent::SwitchKind>(ieve_agent::SwitchKind::name);

@@ -569,3 +569,215 @@ fn io_errors_print_their_cause_once() {
         "{stderr}"
     );
 }
+
+// Issue 39: two writers, one folder; numeric fields without bounds.
+
+/// A suite file `name` like [`suite_file`]'s, with `max_steps`.
+fn suite_file_with(dir: &Path, name: &str, agent: serde_json::Value, max_steps: u32) -> PathBuf {
+    let suite = dir.join(name);
+    let json = serde_json::json!({
+        "format": "ieve-bench-suite/1",
+        "name": "cli-test",
+        "description": "One variant.",
+        "default_episodes": SMOKE,
+        "env": { "max_steps": max_steps },
+        "variants": [{ "name": "v", "label": "V", "agent": agent }]
+    });
+    std::fs::write(&suite, serde_json::to_vec_pretty(&json).unwrap()).unwrap();
+    suite
+}
+
+/// Issue 39, defect 1: two `ieve bench run … --out F` started together with different suites
+/// (one with `env.max_steps` 5) both exited 0, and `episodes.jsonl` held the records of both
+/// plans. Now one of the two is always refused (by the folder's lock while the other runs, or
+/// by its plan after), and every record in the folder is of the plan that stayed.
+#[test]
+fn issue39_two_runs_started_together_on_one_folder_never_mix() {
+    let dir = tmp_dir("two-writers");
+    let agent = serde_json::json!({ "kind": "shortest-path" });
+    let suites = [
+        suite_file_with(&dir, "long.json", agent.clone(), 100),
+        suite_file_with(&dir, "short.json", agent, 5),
+    ];
+    let out = dir.join("out");
+    let mut locked = 0;
+    for round in 0..3 {
+        let _ = std::fs::remove_dir_all(&out);
+        // Alternate which one starts first.
+        let order = if round % 2 == 0 { [0, 1] } else { [1, 0] };
+        let children: Vec<_> = order
+            .iter()
+            .map(|&i| {
+                let mut cmd = bench_cmd(&suites[i], 6, &out);
+                cmd.stdout(Stdio::null()).stderr(Stdio::piped());
+                cmd.spawn().unwrap()
+            })
+            .collect();
+        let ends: Vec<(Option<i32>, String)> = children
+            .into_iter()
+            .map(|c| {
+                let o = c.wait_with_output().unwrap();
+                (
+                    o.status.code(),
+                    String::from_utf8_lossy(&o.stderr).into_owned(),
+                )
+            })
+            .collect();
+        let ok: Vec<&(Option<i32>, String)> = ends.iter().filter(|e| e.0 == Some(0)).collect();
+        assert_eq!(ok.len(), 1, "exactly one of the two runs: {ends:?}");
+        let refused = ends.iter().find(|e| e.0 != Some(0)).unwrap();
+        assert_eq!(refused.0, Some(1), "{}", refused.1);
+        let by_lock = refused.1.contains("run.lock: held by pid")
+            && refused.1.contains("on host")
+            && refused
+                .1
+                .contains("one process at a time writes this folder");
+        let by_plan = refused.1.contains("holds another run (suite differs)");
+        assert!(by_lock || by_plan, "{}", refused.1);
+        locked += by_lock as usize;
+        // The folder holds one plan's records, each once.
+        let plan: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("plan.json")).unwrap()).unwrap();
+        let max_steps = plan["suite"]["env"]["max_steps"].as_u64().unwrap();
+        let records: Vec<serde_json::Value> = lines(&out.join("v/episodes.jsonl"))
+            .iter()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(records.len(), 6, "each episode once");
+        let prints: std::collections::BTreeSet<&str> = records
+            .iter()
+            .map(|r| r["fingerprint"].as_str().unwrap())
+            .collect();
+        assert_eq!(prints.len(), 1, "records of two plans: {prints:?}");
+        assert!(
+            records
+                .iter()
+                .all(|r| r["steps"].as_u64().unwrap() <= max_steps),
+            "a record longer than the plan's {max_steps} steps"
+        );
+        assert!(!out.join("run.lock").exists(), "the lock went with its run");
+    }
+    // At least one round raced (the runs take seconds; starting one takes milliseconds).
+    assert!(locked > 0, "no round was refused by the lock");
+}
+
+/// Issue 39, defect 2: `ieve match … --input-scale 100` aborted on a 36 GB allocation (exit
+/// 134), and the same in an agent config killed `run` with no record. Refused naming the flag
+/// or the field, before anything is loaded.
+#[test]
+fn issue39_matcher_input_scale_is_bounded() {
+    let dir = tmp_dir("input-scale");
+    let fixtures = repo().join("agent/tests/fixtures/matching");
+    let mut cmd = ieve();
+    cmd.arg("match")
+        .arg(fixtures.join("a.png"))
+        .arg(fixtures.join("b.png"))
+        .args(["--input-scale", "100"]);
+    let (code, _, stderr) = output(cmd);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("--input-scale: input_scale = 100: must be > 0 and at most 4"),
+        "{stderr}"
+    );
+    let mut cmd = ieve();
+    cmd.args([
+        "reid",
+        "evaluate",
+        "--matcher",
+        "xfeat-lighterglue",
+        "--input-scale",
+        "100",
+    ])
+    .arg("--data")
+    .arg(dir.join("no-data"));
+    let (code, _, stderr) = output(cmd);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("--input-scale: input_scale = 100"),
+        "{stderr}"
+    );
+    // In a suite: refused when the suite is read, before the run folder exists. A scale within
+    // the field's bound that makes the camera's view too large an input is refused too.
+    for (scale, want) in [
+        (
+            100.0,
+            "matcher.input_scale = 100: must be > 0 and at most 4",
+        ),
+        (4.0, "(the camera's view)"),
+    ] {
+        let suite = suite_file(
+            &dir,
+            serde_json::json!({ "kind": "ieve", "config": { "matcher": { "input_scale": scale } } }),
+        );
+        let out = dir.join("out");
+        let (code, _, stderr) = output(bench_cmd(&suite, 1, &out));
+        assert_eq!(code, Some(1), "{stderr}");
+        assert!(
+            stderr.contains("variants[0] (v).agent") && stderr.contains(want),
+            "{stderr}"
+        );
+        assert!(!out.exists());
+    }
+}
+
+/// Issue 39, defect 3: `matcher.threads` 1,000,000 hung while memory grew (300 started 4,196
+/// OS threads); the CLI's `--threads` was capped, the field was not.
+#[test]
+fn issue39_matcher_threads_are_bounded() {
+    let dir = tmp_dir("matcher-threads");
+    let suite = suite_file(
+        &dir,
+        serde_json::json!({ "kind": "mod-iin", "config": { "matcher": { "threads": 1_000_000 } } }),
+    );
+    let out = dir.join("out");
+    let (code, _, stderr) = output(bench_cmd(&suite, 1, &out));
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("matcher.threads = 1000000: must be between 1 and 64"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
+    let mut cmd = ieve();
+    cmd.args([
+        "reid",
+        "evaluate",
+        "--matcher",
+        "disk-lightglue",
+        "--matcher-threads",
+        "300",
+    ])
+    .arg("--data")
+    .arg(dir.join("no-data"));
+    let (code, _, stderr) = output(cmd);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("--matcher-threads: threads = 300: must be between 1 and 64"),
+        "{stderr}"
+    );
+}
+
+/// Issue 39, defect 7: `ieve render --yaw NaN` wrote an all-black frame (depth 5.0
+/// everywhere) and exited 0, while `--position NaN` was refused.
+#[test]
+fn issue39_render_refuses_a_nan_yaw() {
+    let dir = tmp_dir("render-nan");
+    for (flag, value) in [("--yaw", "NaN"), ("--pitch", "inf"), ("--yaw", "1e39")] {
+        let mut cmd = ieve();
+        cmd.args([
+            "render",
+            "--scene",
+            "scenes/smoke/smoke-000.glb",
+            flag,
+            value,
+        ])
+        .arg("--out")
+        .arg(dir.join("out"));
+        let (code, _, stderr) = output(cmd);
+        assert_eq!(code, Some(2), "{flag} {value}: {stderr}");
+        assert!(
+            stderr.contains(flag) && stderr.contains("expected a finite number of degrees"),
+            "{stderr}"
+        );
+        assert!(!dir.join("out").exists(), "nothing written");
+    }
+}

@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::global_policy::ExplorePolicy;
 use crate::mapping::MapSpec;
 use crate::matching::{MatcherKind, MatcherSpec};
+use crate::mod_iin::ModIinConfig;
 use crate::names::kebab_names;
 use crate::onnx::{OnnxError, models_dir};
 use crate::perception::{NoiseSpec, PerceptionKind};
@@ -316,7 +317,9 @@ impl IeveConfig {
                 "not a JSON object (an IEVE configuration is one)".into(),
             ));
         }
-        let c: IeveConfig = serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
+        // Errors name the field's path (`matcher.threads`), line and column.
+        let c: IeveConfig =
+            ieve_io::json::parse(&text, path).map_err(|e| invalid(e.kind.to_string()))?;
         c.validate(&name)?;
         Ok(c)
     }
@@ -328,14 +331,40 @@ impl Segmenter {
     /// The segmenter `config` needs: `None` unless its perception is `onnx`. The runtime library
     /// comes from the matcher's models folder.
     pub fn for_config(config: &IeveConfig) -> Result<Option<Arc<Segmenter>>, OnnxError> {
-        if config.perception != PerceptionKind::Onnx {
+        Segmenter::for_perception(
+            config.perception,
+            config.onnx.as_deref(),
+            config.matcher.models_dir.as_deref(),
+        )
+    }
+
+    /// The same for Mod-IIN, whose goal mask is its only use of perception: `None` unless it
+    /// segments its goal image with `onnx`.
+    pub fn for_mod_iin(config: &ModIinConfig) -> Result<Option<Arc<Segmenter>>, OnnxError> {
+        if !config.mask_goal_keypoints {
             return Ok(None);
         }
-        let spec = config.onnx.as_ref().ok_or_else(|| {
+        Segmenter::for_perception(
+            config.perception,
+            config.onnx.as_deref(),
+            config.matcher.models_dir.as_deref(),
+        )
+    }
+
+    /// The model of perception `kind` (`None` unless it is `onnx`), loaded with the runtime
+    /// library of the models folder `models`.
+    fn for_perception(
+        kind: PerceptionKind,
+        spec: Option<&OnnxSegSpec>,
+        models: Option<&Path>,
+    ) -> Result<Option<Arc<Segmenter>>, OnnxError> {
+        if kind != PerceptionKind::Onnx {
+            return Ok(None);
+        }
+        let spec = spec.ok_or_else(|| {
             OnnxError::BadInput("perception onnx: the field onnx is missing".into())
         })?;
-        let dir = models_dir(config.matcher.models_dir.as_deref());
-        Segmenter::load(spec, &dir).map(|s| Some(Arc::new(s)))
+        Segmenter::load(spec, &models_dir(models)).map(|s| Some(Arc::new(s)))
     }
 }
 

@@ -80,13 +80,19 @@ impl Default for MapSpec {
 
 impl MapSpec {
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.cell_m > 0.0 && self.cell_m.is_finite()) {
-            return Err(format!("cell_m = {} must be positive", self.cell_m));
+        if !(self.cell_m > 0.0 && self.cell_m <= 1.0) {
+            return Err(format!("cell_m = {} must lie in (0, 1] m", self.cell_m));
         }
         if !(16..=4096).contains(&self.size_cells) {
             return Err(format!(
                 "size_cells = {} must lie in [16, 4096]",
                 self.size_cells
+            ));
+        }
+        if !(1..=self.size_cells).contains(&self.vision_range_cells) {
+            return Err(format!(
+                "vision_range_cells = {} must lie in [1, size_cells = {}]",
+                self.vision_range_cells, self.size_cells
             ));
         }
         if self.frame_stride_px == 0 || self.frame_offset_px >= self.frame_stride_px {

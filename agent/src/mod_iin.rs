@@ -67,6 +67,7 @@ use crate::motion::{self, Motion};
 use crate::perception::{NoiseSpec, Perception, PerceptionKind};
 use crate::planner::{self, Plan, PlannerSpec, Window};
 use crate::policy::{Agent, AgentCost, AgentError, AgentStatus, EpisodeStart, Granted, Privileges};
+use crate::segmenter::{OnnxSegSpec, Segmenter};
 use crate::switch::{Decision, Mode, StepDecision};
 
 /// Mod-IIN's settings (plain data; fields left out take their defaults, the release's).
@@ -84,11 +85,14 @@ pub struct ModIinConfig {
     /// `local_map[e, -1].any()`).
     pub min_projected_keypoints: usize,
     /// The perception backend that segments the goal image for the goal mask (the release:
-    /// Detic): `gt-semantic` (default), `noisy-semantic` or `oracle` (the goal's own instance);
-    /// `onnx` is not wired for Mod-IIN.
+    /// Detic): `gt-semantic` (default), `noisy-semantic`, `oracle` (the goal's own instance) or
+    /// `onnx` (the model of `onnx` on the goal image's colour: its instance at the centre).
     pub perception: PerceptionKind,
     /// `noisy-semantic`'s error model.
     pub noise: NoiseSpec,
+    /// The model of `onnx`, required with it (ignored by the other backends).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub onnx: Option<Box<OnnxSegSpec>>,
     /// Only matches whose goal keypoint lies on the goal mask become goal pixels (release:
     /// true); false: every match (the behaviour before issue 35).
     pub mask_goal_keypoints: bool,
@@ -126,6 +130,7 @@ impl Default for ModIinConfig {
             min_projected_keypoints: 1,
             perception: PerceptionKind::GtSemantic,
             noise: NoiseSpec::default(),
+            onnx: None,
             mask_goal_keypoints: true,
             match_projection_threshold: 0.2,
             preprojection_kp_dilation_px: 4,
@@ -233,12 +238,12 @@ impl ModIinConfig {
             ));
         }
         if self.segments_goal_image() && self.perception == PerceptionKind::Onnx {
-            return Err(
-                "perception = onnx: not wired for Mod-IIN's goal mask (no segmentation model \
-                 is loaded for it); use gt-semantic, noisy-semantic or oracle, or \
-                 mask_goal_keypoints: false"
-                    .into(),
-            );
+            match &self.onnx {
+                None => {
+                    return Err("perception = onnx: the field onnx (its model) is missing".into());
+                }
+                Some(o) => o.validate().map_err(|m| format!("onnx.{m}"))?,
+            }
         }
         self.noise.validate().map_err(|m| format!("noise.{m}"))?;
         self.map.validate().map_err(|m| format!("map: {m}"))?;
@@ -277,6 +282,8 @@ struct Episode {
 pub struct ModIinAgent {
     config: ModIinConfig,
     matcher: Arc<Matcher>,
+    /// The `onnx` perception's model (loaded once per batch: [`ModIinConfig::segmenter`]).
+    segmenter: Option<Arc<Segmenter>>,
     ep: Option<Box<Episode>>,
 }
 
@@ -288,8 +295,15 @@ impl ModIinAgent {
         Ok(ModIinAgent {
             config,
             matcher,
+            segmenter: None,
             ep: None,
         })
+    }
+
+    /// The same agent segmenting its goal image with `segmenter` (perception `onnx`).
+    pub fn with_segmenter(mut self, segmenter: Option<Arc<Segmenter>>) -> ModIinAgent {
+        self.segmenter = segmenter;
+        self
     }
 
     pub fn config(&self) -> &ModIinConfig {
@@ -523,7 +537,7 @@ impl Agent for ModIinAgent {
                 cfg.noise.clone(),
                 start.category_table,
                 start.goal_object_id,
-                None,
+                self.segmenter.clone(),
                 seed,
             )
             .map_err(|e| AgentError(format!("goal mask: {e}")))?;
@@ -646,7 +660,10 @@ mod tests {
         }
         .validate()
         .unwrap_err();
-        assert!(e.contains("perception = onnx"), "{e}");
+        assert!(
+            e.contains("perception = onnx") && e.contains("field onnx"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -55,8 +55,8 @@ impl PerceptionKind {
 /// The defaults are hand-set, a stand-in for the paper's COCO-pretrained Mask R-CNN.
 /// `ieve seg evaluate` fits the model to a segmenter's measured errors (`noise.json`, an agent
 /// config's `noise`); fitted to the segmenter trained here from scratch it misses 74% of the
-/// instances (`runs/bench/segmenter/session16/`), so it is a Table 2 row
-/// (`runs/bench/table2-learned/`), not the default.
+/// instances (`runs/bench/2026-12-25-epyc-bf16-segmenter/`), so it is a Table 2 row
+/// (`runs/bench/2026-12-25-epyc-bf16-table2-learned/`), not the default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NoiseSpec {

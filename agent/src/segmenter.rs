@@ -253,6 +253,9 @@ pub struct Detections {
     pub ids: Vec<u32>,
     pub categories: Vec<Option<Category>>,
     pub scores: Vec<f32>,
+    /// The model's scores (or class probabilities) that were NaN or infinite: dropped, as
+    /// below any threshold; an evaluation warns of them.
+    pub non_finite_outputs: usize,
 }
 
 /// The loaded model and class map. `Send + Sync`: the model runs one call at a time.
@@ -362,6 +365,7 @@ impl Segmenter {
             scores: std::iter::once(0.0)
                 .chain(regions.iter().map(|r| r.0))
                 .collect(),
+            non_finite_outputs: probs.iter().filter(|p| !p.is_finite()).count(),
         }
     }
 
@@ -463,6 +467,7 @@ impl Segmenter {
             scores: std::iter::once(0.0)
                 .chain(kept.iter().map(|&(k, _)| scores[k]))
                 .collect(),
+            non_finite_outputs: scores.iter().filter(|v| !v.is_finite()).count(),
         })
     }
 }

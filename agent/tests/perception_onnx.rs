@@ -392,3 +392,103 @@ fn the_agent_runs_smoke_episodes_on_the_model_without_ground_truth() {
     // Lit surfaces are "chairs" to this model: candidates appear and the matcher runs.
     assert!(matcher_steps > 0, "the matcher never ran");
 }
+
+/// A 96×96 grey goal image with a red square over columns and rows `lo..hi`.
+fn goal_image(lo: u32, hi: u32) -> ieve_sim::render::Frame {
+    let (w, h) = (96u32, 96u32);
+    let mut rgb = vec![100u8; (w * h * 3) as usize];
+    for row in lo..hi {
+        for col in lo..hi {
+            let k = ((row * w + col) * 3) as usize;
+            rgb[k..k + 3].copy_from_slice(&[220, 30, 30]);
+        }
+    }
+    ieve_sim::render::Frame {
+        width: w,
+        height: h,
+        rgb: Some(rgb),
+        depth_m: vec![2.0; (w * h) as usize],
+        instance: Vec::new(),
+        drawn_triangles: 0,
+    }
+}
+
+#[test]
+fn mod_iins_goal_mask_is_the_models_instance_at_the_goal_images_centre() {
+    use ieve_agent::mod_iin::{GoalMaskOrigin, ModIinAgent, ModIinConfig};
+    let d = fixtures("mod-iin");
+    let mut matcher = MatcherSpec::for_kind(MatcherKind::XfeatLighterglue);
+    matcher.max_keypoints = 256;
+    let config = ModIinConfig {
+        perception: PerceptionKind::Onnx,
+        onnx: Some(Box::new(OnnxSegSpec::new(
+            d.join("tiny.onnx"),
+            d.join("chair.json"),
+        ))),
+        matcher,
+        ..ModIinConfig::default()
+    };
+    // Without its model the config is refused, naming the field.
+    let e = ModIinConfig {
+        onnx: None,
+        ..config.clone()
+    }
+    .validate()
+    .unwrap_err();
+    assert!(e.contains("field onnx"), "{e}");
+    // It asks for no ground truth: the mask comes from the model on colour alone.
+    let p = config.privileges();
+    assert!(!p.ground_truth_instances && !p.category_table && !p.goal_object_id);
+    let segmenter = Segmenter::for_mod_iin(&config).unwrap_or_else(|e| panic!("{e}"));
+    assert!(segmenter.is_some(), "perception onnx loads the model");
+    let matcher = Arc::new(Matcher::new(&config.matcher).unwrap_or_else(|e| {
+        panic!("needs the XFeat + LighterGlue models: {e} (run {SETUP_COMMAND})")
+    }));
+    let mut agent = ModIinAgent::new(config.clone(), matcher)
+        .unwrap()
+        .with_segmenter(segmenter);
+    let camera = ieve_sim::render::CameraSpec::agent();
+    let embodiment = ieve_sim::physics::EmbodimentSpec::default();
+    fn start<'a>(
+        goal_image: &'a ieve_sim::render::Frame,
+        camera: &'a ieve_sim::render::CameraSpec,
+        embodiment: &'a ieve_sim::physics::EmbodimentSpec,
+    ) -> EpisodeStart<'a> {
+        EpisodeStart {
+            episode_id: "0",
+            scene_id: "s",
+            goal_image,
+            goal_hfov_deg: 60.0,
+            camera,
+            embodiment,
+            max_steps: 10,
+            category_table: None,
+            goal_object_id: None,
+            seed: 1,
+        }
+    }
+    let mut origin = |goal: &ieve_sim::render::Frame| {
+        agent.reset(&start(goal, &camera, &embodiment)).unwrap();
+        agent.goal_mask_origin()
+    };
+    // The red square covers the centre: the model's instance is the mask (its 30 × 30 pixels).
+    assert_eq!(
+        origin(&goal_image(33, 63)),
+        Some(GoalMaskOrigin::Segment { area_px: 900 })
+    );
+    // Off the centre, no instance contains it: Detic's central crop.
+    assert_eq!(
+        origin(&goal_image(2, 20)),
+        Some(GoalMaskOrigin::CentralCrop)
+    );
+    // Without a loaded model, the episode fails naming it, not silently unmasked.
+    let mut bare = ModIinAgent::new(
+        config.clone(),
+        Arc::new(Matcher::new(&config.matcher).unwrap()),
+    )
+    .unwrap();
+    let e = bare
+        .reset(&start(&goal_image(33, 63), &camera, &embodiment))
+        .unwrap_err();
+    assert!(e.0.contains("goal mask"), "{}", e.0);
+}

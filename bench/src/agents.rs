@@ -88,6 +88,27 @@ impl AgentSpec {
         }
     }
 
+    /// Checks the settings against the environment `env` they run in: the matcher's input
+    /// (`input_scale` times the goal image and, for IEVE, the camera's view) stays within
+    /// `ieve_agent::matching::MAX_INPUT_PIXELS`. Mod-IIN may downscale its views before
+    /// matching; its views are checked when extracted.
+    pub fn validate_in(&self, env: &EnvSpec) -> anyhow::Result<()> {
+        let Some(spec) = self.matcher_spec() else {
+            return Ok(());
+        };
+        let g = env.goal_image_px;
+        let mut images = vec![("the goal image", g, g)];
+        if let AgentSpec::Ieve { .. } = self {
+            let c = &env.camera;
+            images.push(("the camera's view", c.width_px, c.height_px));
+        }
+        for (what, w, h) in images {
+            spec.input_size(w, h)
+                .map_err(|e| anyhow::anyhow!("config.matcher.{e} ({what})"))?;
+        }
+        Ok(())
+    }
+
     /// The matcher this agent needs, if any.
     fn matcher_spec(&self) -> Option<&MatcherSpec> {
         match self {
@@ -124,10 +145,11 @@ impl AgentSpec {
                 .map_err(|e| format!("synthetic ω: {e}"))?;
         }
         let segmenter = match self {
-            AgentSpec::Ieve { config } => Segmenter::for_config(config)
-                .map_err(|e| format!("loading the onnx perception's segmentation model: {e}"))?,
-            _ => None,
-        };
+            AgentSpec::Ieve { config } => Segmenter::for_config(config),
+            AgentSpec::ModIin { config } => Segmenter::for_mod_iin(config),
+            _ => Ok(None),
+        }
+        .map_err(|e| format!("loading the onnx perception's segmentation model: {e}"))?;
         let explore = match self {
             AgentSpec::Ieve { config } => ExplorePolicy::for_config(config)
                 .map_err(|e| format!("loading the rl exploration policy: {e}"))?,
@@ -173,7 +195,10 @@ impl AgentSpec {
                     .matcher
                     .clone()
                     .ok_or_else(|| AgentError("mod-iin: the matcher is not loaded".into()))?;
-                BuiltAgent::ModIin(Box::new(ModIinAgent::new(config.clone(), matcher)?))
+                BuiltAgent::ModIin(Box::new(
+                    ModIinAgent::new(config.clone(), matcher)?
+                        .with_segmenter(prepared.segmenter.clone()),
+                ))
             }
         })
     }
@@ -239,8 +264,12 @@ fn import_records(
                 suite_plan.display()
             ));
         }
-        return record::read_records(&plan.layout.episodes_file(parent, name))
-            .map_err(|e| format!("records: {e:#}"));
+        return record::read_variant_records(
+            &plan.layout.episodes_file(parent, name),
+            name,
+            &v.fingerprint(&plan.suite.env),
+        )
+        .map_err(|e| format!("records: {e:#}"));
     }
     let plan = RunPlan::read(&plan_path).map_err(|e| format!("records: {e:#}"))?;
     if plan.layout.is_suite() {
@@ -258,6 +287,11 @@ fn import_records(
             plan_path.display()
         ));
     }
-    record::read_records(&plan.layout.episodes_file(dir, &plan.suite.variants[0].name))
-        .map_err(|e| format!("records: {e:#}"))
+    let v = &plan.suite.variants[0];
+    record::read_variant_records(
+        &plan.layout.episodes_file(dir, &v.name),
+        &v.name,
+        &v.fingerprint(&plan.suite.env),
+    )
+    .map_err(|e| format!("records: {e:#}"))
 }

@@ -57,12 +57,23 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<RunPlan> {
     if unique.len() != indices.len() {
         bail!("shard indices {indices:?}: a shard is given twice");
     }
-    let missing: Vec<String> = (0..count)
-        .filter(|i| !unique.contains(i))
-        .map(|i| Shard { index: i, count }.to_string())
-        .collect();
+    let missing: Vec<usize> = (0..count).filter(|i| !unique.contains(i)).collect();
     if !missing.is_empty() {
-        bail!("shards {} are missing", missing.join(", "));
+        // Named up to a few (a run of a million shards would print megabytes).
+        const NAMED: usize = 8;
+        let mut names: Vec<String> = missing
+            .iter()
+            .take(NAMED)
+            .map(|&i| Shard { index: i, count }.to_string())
+            .collect();
+        if missing.len() > NAMED {
+            names.push(format!("and {} more", missing.len() - NAMED));
+        }
+        bail!(
+            "{} of the {count} shards are missing: {}",
+            missing.len(),
+            names.join(", ")
+        );
     }
     let mut keys: Vec<EpisodeKey> = plans
         .iter()
@@ -88,7 +99,11 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<RunPlan> {
         let mut all: BTreeMap<EpisodeKey, EpisodeRecord> = BTreeMap::new();
         for (dir, p) in shards.iter().zip(&plans) {
             let mine: BTreeSet<&EpisodeKey> = p.episode_keys.iter().collect();
-            let mut recs = record::read_records(&episodes_file(dir, &v.name))?;
+            let mut recs = record::read_variant_records(
+                &episodes_file(dir, &v.name),
+                &v.name,
+                &v.fingerprint(&p.suite.env),
+            )?;
             recs.retain(|k, _| mine.contains(k));
             if recs.len() < mine.len() {
                 bail!(
@@ -106,6 +121,9 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<RunPlan> {
         merged_records.push((&v.name, all));
     }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    // One process at a time writes a run folder (see `runner::run`).
+    let _lock = ieve_io::lock::FolderLock::acquire(out)
+        .with_context(|| format!("--out {}", out.display()))?;
     let plan_path = out.join("plan.json");
     if plan_path.exists() {
         RunPlan::read(&plan_path)?.check_same(&merged, &plan_path)?;

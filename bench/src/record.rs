@@ -1,8 +1,17 @@
 //! What a benchmark run writes: `plan.json` (the suite and the episodes of this run),
 //! `<variant>/episodes.jsonl` (one [`EpisodeRecord`] per line, appended as episodes finish, so
 //! an interrupted run resumes; a torn last line is ignored, a corrupt line elsewhere stops the
-//! run naming it), and `sessions.jsonl` (one line per
-//! invocation: threads, wall time — the only wall-clock data besides each record's `cost`).
+//! run naming it), `sessions.jsonl` (one line per
+//! invocation: threads, wall time — the only wall-clock data besides each record's `cost`),
+//! and, while a process writes the folder, its lock (`ieve_io::lock::LOCK_FILE`, naming the
+//! process).
+//!
+//! Resume, report and merge read a variant's records with [`read_variant_records`], which
+//! takes only the records that belong to the variant: each names it, carries its
+//! [`Variant::fingerprint`](crate::suite::Variant::fingerprint) (records written before
+//! fingerprints existed carry none and are taken on the plan's word), has measures in their
+//! ranges, and agrees with any other finished record of its episode; anything else stops the
+//! command naming the file and the line.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -101,10 +110,11 @@ impl RunPlan {
                 .suite
                 .variants
                 .iter()
-                .map(|v| match &v.camera {
-                    // A variant's own camera decides its results as much as its agent.
-                    Some(c) => serde_json::to_value((&v.agent, c)),
-                    None => serde_json::to_value(&v.agent),
+                .map(|v| match (&v.camera, &v.embodiment) {
+                    // A variant's own camera and body decide its results as much as its agent.
+                    (Some(c), None) => serde_json::to_value((&v.agent, c)),
+                    (None, None) => serde_json::to_value(&v.agent),
+                    (c, Some(b)) => serde_json::to_value((&v.agent, c, b)),
                 })
                 .collect::<Result<_, _>>()?;
             Ok(serde_json::json!({ "env": p.suite.env, "variants": agents }))
@@ -284,6 +294,10 @@ impl Cost {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeRecord {
     pub variant: String,
+    /// The [`Variant::fingerprint`](crate::suite::Variant::fingerprint) of the variant that
+    /// made it: its agent and environment (absent in records written before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fingerprint: Option<String>,
     #[serde(flatten)]
     pub result: EpisodeResult,
     pub facts: EpisodeFacts,
@@ -352,6 +366,63 @@ pub fn read_records(path: &Path) -> Result<BTreeMap<EpisodeKey, EpisodeRecord>> 
         .into_iter()
         .map(|r| (r.key(), r))
         .collect())
+}
+
+/// The records of variant `variant`'s `episodes.jsonl` (the newest of an episode winning, as
+/// [`read_records`]), each checked to belong to it: it names `variant`, its fingerprint (when
+/// it has one) is `fingerprint`, its measures lie in their ranges
+/// ([`EpisodeResult::check_measures`]), and two finished records of one episode agree (their
+/// wall-clock fields aside; an errored record is retried, so a later record may replace it).
+/// A record that fails is an error naming the file and the line.
+pub fn read_variant_records(
+    path: &Path,
+    variant: &str,
+    fingerprint: &str,
+) -> Result<BTreeMap<EpisodeKey, EpisodeRecord>> {
+    let comparable = |r: &EpisodeRecord| EpisodeRecord {
+        fingerprint: None,
+        ..r.without_wall_clock()
+    };
+    let mut out: BTreeMap<EpisodeKey, (usize, EpisodeRecord)> = BTreeMap::new();
+    for (line, r) in ieve_io::jsonl::read_numbered::<EpisodeRecord>(path)? {
+        let at = || format!("{}, line {line}", path.display());
+        let episode = format!("{} / {}", r.result.scene_id, r.result.episode_id);
+        if r.variant != variant {
+            bail!(
+                "{}: a record of variant {:?} (episode {episode}) in variant {variant:?}'s \
+                 file: every record names the variant that made it; was the file moved or \
+                 copied from another variant's folder?",
+                at(),
+                r.variant
+            );
+        }
+        if let Some(f) = r.fingerprint.as_deref().filter(|f| *f != fingerprint) {
+            bail!(
+                "{}: the record of episode {episode} has fingerprint {f}, variant {variant}'s \
+                 plan has {fingerprint}: it was made by another agent or environment (copied \
+                 from another run?); remove it or use a new --out",
+                at()
+            );
+        }
+        r.result
+            .check_measures()
+            .map_err(|e| anyhow::anyhow!("{}: episode {episode}: {e}", at()))?;
+        let key = r.key();
+        if let Some((first, old)) = out.get(&key)
+            && old.result.error.is_none()
+            && r.result.error.is_none()
+            && comparable(old) != comparable(&r)
+        {
+            bail!(
+                "{}: a second, different result of episode {episode} (the first is on line \
+                 {first}): a folder holds one result per episode and variant; remove the one \
+                 that does not belong",
+                at()
+            );
+        }
+        out.insert(key, (line, r));
+    }
+    Ok(out.into_iter().map(|(k, (_, r))| (k, r)).collect())
 }
 
 /// Writes records as JSON lines, atomically (sorted by key: what `merge` writes).

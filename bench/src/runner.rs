@@ -259,6 +259,10 @@ pub fn run_with(
     };
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("creating {}", opts.out.display()))?;
+    // One process at a time writes a run folder (held until this returns; the kernel releases
+    // it if the process dies), taken before its plan is read.
+    let _lock = ieve_io::lock::FolderLock::acquire(&opts.out)
+        .with_context(|| format!("--out {}", opts.out.display()))?;
     let plan_path = opts.out.join("plan.json");
     match opts.layout {
         Layout::Suite if plan_path.exists() => {
@@ -303,8 +307,8 @@ pub fn run_with(
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let path = opts.layout.episodes_file(&opts.out, &v.name);
         let runs: BTreeSet<usize> = v.episode_indices(selected.len()).into_iter().collect();
-        // Errored records are retried.
-        let done = record::read_records(&path)?;
+        // Errored records are retried; records of another variant or plan stop the run.
+        let done = read_checked(&opts.out, &plan, v)?;
         for e in &mine {
             let key = key_of(e);
             let i = index_of[&key];
@@ -341,6 +345,12 @@ pub fn run_with(
     let write_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     let failed = AtomicBool::new(false);
     let env_spec = &plan.suite.env;
+    let fingerprints: Vec<String> = plan
+        .suite
+        .variants
+        .iter()
+        .map(|v| v.fingerprint(env_spec))
+        .collect();
     // Shared per variant (the matcher), loaded only for variants with work left.
     let needed: BTreeSet<usize> = todo.values().flatten().map(|(vi, _)| *vi).collect();
     let prepared: Vec<Result<Prepared, String>> = plan
@@ -366,7 +376,7 @@ pub fn run_with(
                 }
                 let variant = &plan.suite.variants[vi];
                 let dir = opts.layout.dir(&opts.out, &variant.name);
-                let rec = run_one(
+                let mut rec = run_one(
                     &world,
                     &variant.env(env_spec),
                     &dataset,
@@ -377,6 +387,7 @@ pub fn run_with(
                     &opts.outputs,
                     &dir,
                 );
+                rec.fingerprint = Some(fingerprints[vi].clone());
                 if let Err(err) = logs[vi].append(&rec) {
                     failed.store(true, Ordering::SeqCst);
                     if let Ok(mut slot) = write_error.lock() {
@@ -470,7 +481,7 @@ fn run_passes(variants: &[Variant], first: Option<usize>, len: usize) -> Vec<usi
 /// Per variant `summary.json` (habitat-style means over the plan's episodes).
 pub fn write_summaries(out: &Path, plan: &RunPlan) -> Result<()> {
     for v in &plan.suite.variants {
-        let records = record::read_records(&plan.layout.episodes_file(out, &v.name))?;
+        let records = read_checked(out, plan, v)?;
         let results: Vec<EpisodeResult> = plan
             .episode_keys
             .iter()
@@ -483,6 +494,20 @@ pub fn write_summaries(out: &Path, plan: &RunPlan) -> Result<()> {
         )?;
     }
     Ok(())
+}
+
+/// Variant `v`'s records in the run folder `out` of `plan`, each checked to be its
+/// ([`record::read_variant_records`]).
+fn read_checked(
+    out: &Path,
+    plan: &RunPlan,
+    v: &Variant,
+) -> Result<BTreeMap<EpisodeKey, EpisodeRecord>> {
+    record::read_variant_records(
+        &plan.layout.episodes_file(out, &v.name),
+        &v.name,
+        &v.fingerprint(&plan.suite.env),
+    )
 }
 
 /// A scene's world, or why it failed to load.
@@ -524,8 +549,8 @@ fn truth(world: &World, goal: &Goal) -> Truth {
     Truth::new(goal.object_id, instances)
 }
 
-/// Runs one (variant, episode); every failure, panics included, becomes an errored record.
-/// `dir`: the variant's folder (for `outputs`).
+/// Runs one (variant, episode); every failure, panics included, becomes an errored record
+/// (without its fingerprint: the caller sets it). `dir`: the variant's folder (for `outputs`).
 #[allow(clippy::too_many_arguments)]
 fn run_one(
     loaded: &LoadedWorld,
@@ -550,6 +575,7 @@ fn run_one(
     };
     let errored = |msg: String| EpisodeRecord {
         variant: variant.name.clone(),
+        fingerprint: None,
         result: EpisodeResult::errored(&e.episode_id, &e.scene_id, msg),
         facts: facts.clone(),
         mode_steps: None,
@@ -638,6 +664,7 @@ fn run_one(
         let cost = recorder.cost(started.elapsed().as_secs_f64());
         let trace = recorder.tracer.take().map(Tracer::finish);
         Ok(EpisodeRecord {
+            fingerprint: None,
             outcome: trace.as_ref().map(|t| taxonomy::classify(&result, t)),
             trace,
             variant: variant.name.clone(),
@@ -675,7 +702,7 @@ pub fn collect(
         .variants
         .iter()
         .map(|v| {
-            let mut recs = record::read_records(&plan.layout.episodes_file(out, &v.name))?;
+            let mut recs = read_checked(out, plan, v)?;
             recs.retain(|k, _| keys.contains(k));
             Ok((v.name.clone(), recs))
         })
@@ -693,6 +720,7 @@ mod tests {
             label: name.into(),
             agent: AgentSpec::Random,
             camera: None,
+            embodiment: None,
             limit,
             paper: None,
         }

@@ -373,6 +373,13 @@ pub struct SegEvaluation {
     /// point (`None`: the dataset has no instance depths).
     #[serde(default)]
     pub noise_fit: Option<NoiseFit>,
+    /// NaN or infinite values among the model's scores (or class probabilities), over all
+    /// frames, and the frames with any: they count as no detection, so a model that outputs
+    /// NaN scores AP 0; the report warns.
+    #[serde(default)]
+    pub non_finite_outputs: usize,
+    #[serde(default)]
+    pub frames_with_non_finite_outputs: usize,
 }
 
 pub const EVALUATION_FORMAT: &str = "ieve-seg-evaluation/1";
@@ -437,6 +444,8 @@ pub fn evaluate(
     let (mut observations, mut false_positives) = (Vec::new(), Vec::new());
     let fp_min_area_px = NoiseSpec::default().false_positive_min_area_px;
     let mut times = Vec::with_capacity(frames.len());
+    // (values, frames)
+    let mut non_finite = (0usize, 0usize);
     for f in frames {
         let (w, h, rgb) = read_rgb(&data.join(&f.image))?;
         let sem = read_ids(&data.join(&f.semantic), w, h)?;
@@ -446,6 +455,8 @@ pub fn evaluate(
             .instances(w, h, &rgb)
             .with_context(|| format!("{}", data.join(&f.image).display()))?;
         times.push(start.elapsed().as_secs_f64() * 1e3);
+        non_finite.0 += det.non_finite_outputs;
+        non_finite.1 += (det.non_finite_outputs > 0) as usize;
         let truth_category = |i: usize| {
             let s = sem[i] as usize;
             (1..=Category::ALL.len())
@@ -536,14 +547,26 @@ pub fn evaluate(
         goal_unclassified: unclassified,
         goal_by_category: by_category,
         noise_fit: noise_fit::fit(&observations, &false_positives),
+        non_finite_outputs: non_finite.0,
+        frames_with_non_finite_outputs: non_finite.1,
     })
 }
 
 /// The evaluation as a Markdown table.
 pub fn report_md(e: &SegEvaluation) -> String {
     let f = |v: Option<f64>| v.map_or("—".into(), |v| format!("{v:.3}"));
+    let warning = if e.non_finite_outputs > 0 {
+        format!(
+            "**Warning:** the model output {} NaN or infinite scores in {} of the {} frames; \
+             they count as no detection, so these figures measure a broken output, not the \
+             model.\n\n",
+            e.non_finite_outputs, e.frames_with_non_finite_outputs, e.frames
+        )
+    } else {
+        String::new()
+    };
     let mut s = format!(
-        "# Segmenter on `{}`\n\nModel `{}`, {} frames. Mask AP COCO-style (IoU 0.50:0.95, 101 \
+        "# Segmenter on `{}`\n\n{warning}Model `{}`, {} frames. Mask AP COCO-style (IoU 0.50:0.95, 101 \
          recall points), ground truth under {} px ignored, detections ranked down to score {}; \
          precision / recall at IoU 0.5 of the detections the agent keeps (score ≥ {}).\n\n\
          | category | instances | detections | AP50 | AP75 | AP | precision | recall |\n\
@@ -631,6 +654,41 @@ pub fn report_md(e: &SegEvaluation) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Issue 39: a segmentation model that outputs NaN scores scored AP 0 without a warning.
+    #[test]
+    fn nan_scores_are_counted_and_the_report_warns() {
+        let mut e = SegEvaluation {
+            format: EVALUATION_FORMAT.into(),
+            data: "data".into(),
+            model: "nan.onnx".into(),
+            frames: 4,
+            min_area_px: 100,
+            ap_score_threshold: 0.05,
+            operating_score: 0.5,
+            categories: Vec::new(),
+            mean_ap50: None,
+            mean_ap: None,
+            ms_per_frame_median: 1.0,
+            ms_per_frame_p90: 1.0,
+            goals: 0,
+            goal_accuracy: None,
+            goal_unclassified: 0,
+            goal_by_category: BTreeMap::new(),
+            noise_fit: None,
+            non_finite_outputs: 0,
+            frames_with_non_finite_outputs: 0,
+        };
+        assert!(!report_md(&e).contains("Warning"));
+        (e.non_finite_outputs, e.frames_with_non_finite_outputs) = (12, 3);
+        let md = report_md(&e);
+        assert!(
+            md.contains(
+                "**Warning:** the model output 12 NaN or infinite scores in 3 of the 4 frames"
+            ),
+            "{md}"
+        );
+    }
 
     fn inst(category: Category, area_px: u32, score: f32) -> Instance {
         Instance {

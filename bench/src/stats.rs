@@ -19,14 +19,45 @@ use serde::{Deserialize, Serialize};
 /// The standard normal quantile at 0.975.
 pub const Z_975: f64 = 1.959_963_984_540_054;
 
-/// A point estimate with its 95% interval.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// A point estimate with its 95% interval. In JSON an estimate without samples has no value
+/// (`"value": null`, `n` 0), not a 0 that reads as a measured one.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Estimate {
     pub value: f64,
     /// Lower and upper bound; `None` when there are too few samples for an interval.
     pub ci95: Option<[f64; 2]>,
     /// Samples it was computed from.
     pub n: usize,
+}
+
+/// [`Estimate`] as JSON.
+#[derive(Serialize, Deserialize)]
+struct EstimateJson {
+    value: Option<f64>,
+    ci95: Option<[f64; 2]>,
+    n: usize,
+}
+
+impl Serialize for Estimate {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        EstimateJson {
+            value: (self.n > 0).then_some(self.value),
+            ci95: self.ci95,
+            n: self.n,
+        }
+        .serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Estimate {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let e = EstimateJson::deserialize(d)?;
+        Ok(Estimate {
+            value: e.value.unwrap_or(0.0),
+            ci95: e.ci95,
+            n: e.n,
+        })
+    }
 }
 
 impl Estimate {
@@ -317,6 +348,26 @@ pub fn ln_gamma(x: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    /// Issue 39: an empty variant's estimates read as none, not as a measured 0.
+    #[test]
+    fn an_estimate_without_samples_has_no_value_in_json() {
+        use super::*;
+        let empty = serde_json::to_value(wilson(0, 0)).unwrap();
+        assert_eq!(
+            empty,
+            serde_json::json!({"value": null, "ci95": null, "n": 0})
+        );
+        let some = wilson(1, 2);
+        let json = serde_json::to_value(some).unwrap();
+        assert_eq!(json["value"], 0.5);
+        assert_eq!(serde_json::from_value::<Estimate>(json).unwrap(), some);
+        assert_eq!(
+            serde_json::from_value::<Estimate>(empty).unwrap(),
+            wilson(0, 0)
+        );
+        assert_eq!(mean_t(&[]).fmt(3), "—");
+    }
+
     #[test]
     fn unpaired_newcombe_matches_the_published_example() {
         // Newcombe (1998), Table II, example (a): 56/70 vs 48/80 → 0.2 [0.0524, 0.3339].

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use ieve_sim::env::EnvSpec;
+use ieve_sim::physics::{EmbodimentSpec, opt_embodiment_or_preset};
 use ieve_sim::render::{CameraSpec, opt_spec_or_preset};
 use serde::{Deserialize, Serialize};
 
@@ -55,6 +56,14 @@ pub struct Variant {
         skip_serializing_if = "Option::is_none"
     )]
     pub camera: Option<CameraSpec>,
+    /// The body this variant moves when it is not the suite's `env.embodiment` (its numbers or
+    /// a preset's name, e.g. `"ieve-release"`: the release's 0.10 m radius).
+    #[serde(
+        default,
+        deserialize_with = "opt_embodiment_or_preset",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub embodiment: Option<EmbodimentSpec>,
     /// Run this variant on only `limit` of the plan's episodes, evenly spaced through the
     /// plan's order (as `--limit` picks them). The runner takes the smaller subsets first, so
     /// a run cut short holds every variant on the same episodes.
@@ -81,14 +90,27 @@ impl Variant {
         evenly_spaced(len, self.limit.unwrap_or(len))
     }
 
-    /// The environment this variant runs in: the suite's, seen through its own camera if it
-    /// names one.
+    /// The environment this variant runs in: the suite's, seen through its own camera and
+    /// moved as its own body if it names them.
     pub fn env(&self, suite_env: &EnvSpec) -> EnvSpec {
         let mut env = suite_env.clone();
         if let Some(c) = self.camera {
             env.camera = c;
         }
+        if let Some(b) = &self.embodiment {
+            env.embodiment = b.clone();
+        }
         env
+    }
+
+    /// What decides this variant's records, as 16 hex digits: FNV-1a of the JSON of its agent
+    /// and the environment it runs in ([`Variant::env`]). Every record carries it, so that a
+    /// record of another agent or environment (another `max_steps`, another camera) is refused
+    /// where it does not belong; its name, label, limit and the paper's numbers do not enter.
+    pub fn fingerprint(&self, suite_env: &EnvSpec) -> String {
+        // Plain data serializes infallibly (no maps with non-string keys).
+        let json = serde_json::to_vec(&(&self.agent, &self.env(suite_env))).unwrap_or_default();
+        format!("{:016x}", ieve_io::fnv1a64(&json))
     }
 }
 
@@ -218,6 +240,7 @@ impl Suite {
                 label: label.into(),
                 agent,
                 camera: None,
+                embodiment: None,
                 limit: None,
                 paper: None,
             }],
@@ -244,6 +267,36 @@ impl Suite {
     }
 }
 
+/// The first agent config of a suite's text that does not read, with the path of its field:
+/// a variant's `agent` is an internally tagged enum, whose buffered content loses the path
+/// below it (serde reports `variants[3].agent`), so each config is read again on its own.
+fn agent_config_error(text: &str) -> Option<String> {
+    let v: serde_json::Value = serde_json::from_str(text).ok()?;
+    let origin = Path::new("config");
+    for (i, variant) in v.get("variants")?.as_array()?.iter().enumerate() {
+        let Some(config) = variant.pointer("/agent/config") else {
+            continue;
+        };
+        let bytes = config.to_string();
+        let read = match variant.pointer("/agent/kind").and_then(|k| k.as_str()) {
+            Some("ieve") => ieve_io::json::parse::<ieve_agent::IeveConfig>(&bytes, origin).err(),
+            Some("mod-iin") => {
+                ieve_io::json::parse::<ieve_agent::mod_iin::ModIinConfig>(&bytes, origin).err()
+            }
+            _ => None,
+        };
+        if let Some(ieve_io::Error {
+            kind: ieve_io::ErrorKind::Json { field, message, .. },
+            ..
+        }) = read
+        {
+            let at = field.map_or_else(String::new, |f| format!(".{f}"));
+            return Some(format!("variants[{i}].agent.config{at}: {message}"));
+        }
+    }
+    None
+}
+
 /// The suites built in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BuiltinSuite {
@@ -251,14 +304,16 @@ pub enum BuiltinSuite {
     Table1,
     Table2,
     Eve,
+    Cameras,
 }
 
 impl BuiltinSuite {
-    pub const ALL: [BuiltinSuite; 4] = [
+    pub const ALL: [BuiltinSuite; 5] = [
         BuiltinSuite::Smoke,
         BuiltinSuite::Table1,
         BuiltinSuite::Table2,
         BuiltinSuite::Eve,
+        BuiltinSuite::Cameras,
     ];
 
     pub fn name(self) -> &'static str {
@@ -267,6 +322,7 @@ impl BuiltinSuite {
             BuiltinSuite::Table1 => "table1",
             BuiltinSuite::Table2 => "table2",
             BuiltinSuite::Eve => "eve",
+            BuiltinSuite::Cameras => "cameras",
         }
     }
 
@@ -276,6 +332,7 @@ impl BuiltinSuite {
             BuiltinSuite::Table1 => include_str!("suites/table1.json"),
             BuiltinSuite::Table2 => include_str!("suites/table2.json"),
             BuiltinSuite::Eve => include_str!("suites/eve.json"),
+            BuiltinSuite::Cameras => include_str!("suites/cameras.json"),
         }
     }
 
@@ -285,7 +342,7 @@ impl BuiltinSuite {
     }
 }
 
-/// `--suite smoke|table1|table2|FILE.json`.
+/// `--suite smoke|table1|table2|eve|cameras|FILE.json`.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SuiteRef {
     Builtin(BuiltinSuite),
@@ -302,7 +359,7 @@ impl std::str::FromStr for SuiteRef {
             return Ok(SuiteRef::File(PathBuf::from(s)));
         }
         Err(format!(
-            "unknown suite {s:?} (expected smoke, table1, table2, eve or a FILE.json)"
+            "unknown suite {s:?} (expected smoke, table1, table2, eve, cameras or a FILE.json)"
         ))
     }
 }
@@ -326,8 +383,14 @@ impl Suite {
 
     /// Parses and validates suite JSON; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Suite> {
-        let suite: Suite =
-            serde_json::from_str(text).with_context(|| format!("suite {origin}: invalid JSON"))?;
+        // Errors name the field's path (`variants[3].agent.config.matcher.threads`).
+        let suite: Suite = match ieve_io::json::parse(text, Path::new(origin)) {
+            Ok(s) => s,
+            Err(e) => {
+                let inner = agent_config_error(text).map_or_else(String::new, |m| format!("; {m}"));
+                bail!("suite {origin}: invalid JSON: {e}{inner}");
+            }
+        };
         suite
             .validate()
             .with_context(|| format!("suite {origin}"))?;
@@ -335,7 +398,8 @@ impl Suite {
     }
 
     /// Checks the format tag, variant names (unique, `[a-z0-9-]`), orderings (naming
-    /// variants of the suite) and the environment spec.
+    /// variants of the suite), the environment spec, and each variant's agent in its own
+    /// environment ([`AgentSpec::validate_in`]).
     pub fn validate(&self) -> Result<()> {
         if self.format != SUITE_FORMAT {
             bail!("format = {:?}, expected {SUITE_FORMAT:?}", self.format);
@@ -376,7 +440,18 @@ impl Suite {
                 }
             }
         }
-        self.env.validate().map_err(|e| anyhow::anyhow!("env.{e}"))
+        self.env
+            .validate()
+            .map_err(|e| anyhow::anyhow!("env.{e}"))?;
+        for (i, v) in self.variants.iter().enumerate() {
+            v.env(&self.env)
+                .validate()
+                .map_err(|e| anyhow::anyhow!("variants[{i}] ({}): env.{e}", v.name))?;
+            v.agent
+                .validate_in(&v.env(&self.env))
+                .with_context(|| format!("variants[{i}] ({}).agent", v.name))?;
+        }
+        Ok(())
     }
 
     pub fn variant(&self, name: &str) -> Option<&Variant> {
@@ -423,6 +498,117 @@ mod tests {
         one.validate().unwrap();
         let e = format!("{:#}", s.only(&["nope".into()]).unwrap_err());
         assert!(e.contains("\"nope\"") && e.contains("eve, ee"), "{e}");
+    }
+
+    /// Every numeric leaf of `v` (objects' fields and arrays' items), with its path and the
+    /// name of the field it is (or is an item of).
+    fn numeric_leaves(
+        v: &serde_json::Value,
+        path: &str,
+        field: &str,
+        out: &mut Vec<(String, String)>,
+    ) {
+        match v {
+            serde_json::Value::Number(_) => out.push((path.to_string(), field.to_string())),
+            serde_json::Value::Object(m) => {
+                for (k, x) in m {
+                    numeric_leaves(x, &format!("{path}/{k}"), k, out);
+                }
+            }
+            serde_json::Value::Array(a) => {
+                for (i, x) in a.iter().enumerate() {
+                    numeric_leaves(x, &format!("{path}/{i}"), field, out);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// Issue 39: bounds for the numeric fields a user sets. The schema is walked: every numeric
+    /// leaf of the smoke suite written out in full (every field, defaults included) is set to
+    /// 0, −1 and 1e12 in turn (NaN, which JSON cannot hold, on the float fields through the
+    /// structs); a value refused must be refused naming its field, and the bounded fields
+    /// below must refuse every one of them.
+    #[test]
+    fn issue39_numeric_fields_refuse_0_minus_1_nan_and_1e12_naming_the_field() {
+        let suite = BuiltinSuite::Smoke.suite().unwrap();
+        let full = serde_json::to_value(&suite).unwrap();
+        let mut leaves = Vec::new();
+        numeric_leaves(&full, "", "", &mut leaves);
+        // (JSON pointer below a variant's agent or the suite, the values it must refuse.)
+        let xfeat = "/variants/3/agent/config/matcher";
+        let bounded: Vec<(String, Vec<f64>)> = vec![
+            (format!("{xfeat}/input_scale"), vec![0.0, -1.0, 1e12, 4.5]),
+            (format!("{xfeat}/threads"), vec![0.0, -1.0, 1e12, 65.0]),
+            (
+                format!("{xfeat}/max_keypoints"),
+                vec![0.0, -1.0, 1e12, 5000.0],
+            ),
+            (
+                "/variants/4/agent/config/matcher/threads".into(),
+                vec![0.0, -1.0, 1e12],
+            ),
+            (
+                "/env/goal_image_px".into(),
+                vec![0.0, -1.0, 1e12, 100_000.0, 63.0],
+            ),
+            ("/env/max_steps".into(), vec![0.0, -1.0, 1e12]),
+        ];
+        let parse = |v: &serde_json::Value| Suite::parse(&v.to_string(), "walk.json");
+        let (mut accepted, mut unnamed, mut unbounded) = (Vec::new(), Vec::new(), Vec::new());
+        for (path, field) in &leaves {
+            if path.contains("/paper/") || path.starts_with("/orderings") {
+                continue; // the paper's numbers are data, not settings
+            }
+            let must: Vec<f64> = bounded
+                .iter()
+                .find(|(p, _)| p == path)
+                .map(|(_, v)| v.clone())
+                .unwrap_or_default();
+            for value in [0.0, -1.0, 1e12].into_iter().chain(must.iter().copied()) {
+                let mut v = full.clone();
+                let number = if value.fract() == 0.0 && value.abs() < 1e15 {
+                    serde_json::json!(value as i64)
+                } else {
+                    serde_json::json!(value)
+                };
+                *v.pointer_mut(path).unwrap() = number;
+                match parse(&v) {
+                    Err(e) => {
+                        let e = format!("{e:#}");
+                        if !e.contains(field.as_str()) {
+                            unnamed.push(format!("{path} = {value}: {e}"));
+                        }
+                    }
+                    Ok(_) if must.contains(&value) => unbounded.push(format!("{path} = {value}")),
+                    Ok(_) => accepted.push(format!("{path} = {value}")),
+                }
+            }
+        }
+        assert!(
+            unnamed.is_empty(),
+            "refused without naming the field: {unnamed:#?}"
+        );
+        assert!(unbounded.is_empty(), "accepted: {unbounded:#?}");
+        assert!(
+            bounded
+                .iter()
+                .all(|(p, _)| leaves.iter().any(|(l, _)| l == p)),
+            "a bounded field is not in the walked suite"
+        );
+        eprintln!(
+            "{} of {} numeric leaves × values accepted (unbounded or in range): {accepted:#?}",
+            accepted.len(),
+            leaves.len() * 3
+        );
+        // NaN, through the structs.
+        let mut s = suite.clone();
+        let AgentSpec::Ieve { config } = &mut s.variants[3].agent else {
+            panic!("variant 3 is IEVE")
+        };
+        config.matcher.input_scale = f32::NAN;
+        let e = format!("{:#}", s.validate().unwrap_err());
+        assert!(e.contains("matcher.input_scale = NaN"), "{e}");
     }
 
     #[test]

@@ -385,3 +385,158 @@ fn merge_refuses_an_incomplete_shard() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+// Issue 39: two writers, one folder.
+
+/// The references (shortest-path, random) on `limit` smoke episodes of at most `max_steps`.
+fn references_suite(max_steps: u32) -> Suite {
+    let mut s = quick_suite();
+    s.env.max_steps = max_steps;
+    s.variants
+        .retain(|v| matches!(v.name.as_str(), "shortest-path" | "random"));
+    s.orderings.clear();
+    s
+}
+
+/// The lines of a file.
+fn file_lines(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect()
+}
+
+/// Issue 39, defect 4: `bench report` trusted folder names over records: with two variants'
+/// `episodes.jsonl` swapped it printed random's numbers on the shortest-path row, although
+/// every record names its variant. Report, resume and merge now refuse the file, naming it
+/// and the line.
+#[test]
+fn issue39_bench_report_trusts_the_records_over_the_folder_names() {
+    let out = scratch("swapped-variants");
+    let suite = references_suite(40);
+    let opts = options(suite, Some(2), Shard::ALL, 2, &out);
+    runner::run(&opts, &|_| {}).unwrap();
+    write_report(&out).unwrap();
+    let (sp, random) = (
+        episodes_file(&out, "shortest-path"),
+        episodes_file(&out, "random"),
+    );
+    let tmp = out.join("swap.jsonl");
+    std::fs::rename(&sp, &tmp).unwrap();
+    std::fs::rename(&random, &sp).unwrap();
+    std::fs::rename(&tmp, &random).unwrap();
+    let e = format!("{:#}", write_report(&out).unwrap_err());
+    assert!(
+        e.contains(&format!("{}, line 1", sp.display()))
+            && e.contains("a record of variant \"random\"")
+            && e.contains("in variant \"shortest-path\"'s file"),
+        "{e}"
+    );
+    // A resume refuses the folder the same way, before running anything.
+    let e = format!("{:#}", runner::run(&opts, &|_| {}).unwrap_err());
+    assert!(e.contains(&format!("{}, line 1", sp.display())), "{e}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// Issue 39: every record carries its variant's fingerprint; a record copied from a run of
+/// another plan (another `max_steps`) is refused by report, resume and merge, naming the file
+/// and the line; records written before fingerprints existed are taken on the plan's word.
+#[test]
+fn issue39_records_of_another_plan_are_refused_and_legacy_records_accepted() {
+    let five = scratch("fingerprint-5-steps");
+    let many = scratch("fingerprint-40-steps");
+    let run = |suite: Suite, out: &Path| {
+        let opts = options(suite, Some(2), Shard::ALL, 2, out);
+        runner::run(&opts, &|_| {}).unwrap();
+        opts
+    };
+    run(references_suite(5), &five);
+    let opts = run(references_suite(40), &many);
+    let log = episodes_file(&many, "shortest-path");
+    let mine = file_lines(&log);
+    let theirs = file_lines(&episodes_file(&five, "shortest-path"));
+    let fp = |line: &str| {
+        serde_json::from_str::<serde_json::Value>(line).unwrap()["fingerprint"]
+            .as_str()
+            .map(String::from)
+    };
+    let v = opts.suite.variant("shortest-path").unwrap();
+    assert_eq!(fp(&mine[0]), Some(v.fingerprint(&opts.suite.env)));
+    assert_ne!(
+        fp(&mine[0]),
+        fp(&theirs[0]),
+        "max_steps enters the fingerprint"
+    );
+    // A 5-step record appended to the 40-step folder, as a copy would.
+    std::fs::write(&log, format!("{}\n{}\n", mine.join("\n"), theirs[0])).unwrap();
+    let want = format!("{}, line 3", log.display());
+    let e = format!("{:#}", write_report(&many).unwrap_err());
+    assert!(
+        e.contains(&want)
+            && e.contains("fingerprint")
+            && e.contains("another agent or environment"),
+        "{e}"
+    );
+    let e = format!("{:#}", runner::run(&opts, &|_| {}).unwrap_err());
+    assert!(e.contains(&want), "{e}");
+    // Records without a fingerprint (written before it existed) are accepted: report and
+    // resume go on.
+    let legacy: Vec<String> = mine
+        .iter()
+        .map(|l| {
+            let mut r: serde_json::Value = serde_json::from_str(l).unwrap();
+            r.as_object_mut().unwrap().remove("fingerprint");
+            r.to_string()
+        })
+        .collect();
+    std::fs::write(&log, format!("{}\n", legacy.join("\n"))).unwrap();
+    write_report(&many).unwrap();
+    let again = runner::run(&opts, &|_| {}).unwrap();
+    assert_eq!((again.ran, again.resumed), (0, 4));
+    // A hand-edited measure out of its range is refused, naming the field.
+    let mut r: serde_json::Value = serde_json::from_str(&legacy[0]).unwrap();
+    r["spl"] = (-3.0).into();
+    std::fs::write(&log, format!("{r}\n{}\n", legacy[1])).unwrap();
+    let e = format!("{:#}", write_report(&many).unwrap_err());
+    assert!(
+        e.contains(&format!("{}, line 1", log.display())) && e.contains("spl = -3"),
+        "{e}"
+    );
+    // Two different finished results of one episode: the second is refused, naming both lines.
+    let mut other: serde_json::Value = serde_json::from_str(&legacy[0]).unwrap();
+    other["steps"] = (other["steps"].as_u64().unwrap() + 1).into();
+    std::fs::write(&log, format!("{}\n{}\n{other}\n", legacy[0], legacy[1])).unwrap();
+    let e = format!("{:#}", write_report(&many).unwrap_err());
+    assert!(
+        e.contains(&format!("{}, line 3", log.display())) && e.contains("line 1"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&five);
+    let _ = std::fs::remove_dir_all(&many);
+}
+
+/// Issue 39, defect 1 (in one process): a run folder is owned by one writer at a time; the
+/// lock is taken before the plan is read, and released when the run ends.
+#[test]
+fn issue39_a_run_folder_has_one_writer_at_a_time() {
+    let out = scratch("locked");
+    std::fs::create_dir_all(&out).unwrap();
+    let opts = options(references_suite(5), Some(1), Shard::ALL, 1, &out);
+    let held = ieve_io::lock::FolderLock::acquire(&out).unwrap();
+    let e = format!("{:#}", runner::run(&opts, &|_| {}).unwrap_err());
+    assert!(
+        e.contains(&format!("--out {}", out.display()))
+            && e.contains(&format!("pid {}", std::process::id()))
+            && e.contains("one process at a time"),
+        "{e}"
+    );
+    assert!(!out.join("plan.json").exists(), "refused before the plan");
+    drop(held);
+    runner::run(&opts, &|_| {}).unwrap();
+    assert!(
+        !out.join(ieve_io::lock::LOCK_FILE).exists(),
+        "released (and its file removed) when the run ended"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -148,7 +148,7 @@ fn follower() -> Result<Box<dyn ieve_agent::Agent>, ieve_agent::policy::AgentErr
 }
 
 /// Records without what differs between any two runs (wall clock, cost), the variant name and
-/// the failure taxonomy (kept for navigation agents, not for references).
+/// fingerprint and the failure taxonomy (kept for navigation agents, not for references).
 fn comparable(path: &Path) -> Vec<(record::EpisodeKey, serde_json::Value)> {
     record::read_records(path)
         .unwrap()
@@ -156,6 +156,7 @@ fn comparable(path: &Path) -> Vec<(record::EpisodeKey, serde_json::Value)> {
         .map(|(k, r)| {
             let mut r = r.without_wall_clock();
             r.variant.clear();
+            r.fingerprint = None;
             r.trace = None;
             r.outcome = None;
             (k, serde_json::to_value(r).unwrap())
@@ -211,6 +212,7 @@ fn an_external_agent_runs_through_its_caller_and_a_suite_shows_its_records() {
         let mut r = recs[k].without_wall_clock();
         assert_eq!(r.variant, "mine");
         r.variant.clear();
+        r.fingerprint = None;
         r.trace = None;
         r.outcome = None;
         assert_eq!(&serde_json::to_value(r).unwrap(), v);

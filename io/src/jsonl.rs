@@ -25,6 +25,12 @@ pub const MAX_LINE_BYTES: u64 = 1 << 20;
 /// line (no newline) is ignored; any other line that does not parse is an error naming the
 /// file and the line. Blank lines are skipped.
 pub fn read<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>> {
+    Ok(read_numbered(path)?.into_iter().map(|(_, v)| v).collect())
+}
+
+/// [`read`], each value with its 1-based line in the file (for errors about a value that
+/// parses but does not belong: a record of another run).
+pub fn read_numbered<T: DeserializeOwned>(path: &Path) -> Result<Vec<(usize, T)>> {
     let f = match File::open(path) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
@@ -37,10 +43,13 @@ pub fn read<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>> {
 /// parse, the last one with or without its newline. A missing file is an error.
 pub fn read_strict<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>> {
     let f = File::open(path).map_err(|e| Error::io(path, e))?;
-    read_lines(f, path, true)
+    Ok(read_lines(f, path, true)?
+        .into_iter()
+        .map(|(_, v)| v)
+        .collect())
 }
 
-fn read_lines<T: DeserializeOwned>(f: File, path: &Path, strict: bool) -> Result<Vec<T>> {
+fn read_lines<T: DeserializeOwned>(f: File, path: &Path, strict: bool) -> Result<Vec<(usize, T)>> {
     check_regular(&f, path)?;
     let mut reader = BufReader::new(f);
     let (mut out, mut buf) = (Vec::new(), Vec::new());
@@ -72,7 +81,7 @@ fn read_lines<T: DeserializeOwned>(f: File, path: &Path, strict: bool) -> Result
             // follows it).
             break;
         }
-        out.push(parse_at(line, path, n - 1)?);
+        out.push((n, parse_at(line, path, n - 1)?));
     }
     Ok(out)
 }

@@ -9,6 +9,8 @@
 //!   torn-line rule: a last line without its newline (an interrupted write) is ignored on read
 //!   and cut off before the next append; any other line that does not parse is an error naming
 //!   the file and the line.
+//! - [`lock`]: a folder owned by one process at a time ([`lock::FolderLock`], `flock` on a file
+//!   naming its holder's pid and host; what it guarantees on NFS is in the module's docs).
 //! - [`fnv1a64`]: the stable 64-bit hash of seeds and fingerprints.
 //!
 //! Every error is an [`Error`]: the path, then what went wrong there (an I/O error prints its
@@ -21,6 +23,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 pub mod json;
 pub mod jsonl;
+pub mod lock;
 
 /// An I/O or format error about one file.
 #[derive(Debug, thiserror::Error)]
@@ -56,6 +59,9 @@ pub enum ErrorKind {
     /// A device, folder or FIFO where a regular file is needed (e.g. `/dev/full`).
     #[error("not a regular file")]
     NotRegularFile,
+    /// A folder's lock ([`lock::FolderLock`]) that another holder has: who (pid and host).
+    #[error("held by {0}: one process at a time writes this folder")]
+    Locked(String),
 }
 
 impl Error {

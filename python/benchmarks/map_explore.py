@@ -4,7 +4,7 @@ decisions) of a split, the scene loading and the first reset untimed. Prints a t
 writes it as JSON.
 
     python python/benchmarks/map_explore.py [--episodes scenes/val/episodes/val] [--decisions 400]
-        [--out runs/bench/map-explore.json]
+        [--out runs/map-explore.json]
 """
 
 import argparse

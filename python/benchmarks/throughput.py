@@ -8,7 +8,7 @@ Both step the same random velocities (environment t draws from SplitMix64 seeded
 `ieve perf sim` does, so both render the same views: a frame's cost depends on what it sees),
 with RGB + depth + instance ids rendered, on the first episode of the smoke split
 (scenes/smoke/smoke-000.glb); each timing includes one reset and excludes making the renderer and loading the scene.
-A vector env steps in lockstep (each step waits for all), so its Rust baseline does too. Writes runs/bench/python-throughput.{json,md}.
+A vector env steps in lockstep (each step waits for all), so its Rust baseline does too. Writes OUT.json and OUT.md (--out, default runs/python-throughput); a recorded run goes in a folder of runs/bench/ (see its README.md).
 
     python python/benchmarks/throughput.py [--steps 100] [--rounds 20] [--bin target/release/ieve]
 """
@@ -104,7 +104,7 @@ def main():
     p.add_argument("--steps", type=int, default=100, help="steps per env per round")
     p.add_argument("--rounds", type=int, default=20)
     p.add_argument("--bin", default="target/release/ieve")
-    p.add_argument("--out", default="runs/bench/python-throughput")
+    p.add_argument("--out", default="runs/python-throughput")
     args = p.parse_args()
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
     index = first_episode_index(ieve.IINEnv(SMOKE, obs_keys=("gps",)))

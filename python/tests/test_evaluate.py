@@ -16,6 +16,8 @@ def records(path):
         r = json.loads(line)
         for k in ("wall_secs", "cost", "variant"):
             r.pop(k)
+        # The fingerprint names the variant's agent, which differs between the rows compared.
+        r.pop("fingerprint", None)
         rec = {k: r.pop(k, None) for k in ("trajectory_xz_m", "trace", "outcome", "mode_steps")}
         rec["result"] = r
         out[(r["scene_id"], r["episode_id"])] = rec

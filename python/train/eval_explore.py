@@ -12,7 +12,7 @@ the end), ``explore.png`` and ``explore.md`` (m² after 100, 200, 500 and 1,000 
 standard error over episodes) in ``--out``. Usage::
 
     python python/train/eval_explore.py --policy assets/policies/explore-rl.onnx \\
-        --episodes scenes/val/episodes/val --limit 50 --out runs/bench/explore-rl
+        --episodes scenes/val/episodes/val --limit 50 --out runs/explore-eval
 """
 
 from __future__ import annotations

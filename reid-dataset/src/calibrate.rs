@@ -414,6 +414,27 @@ fn decisions(
         .collect()
 }
 
+/// Train and val must come from disjoint houses (else val scores are train scores): the
+/// first scene in both is an error naming both folders. Checked for the per-view sets and
+/// for the approach sequences.
+pub fn disjoint_houses(train: &PairSet, val: &PairSet) -> Result<(), ReidError> {
+    let train_scenes: std::collections::BTreeSet<&str> =
+        train.pairs.iter().map(|p| p.scene.as_str()).collect();
+    match val
+        .pairs
+        .iter()
+        .find(|p| train_scenes.contains(p.scene.as_str()))
+    {
+        Some(shared) => Err(ReidError::Other(format!(
+            "{} and {}: scene {} is in both train and val; fit and score on disjoint houses",
+            train.dir.display(),
+            val.dir.display(),
+            shared.scene
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// Fits the thresholds on `train`, scores `val`, and returns the report (nothing written).
 pub fn fit(
     train: &PairSet,
@@ -422,20 +443,7 @@ pub fn fit(
 ) -> Result<CalibrationReport, ReidError> {
     let omega = options.omega;
     let levels = train.common_levels(val)?;
-    let train_scenes: std::collections::BTreeSet<&str> =
-        train.pairs.iter().map(|p| p.scene.as_str()).collect();
-    if let Some(shared) = val
-        .pairs
-        .iter()
-        .find(|p| train_scenes.contains(p.scene.as_str()))
-    {
-        return Err(ReidError::Other(format!(
-            "{} and {}: scene {} is in both train and val; fit and score on disjoint houses",
-            train.dir.display(),
-            val.dir.display(),
-            shared.scene
-        )));
-    }
+    disjoint_houses(train, val)?;
     if omega == Omega::Box && train.pairs.iter().any(|p| p.omega_box.is_none()) {
         return Err(ReidError::Other(format!(
             "{}: omega box needs an evaluation run with --mask",
@@ -803,6 +811,7 @@ pub fn calibrate(
     let mut report = fit(&train, &val, options)?;
     if let Some((st, sv)) = sequences {
         let (st, sv) = (PairSet::read(st)?, PairSet::read(sv)?);
+        disjoint_houses(&st, &sv)?;
         report.approach = Some(crate::approach::calibrate_approaches(
             &st,
             &sv,

@@ -746,6 +746,59 @@ fn calibrate_writes_the_agent_thresholds_file() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Writes `pairs` as an evaluation folder `dir` (eval.json + pairs.jsonl).
+fn write_eval_folder(dir: &Path, pairs: Vec<PairScore>) {
+    let set = pair_set(pairs, &dir.display().to_string());
+    std::fs::create_dir_all(dir).unwrap();
+    let info = EvalInfo {
+        data: dir.to_path_buf(),
+        ..set.info.clone()
+    };
+    ieve_reid::record::write_json(&dir.join("eval.json"), &info).unwrap();
+    ieve_reid::record::write_jsonl(&dir.join("pairs.jsonl"), &set.pairs).unwrap();
+}
+
+/// Issue 39, defect 5: `reid calibrate --train-sequences X --val-sequences X` was accepted
+/// (val scores were train scores) while the same overlap of `--train` and `--val` was
+/// refused. Both are refused by the one rule, naming the shared house.
+#[test]
+fn issue39_calibrate_refuses_the_same_train_and_val_sequences() {
+    let dir = tmp("same-sequences");
+    let table = [
+        (Level::Easy, 40, 60),
+        (Level::Medium, 60, 80),
+        (Level::Hard, 90, 100),
+    ];
+    write_eval_folder(&dir.join("train"), synthetic(&table, "train-000"));
+    write_eval_folder(&dir.join("val"), synthetic(&table, "val-000"));
+    // One folder of approach sequences, in house train-000.
+    let mut pairs = Vec::new();
+    for k in 0..4u32 {
+        let mut p = synthetic(&[(Level::Hard, 0, 0)], "train-000").remove(0);
+        p.image = format!("approach-{k}");
+        p.sequence = Some(format!("train-000_1_0/lookalike-{k}"));
+        p.step = Some(0);
+        pairs.push(p);
+    }
+    let seq = dir.join("seq");
+    write_eval_folder(&seq, pairs);
+    let e = ieve_reid::calibrate(
+        &dir.join("train"),
+        &dir.join("val"),
+        Some((&seq, &seq)),
+        &dir.join("fit"),
+        &CalibrateOptions::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("train-000") && e.contains("in both train and val"),
+        "{e}"
+    );
+    assert!(!dir.join("fit").exists(), "nothing is written");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The pairs log's one torn-line rule (`ieve_io::jsonl`): a torn last line is dropped, but a
 /// line that does not parse anywhere else stops the read with the file and line named (the old
 /// rule let a complete but corrupt last line pass silently).

@@ -458,6 +458,16 @@ pub fn node_primitives(
             })?
             .map(|p| world.transform_point3(Vec3::from(p)))
             .collect();
+        if let Some((i, p)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
+            return Err(SceneError::invalid(
+                path,
+                format!(
+                    "mesh {:?}: vertex {i} lies at {p} in the world: positions (and node \
+                     transforms) must be finite",
+                    mesh.name().unwrap_or("")
+                ),
+            ));
+        }
         let indices: Vec<u32> = match reader.read_indices() {
             Some(i) => i.into_u32().collect(),
             None => (0..positions.len() as u32).collect(),
@@ -702,6 +712,8 @@ pub fn load_glb(path: &Path, annotation: Annotation) -> Result<Scene> {
         .fold(0.0f32, f32::max);
     let mut room_cell = BTreeMap::new();
     let mut visited = std::collections::BTreeSet::new();
+    // Instances with at least one triangle.
+    let mut drawn = std::collections::BTreeSet::new();
     for root in scene.nodes() {
         let room = extra_u32(&root, "ieve_room");
         let interior = room
@@ -730,6 +742,9 @@ pub fn load_glb(path: &Path, annotation: Annotation) -> Result<Scene> {
                 .or_else(|| node.name().and_then(|n| by_name.get(n).copied()))
                 .unwrap_or(inherited);
             for prim in node_primitives(&data, &node, world, path)? {
+                if !prim.indices.is_empty() {
+                    drawn.insert(instance);
+                }
                 let texture = prim.material.map(|m| m as u32).unwrap_or(default_tex);
                 let vertices: Vec<Vertex> = (0..prim.positions.len())
                     .map(|i| Vertex {
@@ -752,6 +767,19 @@ pub fn load_glb(path: &Path, annotation: Annotation) -> Result<Scene> {
                 stack.push((child, world, instance));
             }
         }
+    }
+    // An annotated instance the mesh does not draw would count as a goal or a look-alike that
+    // no camera can see.
+    if let Some(i) = annotation.instances.iter().find(|i| !drawn.contains(&i.id)) {
+        return Err(SceneError::invalid(
+            path,
+            format!(
+                "annotation instance {:?} (id {}) has no triangles in the mesh: every \
+                 annotated instance must be drawn (a node with `extras.ieve_instance` {} or \
+                 named {:?})",
+                i.name, i.id, i.id, i.name
+            ),
+        ));
     }
     for d in &annotation.doorways {
         if let (Some(&a), Some(&b)) = (room_cell.get(&d.rooms[0]), room_cell.get(&d.rooms[1])) {

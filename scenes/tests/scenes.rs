@@ -909,3 +909,65 @@ fn windows_hang_on_outside_walls_and_most_houses_have_some() {
         houses.len()
     );
 }
+
+/// A copy of the smoke house `smoke-000` in `dir` whose annotation `edit` changed.
+fn edited_smoke_house(dir: &std::path::Path, edit: impl FnOnce(&mut serde_json::Value)) -> PathBuf {
+    let smoke = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("smoke");
+    std::fs::copy(smoke.join("smoke-000.glb"), dir.join("smoke-000.glb")).unwrap();
+    let text = std::fs::read_to_string(smoke.join("smoke-000.annotation.json")).unwrap();
+    let mut a: serde_json::Value = serde_json::from_str(&text).unwrap();
+    edit(&mut a);
+    let path = dir.join("smoke-000.annotation.json");
+    std::fs::write(&path, serde_json::to_vec(&a).unwrap()).unwrap();
+    dir.join("smoke-000.glb")
+}
+
+/// Issue 39, defect 6: an annotation instance that is not in the scene (a bed, id 9999,
+/// absent from the GLB) was accepted and counted as a look-alike in records and reports. The
+/// scene is refused, naming the instance.
+#[test]
+fn issue39_an_annotation_instance_not_in_the_scene_is_refused() {
+    let dir = tmp_dir("ghost-instance");
+    let glb = edited_smoke_house(&dir, |a| {
+        let instances = a["instances"].as_array_mut().unwrap();
+        let mut ghost = instances[0].clone();
+        ghost["id"] = 9999.into();
+        ghost["name"] = "bed_9999".into();
+        ghost["category"] = "bed".into();
+        instances.push(ghost);
+    });
+    let e = load_scene(&glb).unwrap_err().to_string();
+    assert!(
+        e.contains("bed_9999") && e.contains("9999") && e.contains("no triangles"),
+        "{e}"
+    );
+    // The unedited copy loads.
+    let glb = edited_smoke_house(&dir, |_| {});
+    load_scene(&glb).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 39: NaN or infinite vertex positions in a scene were rendered; the scene is refused,
+/// naming the mesh and the vertex.
+#[test]
+fn issue39_a_scene_with_a_nan_vertex_is_refused() {
+    let dir = tmp_dir("nan-vertex");
+    let glb = edited_smoke_house(&dir, |_| {});
+    let mut bytes = std::fs::read(&glb).unwrap();
+    let g = gltf::Gltf::from_slice(&bytes).unwrap();
+    // The binary chunk follows the 12-byte header and the JSON chunk (8-byte header + text).
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let bin_start = 12 + 8 + json_len + 8;
+    let mesh = g.document.meshes().next().unwrap();
+    let prim = mesh.primitives().next().unwrap();
+    let acc = prim.get(&gltf::Semantic::Positions).unwrap();
+    let at = bin_start + acc.view().unwrap().offset() + acc.offset();
+    bytes[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    std::fs::write(&glb, &bytes).unwrap();
+    let e = load_scene(&glb).unwrap_err().to_string();
+    assert!(
+        e.contains("vertex 0") && e.contains("must be finite"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

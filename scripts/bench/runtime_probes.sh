@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 16's probes of the runtime routes not taken, recorded in runs/bench/openvino/probes/:
+# Issue 16's probes of the runtime routes not taken, recorded in runs/bench/2026-12-24-epyc-bf16-matching/probes/:
 # OpenVINO's per-shape cost and its runtime cache (shapes.py), int8 (int8.py: NNCF for DISK,
 # ONNX Runtime's dynamic quantisation for a LightGlue layer) and ONNX Runtime's OpenVINO
 # execution provider (ort_openvino_ep.py). Each probe runs in a venv of its own in the cache,

@@ -2,7 +2,7 @@
 # Issue 19 (1): `ieve bench run` must never crash at exit after writing everything. Runs the
 # smoke suite with `--limit 1` N times (default 200), each in a fresh folder, alternating one
 # and two worker threads, and counts the runs that did not exit 0 (139 = SIGSEGV, 134 = abort).
-# Not part of scripts/test.sh (about 6 s a run); the figures are in runs/bench/README.md.
+# Not part of scripts/test.sh (about 6 s a run); the figures are in runs/bench/2026-12-18-xeon-amx-reliability/.
 #
 #   scripts/tests/exit-race.sh [N] [BIN]     prints "N runs, K failed (exit codes: ...)"
 set -uo pipefail

@@ -23,10 +23,20 @@ use crate::nav::{DistanceField, NavGrid, NavSpec};
 use crate::physics::{EmbodimentSpec, Physics, RobotState, VelocityAction, wrap_angle};
 use crate::render::{CameraSpec, Frame, GpuScene, RenderError, Renderer, camera_pose};
 
+/// Smallest [`EnvSpec::goal_image_px`]: the matchers' smallest image side (their keypoint
+/// selection needs that many positions).
+pub const MIN_GOAL_IMAGE_PX: u32 = 64;
+
+/// Largest [`EnvSpec::max_steps`] (Habitat's IIN task: 1,000).
+pub const MAX_STEPS: u32 = 100_000;
+
 /// Everything that configures an episode run (plain data).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EnvSpec {
+    /// The body; in JSON its numbers or an
+    /// [`EmbodimentPreset`](crate::physics::EmbodimentPreset)'s name (`"ieve-release"`).
+    #[serde(deserialize_with = "crate::physics::embodiment_or_preset")]
     pub embodiment: EmbodimentSpec,
     /// The head camera (its height comes from the embodiment); in JSON its numbers or a
     /// [`CameraPreset`](crate::render::CameraPreset)'s name (`"ieve-release"`).
@@ -58,8 +68,8 @@ impl Default for EnvSpec {
 }
 
 impl EnvSpec {
-    /// Checks the embodiment, the camera, the metrics and the step limit; the error names the
-    /// field (`camera: …`).
+    /// Checks the embodiment, the camera, the metrics, the navigation grid, the step limit and
+    /// the goal image's size; the error names the field (`camera: …`).
     pub fn validate(&self) -> Result<(), String> {
         self.embodiment
             .validate()
@@ -68,8 +78,21 @@ impl EnvSpec {
         self.metrics
             .validate()
             .map_err(|e| format!("metrics: {e}"))?;
-        if self.max_steps == 0 {
-            return Err("max_steps = 0: must be at least 1".into());
+        self.nav.validate().map_err(|e| format!("nav: {e}"))?;
+        if !(1..=MAX_STEPS).contains(&self.max_steps) {
+            return Err(format!(
+                "max_steps = {}: must be between 1 and {MAX_STEPS}",
+                self.max_steps
+            ));
+        }
+        let sides = MIN_GOAL_IMAGE_PX..=crate::render::MAX_SIDE_PX;
+        if !sides.contains(&self.goal_image_px) {
+            return Err(format!(
+                "goal_image_px = {}: must be between {} and {} (the goal image's side, pixels)",
+                self.goal_image_px,
+                sides.start(),
+                sides.end()
+            ));
         }
         Ok(())
     }

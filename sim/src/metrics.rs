@@ -223,6 +223,35 @@ impl EpisodeResult {
         }
     }
 
+    /// Whether every measure lies where its definition puts it (a hand-edited or foreign
+    /// record may not): success and Success@1m 0 or 1, SPL and SoftSPL in [0, 1], distances
+    /// and the path length finite and ≥ 0; the error names the field and its value.
+    pub fn check_measures(&self) -> Result<(), String> {
+        for (field, v) in [("success", self.success), ("success_1m", self.success_1m)] {
+            if v != 0.0 && v != 1.0 {
+                return Err(format!("{field} = {v}: must be 0 or 1"));
+            }
+        }
+        for (field, v) in [("spl", self.spl), ("soft_spl", self.soft_spl)] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(format!("{field} = {v}: must lie in [0, 1]"));
+            }
+        }
+        let distances = [
+            ("path_length_m", Some(self.path_length_m)),
+            ("start_distance_m", self.start_distance_m),
+            ("distance_to_goal_m", self.distance_to_goal_m),
+        ];
+        for (field, v) in distances {
+            if let Some(v) = v
+                && !(v.is_finite() && v >= 0.0)
+            {
+                return Err(format!("{field} = {v}: must be finite and ≥ 0"));
+            }
+        }
+        Ok(())
+    }
+
     /// A result for an episode that could not run: zero measures, `error` set.
     pub fn errored(
         episode_id: impl Into<String>,

@@ -67,6 +67,96 @@ impl Default for EmbodimentSpec {
     }
 }
 
+/// The named bodies. Wherever an [`EmbodimentSpec`] is read from JSON (`EnvSpec::embodiment`, a
+/// suite variant's `embodiment`), the preset's name may stand in its place:
+/// `"embodiment": "ieve-release"`; records always hold the numbers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EmbodimentPreset {
+    /// Stretch as the IIN challenge and the paper model it: 1.41 m × 0.17 m, sliding. The
+    /// default.
+    Stretch,
+    /// The body the IEVE release runs (`XiaohanLei/IEVE` @ 5c177bc,
+    /// `envs/habitat/configs/tasks/instance_imagenav.yaml`: `AGENT_0: HEIGHT: 1.41, RADIUS:
+    /// 0.10`; `SIMULATOR: ... allow_sliding: True`, which `construct_envs` leaves as it is):
+    /// Stretch's height and caps with a 0.10 m radius. Only the body changes: the episodes'
+    /// navigation grid (and so their geodesic distances, SPL's denominator) stays the one the
+    /// episodes were generated for.
+    IeveRelease,
+}
+
+impl EmbodimentPreset {
+    pub const ALL: [EmbodimentPreset; 2] =
+        [EmbodimentPreset::Stretch, EmbodimentPreset::IeveRelease];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            EmbodimentPreset::Stretch => "stretch",
+            EmbodimentPreset::IeveRelease => "ieve-release",
+        }
+    }
+
+    /// The preset's numbers.
+    pub fn spec(self) -> EmbodimentSpec {
+        match self {
+            EmbodimentPreset::Stretch => EmbodimentSpec::default(),
+            EmbodimentPreset::IeveRelease => EmbodimentSpec {
+                radius_m: 0.10,
+                ..EmbodimentSpec::default()
+            },
+        }
+    }
+
+    /// Parses a preset's name; the error lists the names.
+    pub fn parse(name: &str) -> Result<EmbodimentPreset, String> {
+        EmbodimentPreset::ALL
+            .into_iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = EmbodimentPreset::ALL.iter().map(|p| p.name()).collect();
+                format!(
+                    "unknown embodiment preset {name:?} (presets: {})",
+                    names.join(", ")
+                )
+            })
+    }
+}
+
+/// Deserializes an [`EmbodimentSpec`] from its numbers or an [`EmbodimentPreset`]'s name (use
+/// with `#[serde(deserialize_with = "embodiment_or_preset")]`).
+pub fn embodiment_or_preset<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<EmbodimentSpec, D::Error> {
+    struct Visit;
+    impl<'de> serde::de::Visitor<'de> for Visit {
+        type Value = EmbodimentSpec;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("an embodiment preset's name or an embodiment object")
+        }
+        fn visit_str<E: serde::de::Error>(self, name: &str) -> Result<EmbodimentSpec, E> {
+            EmbodimentPreset::parse(name)
+                .map(EmbodimentPreset::spec)
+                .map_err(E::custom)
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(
+            self,
+            map: A,
+        ) -> Result<EmbodimentSpec, A::Error> {
+            EmbodimentSpec::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+        }
+    }
+    d.deserialize_any(Visit)
+}
+
+/// The same for an optional embodiment (`null` or absent: none).
+pub fn opt_embodiment_or_preset<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<Option<EmbodimentSpec>, D::Error> {
+    #[derive(Deserialize)]
+    struct Wrap(#[serde(deserialize_with = "embodiment_or_preset")] EmbodimentSpec);
+    Ok(Option::<Wrap>::deserialize(d)?.map(|w| w.0))
+}
+
 impl EmbodimentSpec {
     pub fn validate(&self) -> Result<(), String> {
         let positive = [
@@ -333,4 +423,40 @@ pub fn wrap_angle(a: f32) -> f32 {
         x += two_pi;
     }
     x
+}
+
+#[cfg(test)]
+mod preset_tests {
+    use super::*;
+
+    #[test]
+    fn embodiment_presets_parse_by_name_and_from_json() {
+        for p in EmbodimentPreset::ALL {
+            let json = format!("{{\"embodiment\": \"{}\"}}", p.name());
+            let env: crate::env::EnvSpec = serde_json::from_str(&json).unwrap();
+            assert_eq!(env.embodiment, p.spec());
+            p.spec().validate().unwrap();
+        }
+        assert_eq!(EmbodimentPreset::IeveRelease.spec().radius_m, 0.10);
+        assert_eq!(EmbodimentPreset::Stretch.spec(), EmbodimentSpec::default());
+        // Numbers still read; a field left out takes Stretch's value.
+        let env: crate::env::EnvSpec =
+            serde_json::from_str("{\"embodiment\": {\"radius_m\": 0.12}}").unwrap();
+        assert_eq!(env.embodiment.radius_m, 0.12);
+        assert_eq!(env.embodiment.height_m, 1.41);
+        let err = serde_json::from_str::<crate::env::EnvSpec>("{\"embodiment\": \"locobot\"}")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("locobot") && err.contains("ieve-release"),
+            "{err}"
+        );
+        // Records hold the numbers.
+        let back = serde_json::to_value(crate::env::EnvSpec {
+            embodiment: EmbodimentPreset::IeveRelease.spec(),
+            ..Default::default()
+        })
+        .unwrap();
+        assert!(back["embodiment"]["radius_m"].as_f64().unwrap() < 0.11);
+    }
 }

@@ -1,9 +1,11 @@
 //! RGB8 images to the networks' float input: resize (bilinear, half-pixel centres, as
 //! `F.interpolate(align_corners=False)`) to a size multiple, scale to [0, 1], planar CHW.
 
+use super::MAX_INPUT_PIXELS;
 use crate::onnx::OnnxError;
 
-/// The network input size for an image of `w`×`h` scaled by `scale`, rounded to `multiple`.
+/// The network input size for an image of `w`×`h` scaled by `scale`, rounded to `multiple`;
+/// refused (naming `input_scale`) over [`MAX_INPUT_PIXELS`], before anything is allocated.
 pub fn input_size(w: u32, h: u32, scale: f32, multiple: u32) -> Result<(u32, u32), OnnxError> {
     if !(scale.is_finite() && scale > 0.0) {
         return Err(OnnxError::BadInput(format!(
@@ -11,10 +13,19 @@ pub fn input_size(w: u32, h: u32, scale: f32, multiple: u32) -> Result<(u32, u32
         )));
     }
     let round = |v: u32| {
-        let s = (v as f32 * scale / multiple as f32).round() as u32 * multiple;
-        s.max(multiple)
+        let units = (v as f32 * scale / multiple as f32).round() as u64;
+        units
+            .saturating_mul(u64::from(multiple))
+            .max(u64::from(multiple))
     };
-    Ok((round(w), round(h)))
+    let (iw, ih) = (round(w), round(h));
+    if iw.saturating_mul(ih) > MAX_INPUT_PIXELS {
+        return Err(OnnxError::BadInput(format!(
+            "input_scale = {scale}: a {w}×{h} image becomes a {iw}×{ih} input, over the \
+             {MAX_INPUT_PIXELS} pixels (2048²) an extractor takes"
+        )));
+    }
+    Ok((iw as u32, ih as u32))
 }
 
 /// Planar CHW floats in [0, 1] of `rgb` (`w`×`h`, RGB8 rows) resampled to `ow`×`oh`.
@@ -69,6 +80,13 @@ mod tests {
         assert_eq!(input_size(480, 640, 1.0, 16).unwrap(), (480, 640));
         assert_eq!(input_size(480, 640, 0.5, 32).unwrap(), (256, 320));
         assert!(input_size(480, 640, 0.0, 16).is_err());
+        // The largest input passes; one more row of units, or a scale that would take tens of
+        // gigabytes, is refused naming the field.
+        assert_eq!(input_size(512, 512, 4.0, 32).unwrap(), (2048, 2048));
+        for scale in [4.1, 100.0, 1e12] {
+            let e = input_size(512, 512, scale, 32).unwrap_err().to_string();
+            assert!(e.contains("input_scale"), "{e}");
+        }
     }
 
     #[test]

@@ -53,20 +53,26 @@ fn variant(kind: MatcherKind) -> Variant {
     }
 }
 
+/// Most keypoints the exported extractor of `kind` returns.
+pub(super) fn max_keypoints(kind: MatcherKind) -> u32 {
+    variant(kind).max_keypoints
+}
+
+/// The size multiple of `kind`'s extractor input.
+pub(super) fn size_multiple(kind: MatcherKind) -> u32 {
+    variant(kind).multiple
+}
+
 impl Matcher {
     /// Loads the models of `spec.kind`; fails with the setup command when they are missing.
     pub fn new(spec: &MatcherSpec) -> Result<Matcher, OnnxError> {
         let v = variant(spec.kind);
-        if spec.max_keypoints == 0 || spec.max_keypoints > v.max_keypoints {
-            return Err(OnnxError::BadInput(format!(
-                "max_keypoints {} for {}: must be in 1..={}",
-                spec.max_keypoints, spec.kind, v.max_keypoints
-            )));
-        }
         let dir = models_dir(spec.models_dir.as_deref());
         // An engine that exists nowhere (ONNX Runtime bf16) is refused on every CPU, before the
         // fallback of a CPU without bf16 could turn it into a valid one.
         spec.engine().validate().map_err(OnnxError::BadEngine)?;
+        // The bounds of every other field.
+        spec.validate().map_err(OnnxError::BadInput)?;
         let (mut engine, fell_back) = spec.engine().for_this_cpu();
         // Falling back from the kind's own default is the plan on such a CPU, not a surprise.
         let default = spec.engine() == MatcherSpec::for_kind(spec.kind).engine();

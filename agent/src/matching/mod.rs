@@ -57,6 +57,20 @@ impl std::str::FromStr for MatcherKind {
     }
 }
 
+/// Largest [`MatcherSpec::input_scale`] (the release resized the agent's 640-pixel views by
+/// 1.6).
+pub const MAX_INPUT_SCALE: f32 = 4.0;
+
+/// Most pixels of an extractor's input, after [`MatcherSpec::input_scale`]: 2048², four
+/// times a 512² goal image and 5.3 times the release's 1024 × 768 views. DISK takes about
+/// 190 bytes a pixel (input_scale 20 on a 640 × 480 view reached 23 GB), so a call stays
+/// under a gigabyte.
+pub const MAX_INPUT_PIXELS: u64 = 2048 * 2048;
+
+/// Most intra-op threads of one call ([`MatcherSpec::threads`]; the runtimes start that many
+/// per model and session).
+pub const MAX_THREADS: usize = 64;
+
 /// Matcher settings (plain data).
 ///
 /// Read from JSON, a field left out takes the default of the spec's `kind`
@@ -135,14 +149,24 @@ impl<'de> Deserialize<'de> for MatcherSpec {
 impl MatcherSpec {
     /// Checks the settings; messages name the field.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.input_scale.is_finite() && self.input_scale > 0.0) {
+        if !(self.input_scale > 0.0 && self.input_scale <= MAX_INPUT_SCALE) {
             return Err(format!(
-                "input_scale = {}: must be finite and > 0",
+                "input_scale = {}: must be > 0 and at most {MAX_INPUT_SCALE}",
                 self.input_scale
             ));
         }
-        if self.max_keypoints == 0 {
-            return Err("max_keypoints = 0: must be ≥ 1".into());
+        let most = matcher::max_keypoints(self.kind);
+        if !(1..=most).contains(&self.max_keypoints) {
+            return Err(format!(
+                "max_keypoints = {}: must be between 1 and {most} for {}",
+                self.max_keypoints, self.kind
+            ));
+        }
+        if !(1..=MAX_THREADS).contains(&self.threads) {
+            return Err(format!(
+                "threads = {}: must be between 1 and {MAX_THREADS}",
+                self.threads
+            ));
         }
         if !self.filter_threshold.is_finite() {
             return Err(format!(
@@ -151,6 +175,22 @@ impl MatcherSpec {
             ));
         }
         self.engine().validate()
+    }
+
+    /// The extractor's input size for a `width`×`height` image at these settings; refused,
+    /// naming `input_scale`, over [`MAX_INPUT_PIXELS`] (what a suite checks of its camera and
+    /// goal image before a run, and extraction of every image).
+    pub fn input_size(&self, width: u32, height: u32) -> Result<(u32, u32), String> {
+        image_prep::input_size(
+            width,
+            height,
+            self.input_scale,
+            matcher::size_multiple(self.kind),
+        )
+        .map_err(|e| match e {
+            crate::onnx::OnnxError::BadInput(m) => m,
+            other => other.to_string(),
+        })
     }
 
     /// The runtime, precision and threads the models run on.
@@ -176,7 +216,7 @@ impl MatcherSpec {
                 width_confidence: 0.99,
                 threads: 2,
                 // bf16 on AMX: 535 against ONNX Runtime f32's 1,166 ms a decision on real views
-                // (runs/bench/README.md, "Matching on OpenVINO"); without AMX or AVX512-BF16 it
+                // (runs/bench/2026-12-18-xeon-amx-matching/); without AMX or AVX512-BF16 it
                 // runs ONNX Runtime f32 (`Engine::for_this_cpu`).
                 runtime: Runtime::Openvino,
                 precision: Precision::Bf16,

@@ -739,6 +739,7 @@ mod tests {
         let id: f32 = result.episode_id.parse().unwrap();
         EpisodeRecord {
             variant: variant.into(),
+            fingerprint: None,
             result,
             facts: EpisodeFacts {
                 category: if id < 2.0 { "chair" } else { "bed" }.into(),
@@ -766,6 +767,7 @@ mod tests {
             label: name.to_uppercase(),
             agent,
             camera: None,
+            embodiment: None,
             limit: None,
             paper: None,
         };

@@ -162,19 +162,19 @@ impl CameraSpec {
         let bad = |why: String| Err(RenderError::InvalidCamera(why));
         if self.width_px == 0 || self.height_px == 0 {
             return bad(format!(
-                "image size {}×{} px has a zero side",
+                "width_px × height_px = {}×{}: has a zero side",
                 self.width_px, self.height_px
             ));
         }
         if self.width_px > MAX_SIDE_PX || self.height_px > MAX_SIDE_PX {
             return bad(format!(
-                "image size {}×{} px exceeds {MAX_SIDE_PX} px",
+                "width_px × height_px = {}×{}: a side exceeds {MAX_SIDE_PX} px",
                 self.width_px, self.height_px
             ));
         }
         if !(self.hfov_deg > 0.0 && self.hfov_deg < 180.0) {
             return bad(format!(
-                "hfov {}° must lie strictly between 0° and 180°",
+                "hfov_deg = {}: must lie strictly between 0° and 180°",
                 self.hfov_deg
             ));
         }

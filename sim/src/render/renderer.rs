@@ -905,6 +905,13 @@ impl Renderer {
         let max_side = self.device.limits().max_texture_dimension_2d;
         for v in views {
             v.camera.validate()?;
+            // A NaN pose (a NaN yaw) would draw nothing: an all-black frame at the far depth.
+            if !v.world_from_camera.is_finite() {
+                return Err(RenderError::InvalidCamera(format!(
+                    "the camera pose is not finite (a NaN or infinite position or angle): {}",
+                    v.world_from_camera
+                )));
+            }
             if v.camera.width_px > max_side || v.camera.height_px > max_side {
                 return Err(RenderError::InvalidCamera(format!(
                     "image size {}×{} px exceeds the device's {max_side} px",
