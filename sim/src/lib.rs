@@ -7,6 +7,7 @@
 //!   character controller. [`nav`]: the navigable grid, islands and fast-marching geodesics.
 //! - [`episode`]: habitat-lab's InstanceImageNav files; [`sampling`] makes goals (view points,
 //!   image goals) and episodes for a scene; [`metrics`]: DistanceToGoal → Success → SPL.
+//! - [`preset`]: named specs (cameras, bodies) whose names stand for their numbers in JSON.
 //! - [`env`]: one episode stepped by actions and observed; it owns (through `Arc`) its world
 //!   and GPU scene. The agents and the episode loop that drives an `Env` live in `ieve-agent`.
 //!
@@ -19,6 +20,7 @@ pub mod episode;
 pub mod metrics;
 pub mod nav;
 pub mod physics;
+pub mod preset;
 pub mod render;
 pub mod sampling;
 

@@ -106,19 +106,17 @@ impl EmbodimentPreset {
             },
         }
     }
+}
 
-    /// Parses a preset's name; the error lists the names.
-    pub fn parse(name: &str) -> Result<EmbodimentPreset, String> {
-        EmbodimentPreset::ALL
-            .into_iter()
-            .find(|p| p.name() == name)
-            .ok_or_else(|| {
-                let names: Vec<&str> = EmbodimentPreset::ALL.iter().map(|p| p.name()).collect();
-                format!(
-                    "unknown embodiment preset {name:?} (presets: {})",
-                    names.join(", ")
-                )
-            })
+impl crate::preset::Preset for EmbodimentPreset {
+    type Spec = EmbodimentSpec;
+    const WHAT: &'static str = "embodiment";
+    const ALL: &'static [EmbodimentPreset] = &EmbodimentPreset::ALL;
+    fn name(self) -> &'static str {
+        EmbodimentPreset::name(self)
+    }
+    fn spec(self) -> EmbodimentSpec {
+        EmbodimentPreset::spec(self)
     }
 }
 
@@ -127,34 +125,14 @@ impl EmbodimentPreset {
 pub fn embodiment_or_preset<'de, D: serde::Deserializer<'de>>(
     d: D,
 ) -> Result<EmbodimentSpec, D::Error> {
-    struct Visit;
-    impl<'de> serde::de::Visitor<'de> for Visit {
-        type Value = EmbodimentSpec;
-        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-            f.write_str("an embodiment preset's name or an embodiment object")
-        }
-        fn visit_str<E: serde::de::Error>(self, name: &str) -> Result<EmbodimentSpec, E> {
-            EmbodimentPreset::parse(name)
-                .map(EmbodimentPreset::spec)
-                .map_err(E::custom)
-        }
-        fn visit_map<A: serde::de::MapAccess<'de>>(
-            self,
-            map: A,
-        ) -> Result<EmbodimentSpec, A::Error> {
-            EmbodimentSpec::deserialize(serde::de::value::MapAccessDeserializer::new(map))
-        }
-    }
-    d.deserialize_any(Visit)
+    crate::preset::spec_or_preset::<EmbodimentPreset, D>(d)
 }
 
 /// The same for an optional embodiment (`null` or absent: none).
 pub fn opt_embodiment_or_preset<'de, D: serde::Deserializer<'de>>(
     d: D,
 ) -> Result<Option<EmbodimentSpec>, D::Error> {
-    #[derive(Deserialize)]
-    struct Wrap(#[serde(deserialize_with = "embodiment_or_preset")] EmbodimentSpec);
-    Ok(Option::<Wrap>::deserialize(d)?.map(|w| w.0))
+    crate::preset::opt_spec_or_preset::<EmbodimentPreset, D>(d)
 }
 
 impl EmbodimentSpec {

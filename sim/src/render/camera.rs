@@ -94,50 +94,31 @@ impl CameraPreset {
     pub fn of(spec: &CameraSpec) -> Option<CameraPreset> {
         CameraPreset::ALL.into_iter().find(|p| p.spec() == *spec)
     }
+}
 
-    /// Parses a preset's name; the error lists the names.
-    pub fn parse(name: &str) -> Result<CameraPreset, String> {
-        CameraPreset::ALL
-            .into_iter()
-            .find(|p| p.name() == name)
-            .ok_or_else(|| {
-                let names: Vec<&str> = CameraPreset::ALL.iter().map(|p| p.name()).collect();
-                format!(
-                    "unknown camera preset {name:?} (presets: {})",
-                    names.join(", ")
-                )
-            })
+impl crate::preset::Preset for CameraPreset {
+    type Spec = CameraSpec;
+    const WHAT: &'static str = "camera";
+    const ALL: &'static [CameraPreset] = &CameraPreset::ALL;
+    fn name(self) -> &'static str {
+        CameraPreset::name(self)
+    }
+    fn spec(self) -> CameraSpec {
+        CameraPreset::spec(self)
     }
 }
 
 /// Deserializes a [`CameraSpec`] from its numbers or a [`CameraPreset`]'s name (use with
 /// `#[serde(deserialize_with = "spec_or_preset")]`).
 pub fn spec_or_preset<'de, D: serde::Deserializer<'de>>(d: D) -> Result<CameraSpec, D::Error> {
-    struct Visit;
-    impl<'de> serde::de::Visitor<'de> for Visit {
-        type Value = CameraSpec;
-        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-            f.write_str("a camera preset's name or a camera object")
-        }
-        fn visit_str<E: serde::de::Error>(self, name: &str) -> Result<CameraSpec, E> {
-            CameraPreset::parse(name)
-                .map(CameraPreset::spec)
-                .map_err(E::custom)
-        }
-        fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<CameraSpec, A::Error> {
-            CameraSpec::deserialize(serde::de::value::MapAccessDeserializer::new(map))
-        }
-    }
-    d.deserialize_any(Visit)
+    crate::preset::spec_or_preset::<CameraPreset, D>(d)
 }
 
 /// The same for an optional camera (`null` or absent: none).
 pub fn opt_spec_or_preset<'de, D: serde::Deserializer<'de>>(
     d: D,
 ) -> Result<Option<CameraSpec>, D::Error> {
-    #[derive(Deserialize)]
-    struct Wrap(#[serde(deserialize_with = "spec_or_preset")] CameraSpec);
-    Ok(Option::<Wrap>::deserialize(d)?.map(|w| w.0))
+    crate::preset::opt_spec_or_preset::<CameraPreset, D>(d)
 }
 
 impl CameraSpec {
@@ -279,6 +260,7 @@ pub struct CameraView {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::preset::Preset;
 
     #[test]
     fn yaw_and_pitch_follow_habitat() {
