@@ -136,6 +136,16 @@ def main(out):
             if agent.get("kind") == "ieve":
                 cfg = json.dumps(agent.get("config", {}), indent=2).encode()
                 put(out, "agent_config", os.path.basename(p)[:-5] + "-" + v["name"] + ".json", cfg)
+                put(out, "run_config", os.path.basename(p)[:-5] + "-" + v["name"] + ".json", cfg)
+    # reid_sequences: eval.json, NUL, pairs.jsonl. No evaluation folder is committed, so the
+    # seed is the smallest folder the reader takes apart, plus the first pairs of any local
+    # evaluation (runs/reid*/*/eval-*/, git-ignored) when there is one.
+    put(out, "reid_sequences", "empty", b"{}\0")
+    for d in sorted(glob.glob(os.path.join(ROOT, "runs/reid*/*/eval-*")))[:4]:
+        pairs = b"".join(open(os.path.join(d, "pairs.jsonl"), "rb").readlines()[:8])
+        put(out, "reid_sequences", d.replace("/", "_")[-60:], read(os.path.join(d, "eval.json")) + b"\0" + pairs)
+    # seg_index: index.jsonl lines of a segmentation dataset (none committed).
+    put(out, "seg_index", "empty-object", b"{}\n")
     # HM3D: a `.semantic.txt`, NUL, a textured `.semantic.glb` whose texels (the gradient of
     # png(): texel (x, y) = (7x + 3y, +1, +2)) carry the instance colours of the table.
     table = ("HM3D Semantic Annotations\n"
