@@ -291,4 +291,9 @@ fn mod_iin_runs_through_ieve_run_on_one_smoke_episode() {
     assert_eq!(summary.errors, 0, "{summary:?}");
     let log = std::fs::read_to_string(out.join("run/episodes.jsonl")).unwrap();
     assert_eq!(log.lines().count(), 1);
+    // The release has no stuck state and no recovery goal (issue 35): no step recovers.
+    let record: serde_json::Value = serde_json::from_str(log.lines().next().unwrap()).unwrap();
+    let modes = &record["mode_steps"];
+    assert_eq!(modes["recover"], 0, "{modes}");
+    assert!(modes["explore"].as_u64().unwrap() > 0, "{modes}");
 }

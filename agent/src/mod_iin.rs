@@ -28,14 +28,27 @@
 //!    left, STOP (the release's FMM has no zero contour to march from and `plan` answers
 //!    "Planner crashed" with STOP); and STOP at the last step (`if self.timesteps[0] >=
 //!    (self.max_steps - 1): action = DiscreteNavigationAction.STOP`).
+//! 6. **No recovery** (the release's `DiscretePlanner.plan`): no stuck state and no recovery
+//!    goal. A step whose plan finds no ring cell that leads closer (`replan`) clears the
+//!    collision map (`if replan and not stop: # Clean collision map; self.collision_map *=
+//!    0`); the release's config keeps the obstacle dilation at 3 on replans
+//!    (`min_obs_dilation_selem_radius: 3`), so its shrinking is a no-op and not modelled.
+//!    With nothing reachable (no frontier cell in the agent's part of the map) the release
+//!    heads for the first cell of the ring of an all-equal field, a fixed way, and keeps
+//!    moving; so does ours.
+//! 7. **The planner's map** (`instance_imagenav_hm3d.yaml`, `imagenav_agent.py`): obstacles
+//!    dilated by disk(3) (`obs_dilation_selem_radius: 3`), and the square of
+//!    `agent_cell_radius = ceil(radius / resolution)` cells around the agent free (4 for the
+//!    0.17 m Stretch: 9 × 9, where IEVE's release frees 3 × 3).
 //!
 //! The threshold is data ([`ScoreThreshold`]): the release's 24.5 (set for SuperPoint's 1,024
 //! keypoints + SuperGlue) by default, or the one `ieve reid calibrate` fits for our matcher on
 //! train approach sequences under EE's bound on wrong confirmations (`mod-iin-threshold.json`,
 //! pasted as the config's `threshold`).
 //!
-//! Ours, not the release's: the collision map, stuck detection and random recovery goal shared
-//! with IEVE (`motion`); the release's obstacle-dilation shrinking on replans is not modelled.
+//! Ours, not the release's: the collision map's rule is shared with IEVE (`motion`, the
+//! release's collision rule by default).
+//!
 //! Named options keep the earlier behaviour where it is worth measuring: `mask_goal_keypoints:
 //! false` (every matched keypoint, the whole goal image), `goal_filtering: false` (no DBSCAN),
 //! `view_downscale: 1` (the view at full size).
@@ -48,7 +61,6 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use ieve_sim::env::Observations;
-use ieve_sim::nav::SplitMix64;
 use ieve_sim::physics::VelocityAction;
 use serde::{Deserialize, Serialize};
 
@@ -117,7 +129,7 @@ pub struct ModIinConfig {
     pub match_every_steps: u32,
     pub map: MapSpec,
     pub planner: PlannerSpec,
-    /// Mixed into each episode's seed (recovery goals, noisy perception).
+    /// Mixed into each episode's seed (noisy perception).
     pub seed: u64,
 }
 
@@ -141,7 +153,11 @@ impl Default for ModIinConfig {
             frontier_goal_dilation_cells: 11,
             match_every_steps: 1,
             map: MapSpec::default(),
-            planner: PlannerSpec::default(),
+            // `obs_dilation_selem_radius: 3` (and `min_obs_dilation_selem_radius: 3`).
+            planner: PlannerSpec {
+                obstacle_dilation_cells: 3,
+                ..PlannerSpec::default()
+            },
             seed: 0,
         }
     }
@@ -258,7 +274,7 @@ impl ModIinConfig {
 }
 
 struct Episode {
-    /// The embodiment, collision and stuck state (shared with IEVE).
+    /// The embodiment and collision state (shared with IEVE; its stuck flag is unused).
     motion: Motion,
     map: SemanticMap,
     goal_features: Features,
@@ -266,10 +282,10 @@ struct Episode {
     goal_mask: Option<PixelMask>,
     goal_mask_origin: Option<GoalMaskOrigin>,
     goal: GoalTracker,
-    rng: SplitMix64,
+    /// The config's planner with the cells freed around the agent set from the body.
+    planner: PlannerSpec,
     step: u32,
     max_steps: u32,
-    unstuck: Option<(usize, u32)>,
     want_rgb: bool,
     cost: AgentCost,
     last_mode: Option<Mode>,
@@ -327,16 +343,16 @@ impl ModIinAgent {
 
     fn step(&mut self, obs: &Observations) -> Result<VelocityAction, AgentError> {
         let cfg = &self.config;
-        let spec = &cfg.planner;
         let ep = self
             .ep
             .as_deref_mut()
             .ok_or_else(|| AgentError("act before reset".into()))?;
+        let spec = &ep.planner.clone();
         let started = Instant::now();
         let pose = Pose::from_gps(obs.gps_m, obs.compass_rad);
         let size = ep.map.size;
 
-        // Collision map and stuck detection (as IEVE's loop does it).
+        // The collision map (as IEVE's loop draws it).
         ep.motion.note_collision(&mut ep.map, pose, spec);
 
         // Mapping: depth only.
@@ -408,14 +424,11 @@ impl ModIinAgent {
             )
         });
 
-        // Plan: the goal once found, else the nearest frontier (or a recovery goal).
+        // Plan: the goal once found, else the nearest frontier.
         let t_planning = Instant::now();
         let mut extra = vec![agent_cell];
         if let Some(g) = &goal_cells {
             extra.extend(g.iter().copied());
-        }
-        if let Some((k, _)) = ep.unstuck {
-            extra.push(k);
         }
         let win = Window::around(&ep.map, &extra, spec.plan_margin_cells);
         let obstacles = planner::obstacles(&ep.map, &win);
@@ -427,23 +440,16 @@ impl ModIinAgent {
             .0
         };
         let frontier = || planner::frontier(&ep.map, &win, spec.frontier_erosion_cells);
-        if ep.motion.stuck && ep.unstuck.is_none() {
-            ep.unstuck =
-                motion::recovery_goal(&ep.map, agent_cell, spec, &mut ep.rng).map(|k| (k, ep.step));
-        }
+        // The release has no stuck state (`motion` sets it for IEVE).
         ep.motion.stuck = false;
         // `true`: nothing left to explore (the release stops).
         let mut nothing_left = false;
-        let (mode, plan) = if let Some((k, since)) = ep.unstuck {
-            let p = plan_to(&[k], spec.unstuck_goal_dilation_cells);
-            if p.at_goal || p.short_term_goal.is_none() || ep.step >= since + spec.unstuck_max_steps
-            {
-                ep.unstuck = None;
-            }
-            (Mode::Recover, p)
-        } else if let Some(goal) = &goal_cells {
+        // The first plan found no way (`replan and not stop`).
+        let mut replanned = false;
+        let (mode, plan) = if let Some(goal) = &goal_cells {
             let p = plan_to(goal, cfg.goal_dilation_cells);
-            if p.short_term_goal.is_none() && !p.at_goal {
+            replanned = p.replan && !p.at_goal;
+            if replanned {
                 // `if replan and not stop: ... if found_goal:` "Could not find a path to the
                 // high-level goal. Trying to explore more...": the dilated frontier; `if
                 // replan:` "Nowhere left to explore. Stopping."
@@ -453,7 +459,7 @@ impl ModIinAgent {
                 } else {
                     plan_to(&f, cfg.frontier_goal_dilation_cells)
                 };
-                nothing_left = q.short_term_goal.is_none();
+                nothing_left = q.replan;
                 (Mode::Explore, q)
             } else {
                 (Mode::Exploit, p)
@@ -466,9 +472,15 @@ impl ModIinAgent {
                 nothing_left = true;
                 (Mode::Explore, Plan::NONE)
             } else {
-                (Mode::Explore, plan_to(&f, cfg.frontier_goal_dilation_cells))
+                let p = plan_to(&f, cfg.frontier_goal_dilation_cells);
+                replanned = p.replan && !p.at_goal;
+                (Mode::Explore, p)
             }
         };
+        if replanned {
+            // `self.collision_map *= 0`.
+            ep.map.collision.fill(false);
+        }
         let planning_s = t_planning.elapsed().as_secs_f64();
 
         // Action. `if self.timesteps[0] >= (self.max_steps - 1): STOP`, the release's step
@@ -478,7 +490,15 @@ impl ModIinAgent {
         let (forward_m, turn_rad) = if stop {
             (0.0, 0.0)
         } else {
-            ep.motion.steer(&ep.map, pose, plan.short_term_goal, spec)
+            // With nothing reachable the release's field is one value everywhere
+            // (`ma.filled(dd, np.max(dd) + 1)`), and `np.argmin` over the step ring takes its
+            // first cell in raster order, `step_size` rows up: the agent heads that fixed way
+            // (−y of the start frame) and keeps moving, where IEVE's rule turns on the spot.
+            let r = spec.step_ring_cells;
+            let stg = plan
+                .short_term_goal
+                .or_else(|| (agent_cell / size >= r).then(|| agent_cell - r * size));
+            ep.motion.steer(&ep.map, pose, stg, spec)
         };
         let action = ep
             .motion
@@ -494,9 +514,8 @@ impl ModIinAgent {
         let found_now = update == GoalUpdate::Found;
         let decision = match mode {
             _ if found_now => Decision::ExploitCandidate,
-            Mode::Recover => Decision::Unstuck,
             Mode::Exploit => Decision::ExploitConfirmed,
-            Mode::Explore | Mode::Verify => Decision::Explore,
+            Mode::Explore | Mode::Verify | Mode::Recover => Decision::Explore,
         };
         ep.last_decision = Some(StepDecision {
             decision,
@@ -529,6 +548,13 @@ impl Agent for ModIinAgent {
             .extract(rgb, g.width, g.height)
             .map_err(|e| AgentError(format!("matcher, goal image: {e}")))?;
         let seed = motion::episode_seed(start.seed, cfg.seed);
+        // `agent_cell_radius = int(np.ceil(agent_radius_cm / map_resolution))`, freed around
+        // the agent in the planner's traversible map.
+        let free = (start.embodiment.radius_m / cfg.map.cell_m).ceil() as usize;
+        let planner = PlannerSpec {
+            agent_free_radius_cells: cfg.planner.agent_free_radius_cells.or(Some(free)),
+            ..cfg.planner.clone()
+        };
         let mut cost = AgentCost::default();
         let (goal_mask, goal_mask_origin) = if cfg.segments_goal_image() {
             let t = Instant::now();
@@ -564,10 +590,9 @@ impl Agent for ModIinAgent {
             goal_mask,
             goal_mask_origin,
             goal: GoalTracker::default(),
-            rng: SplitMix64::new(seed),
+            planner,
             step: 0,
             max_steps: start.max_steps,
-            unstuck: None,
             want_rgb: true,
             cost,
             last_mode: None,
@@ -589,7 +614,7 @@ impl Agent for ModIinAgent {
         self.step(obs)
     }
 
-    /// The mode (explore, exploit or recover), the decision (on the step the goal is found:
+    /// The mode (explore or exploit), the decision (on the step the goal is found:
     /// `ExploitCandidate` with the summed confidences as ω) and the cost (perception: the goal
     /// image's segmentation at reset).
     fn status(&self) -> AgentStatus {

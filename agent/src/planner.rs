@@ -2,7 +2,7 @@
 //! on a ring around the agent (SemExp's `FMMPlanner`, the release's numbers).
 //!
 //! Traversible = NOT dilate(obstacles, disk(r)), collision cells blocked, visited cells forced
-//! traversible, the 3×3 cells at the agent free; unexplored cells count as free (optimistic, as in
+//! traversible, the cells at the agent free (3×3 unless `agent_free_radius_cells`); unexplored cells count as free (optimistic, as in
 //! the release). The field comes from [`ieve_sim::nav::march_grid`] (second-order FMM, cells),
 //! seeded on the dilated goal. Planning runs on a window: the box of every cell the map has
 //! touched plus a margin (the release plans on a 240×240 local map).
@@ -69,6 +69,11 @@ pub struct PlannerSpec {
     pub coverage_min_distance_cells: usize,
     /// Cells around the touched box that the planning window adds.
     pub plan_margin_cells: usize,
+    /// The square of this half-width around the agent is traversible whatever the map says
+    /// (`None`: 1, the 3 × 3 of IEVE's release; home-robot frees `agent_cell_radius =
+    /// ceil(radius / resolution)`, Mod-IIN sets it from the body).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub agent_free_radius_cells: Option<usize>,
     /// The camera is tilted to this pitch at the first step, degrees (negative looks down):
     /// with the Stretch's 42°×54° camera at 1.31 m, level, the floor is out of view within 2.6 m.
     pub camera_pitch_deg: f32,
@@ -99,6 +104,7 @@ impl Default for PlannerSpec {
             unstuck_max_steps: 20,
             coverage_min_distance_cells: 30,
             plan_margin_cells: 20,
+            agent_free_radius_cells: None,
             camera_pitch_deg: -20.0,
         }
     }
@@ -123,6 +129,11 @@ impl PlannerSpec {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{name} = {v} must be positive"));
             }
+        }
+        if let Some(r) = self.agent_free_radius_cells
+            && r > 20
+        {
+            return Err(format!("agent_free_radius_cells = {r} must be ≤ 20"));
         }
         if !(-90.0..=25.0).contains(&self.camera_pitch_deg) {
             return Err(format!(
@@ -297,8 +308,9 @@ pub fn traversible(
         .collect();
     if let Some(l) = win.local(map.size, agent_cell) {
         let (ax, ay) = ((l % win.w) as isize, (l / win.w) as isize);
-        for dy in -1..=1 {
-            for dx in -1..=1 {
+        let r = spec.agent_free_radius_cells.unwrap_or(1) as isize;
+        for dy in -r..=r {
+            for dx in -r..=r {
                 let (x, y) = (ax + dx, ay + dy);
                 if x >= 0 && y >= 0 && (x as usize) < win.w && (y as usize) < win.h {
                     t[y as usize * win.w + x as usize] = true;
@@ -318,6 +330,10 @@ pub struct Plan {
     pub distance_at_agent_cells: Option<f32>,
     /// The agent is within the stop distance of the (dilated) goal.
     pub at_goal: bool,
+    /// No cell of the step ring (radius `step_ring_cells`) improves on the field at the agent:
+    /// home-robot's `replan` (`replan = subset[stg_x, stg_y] > -0.0001`), on which its planner
+    /// clears the collision map and, with the goal found, plans to the frontier instead.
+    pub replan: bool,
 }
 
 impl Plan {
@@ -326,14 +342,77 @@ impl Plan {
         short_term_goal: None,
         distance_at_agent_cells: None,
         at_goal: false,
+        replan: true,
     };
 }
 
-/// Plans from `agent_cell` to `goal_cells` (map indices), dilated by `dilation` cells.
+/// The most cells [`object_sources`] grows a goal buried in dilated obstacles by.
+pub const MAX_GOAL_GROWTH_CELLS: usize = 20;
+
+/// Where a plan to an object starts: `goal_cells` (map indices) dilated by `dilation` cells,
+/// the passable cells of that disk, as window indices, each with its straight distance in
+/// cells to its nearest goal cell. One rule for both questions about an object, "how far is
+/// it" ([`distance_to_cells`], f_switch's d) and "which way to it" ([`plan`]): the agent can
+/// reach the object exactly when it can reach one of these cells.
 ///
-/// With `blockers` (the window's undilated obstacle cells), a dilated cell is a source only if
-/// the straight line to its nearest goal cell crosses no blocker: the dilation of an object on a
-/// wall must not leak to the wall's other side.
+/// With `blockers` (the window's undilated obstacle cells), a dilated cell counts only if the
+/// straight line to its nearest goal cell crosses no blocker: the dilation of an object on a
+/// wall must not leak to the wall's other side. A goal buried in dilated obstacles (an object
+/// behind furniture) is grown until it touches such cells, 2 cells at a time, by at most
+/// [`MAX_GOAL_GROWTH_CELLS`].
+pub fn object_sources(
+    win: &Window,
+    size: usize,
+    passable: &[bool],
+    goal_cells: &[usize],
+    dilation: usize,
+    blockers: Option<&[bool]>,
+) -> Vec<(usize, f32)> {
+    let mut goal = vec![false; win.len()];
+    let mut goal_xy: Vec<(isize, isize)> = Vec::new();
+    for &k in goal_cells {
+        if let Some(l) = win.local(size, k) {
+            goal[l] = true;
+            goal_xy.push(((l % win.w) as isize, (l / win.w) as isize));
+        }
+    }
+    // The straight distance to the nearest goal cell, if that line crosses no blocker.
+    let visible = |l: usize| -> Option<f32> {
+        let (x, y) = ((l % win.w) as isize, (l / win.w) as isize);
+        let &(gx, gy) = goal_xy
+            .iter()
+            .min_by_key(|&&(gx, gy)| (gx - x).pow(2) + (gy - y).pow(2))?;
+        let hop = (((gx - x).pow(2) + (gy - y).pow(2)) as f32).sqrt();
+        let Some(b) = blockers else {
+            return Some(hop);
+        };
+        let n = (gx - x).abs().max((gy - y).abs());
+        (1..n)
+            .all(|s| {
+                let px = x + ((gx - x) * s + n / 2 * (gx - x).signum()) / n;
+                let py = y + ((gy - y) * s + n / 2 * (gy - y).signum()) / n;
+                let m = py as usize * win.w + px as usize;
+                !b[m] || goal[m]
+            })
+            .then_some(hop)
+    };
+    let mut sources: Vec<(usize, f32)> = Vec::new();
+    let mut r = dilation;
+    while sources.is_empty() && r <= dilation + MAX_GOAL_GROWTH_CELLS {
+        let grown = dilate(&goal, win.w, win.h, r);
+        sources = grown
+            .iter()
+            .enumerate()
+            .filter(|&(l, &g)| g && passable[l])
+            .filter_map(|(l, _)| visible(l).map(|hop| (l, hop)))
+            .collect();
+        r += 2;
+    }
+    sources
+}
+
+/// Plans from `agent_cell` to `goal_cells` (map indices): the field from their
+/// [`object_sources`] (dilated by `dilation` cells, through `blockers`).
 ///
 /// Also returns the distance field it marched (settled up to the agent's distance, so it also
 /// serves the cells the agent walks down to, see [`follow`]; `None` when the agent is off the
@@ -352,47 +431,11 @@ pub fn plan(
     let Some(agent) = win.local(size, agent_cell) else {
         return (Plan::NONE, None);
     };
-    let mut goal = vec![false; win.len()];
-    let mut goal_xy: Vec<(isize, isize)> = Vec::new();
-    for &k in goal_cells {
-        if let Some(l) = win.local(size, k) {
-            goal[l] = true;
-            goal_xy.push(((l % win.w) as isize, (l / win.w) as isize));
-        }
-    }
-    let visible = |l: usize| -> bool {
-        let Some(b) = blockers else {
-            return true;
-        };
-        let (x, y) = ((l % win.w) as isize, (l / win.w) as isize);
-        let Some(&(gx, gy)) = goal_xy
-            .iter()
-            .min_by_key(|&&(gx, gy)| (gx - x).pow(2) + (gy - y).pow(2))
-        else {
-            return true;
-        };
-        let n = (gx - x).abs().max((gy - y).abs());
-        (1..n).all(|s| {
-            let px = x + ((gx - x) * s + n / 2 * (gx - x).signum()) / n;
-            let py = y + ((gy - y) * s + n / 2 * (gy - y).signum()) / n;
-            let m = py as usize * win.w + px as usize;
-            !b[m] || goal[m]
-        })
-    };
-    // A goal buried in dilated obstacles (an object behind furniture) is grown until it
-    // touches passable cells, 2 cells at a time, by at most 20 cells.
-    let mut sources: Vec<(usize, f32)> = Vec::new();
-    let mut r = dilation;
-    while sources.is_empty() && r <= dilation + 20 {
-        let grown = dilate(&goal, win.w, win.h, r);
-        sources = grown
-            .iter()
-            .enumerate()
-            .filter(|&(l, &g)| g && passable[l] && visible(l))
+    let sources: Vec<(usize, f32)> =
+        object_sources(win, size, passable, goal_cells, dilation, blockers)
+            .into_iter()
             .map(|(l, _)| (l, 0.0))
             .collect();
-        r += 2;
-    }
     // Marching stops once the agent's cell settles: every ring cell that improves on it is
     // settled by then (the rest read infinite and are never picked).
     let field = march_grid(win.w, win.h, passable, &sources, Some(agent));
@@ -441,7 +484,8 @@ pub fn follow(
     // answer is taken even when it does not improve (`np.argmin(subset)`), so the agent always
     // moves.
     let near = 2.min(spec.step_ring_cells);
-    let stg = ring_goal(field, agent, spec.step_ring_cells, true)
+    let first = ring_goal(field, agent, spec.step_ring_cells, true);
+    let stg = first
         .or_else(|| ring_goal(field, agent, near, true))
         .or_else(|| {
             (!spec.require_improving_ring)
@@ -452,6 +496,7 @@ pub fn follow(
         short_term_goal: stg.map(|l| win.global(size, l)),
         distance_at_agent_cells: Some(d_agent),
         at_goal,
+        replan: first.is_none(),
     }
 }
 
@@ -519,60 +564,60 @@ pub fn frontier(map: &SemanticMap, win: &Window, erosion_cells: usize) -> Vec<us
     out
 }
 
-/// How [`distance_to_cells`] reaches a set of cells from the passable cells near it.
+/// How [`distance_to_cells`] measures to an object: from the agent to its [`object_sources`]
+/// for this dilation, and then on or not.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Reach {
-    /// From passable cells within this many cells (a square), plus the straight hop: the
-    /// distance to the cells themselves.
+    /// Plus the straight hop from the source to its nearest object cell: the distance to the
+    /// cells themselves.
     Hop(usize),
-    /// The distance to the set dilated by a disk of this radius (the release's d).
+    /// To the sources: the distance to the set dilated by a disk of this radius (the
+    /// release's d).
     Disk(usize),
 }
 
-/// Geodesic distance from the agent to a set of (possibly blocked) cells, metres, and the
-/// straight-line distance: the field from the agent read on passable cells near the set (see
-/// [`Reach`]).
+impl Reach {
+    /// The dilation, cells.
+    pub fn dilation_cells(self) -> usize {
+        match self {
+            Reach::Hop(r) | Reach::Disk(r) => r,
+        }
+    }
+}
+
+/// Geodesic distance from the agent to a set of (possibly blocked) cells, metres (`None`:
+/// unreachable), and the straight-line distance: the field from the agent read on the cells a
+/// [`plan`] to them with the same dilation and `blockers` starts from (see [`Reach`]), so the
+/// distance is finite exactly when that plan reaches the agent.
+#[allow(clippy::too_many_arguments)]
 pub fn distance_to_cells(
     from_agent: &GridMarch,
     win: &Window,
     size: usize,
+    passable: &[bool],
     agent_cell: usize,
     cells: &[u32],
     reach: Reach,
+    blockers: Option<&[bool]>,
     cell_m: f32,
 ) -> (Option<f32>, f32) {
-    let (reach_cells, to_cells) = match reach {
-        Reach::Hop(r) => (r, true),
-        Reach::Disk(r) => (r, false),
-    };
     let (ax, ay) = ((agent_cell % size) as f32, (agent_cell / size) as f32);
-    let mut euclid = f32::INFINITY;
-    let mut geo = f32::INFINITY;
-    let r = reach_cells as isize;
-    for &c in cells {
-        let c = c as usize;
-        let (cx, cy) = ((c % size) as isize, (c / size) as isize);
-        euclid = euclid.min(((cx as f32 - ax).powi(2) + (cy as f32 - ay).powi(2)).sqrt());
-        for dy in -r..=r {
-            for dx in -r..=r {
-                let (x, y) = (cx + dx, cy + dy);
-                if x < 0 || y < 0 {
-                    continue;
-                }
-                let Some(l) = win.local(size, y as usize * size + x as usize) else {
-                    continue;
-                };
-                let v = from_agent.dist_cells[l];
-                let r2 = dx * dx + dy * dy;
-                if !v.is_finite() || (!to_cells && r2 > r * r) {
-                    continue;
-                }
-                geo = geo.min(if to_cells { v + (r2 as f32).sqrt() } else { v });
-            }
-        }
-    }
-    let euclid_m = euclid * cell_m;
-    (geo.is_finite().then_some(geo * cell_m), euclid_m)
+    let euclid = cells
+        .iter()
+        .map(|&c| {
+            let (cx, cy) = ((c as usize % size) as f32, (c as usize / size) as f32);
+            ((cx - ax).powi(2) + (cy - ay).powi(2)).sqrt()
+        })
+        .fold(f32::INFINITY, f32::min);
+    let goal: Vec<usize> = cells.iter().map(|&c| c as usize).collect();
+    let sources = object_sources(win, size, passable, &goal, reach.dilation_cells(), blockers);
+    let hop = matches!(reach, Reach::Hop(_));
+    let geo = sources
+        .iter()
+        .map(|&(l, h)| from_agent.dist_cells[l] + if hop { h } else { 0.0 })
+        .filter(|d| d.is_finite())
+        .fold(f32::INFINITY, f32::min);
+    (geo.is_finite().then_some(geo * cell_m), euclid * cell_m)
 }
 
 #[cfg(test)]
@@ -611,6 +656,35 @@ mod tests {
         assert_eq!((stg % w, stg / w), (10, 20));
         assert!((p.distance_at_agent_cells.unwrap() - 30.0).abs() < 0.5);
         assert!(!p.at_goal);
+        assert!(!p.replan, "the ring leads closer");
+    }
+
+    /// home-robot's `replan`: no cell of the step ring improves on the agent's field. Walled
+    /// in, the goal is unreachable and nothing improves; on the goal nothing improves either,
+    /// but the agent is there (`replan and not stop` is false: Mod-IIN stops).
+    #[test]
+    fn replan_is_set_when_no_ring_cell_leads_closer() {
+        let (w, h) = (40, 40);
+        let mut passable = vec![true; w * h];
+        let win = Window { x0: 0, y0: 0, w, h };
+        let agent = 20 * w + 20;
+        for y in 10..=30 {
+            for x in 10..=30 {
+                let r2 = (x as i64 - 20).pow(2) + (y as i64 - 20).pow(2);
+                if (36..=49).contains(&r2) {
+                    passable[y * w + x] = false;
+                }
+            }
+        }
+        let spec = PlannerSpec::default();
+        let (walled, _) = plan(&win, w, &passable, agent, &[20 * w + 35], 0, None, &spec);
+        assert_eq!(walled, Plan::NONE);
+        assert!(walled.replan && !walled.at_goal);
+        let (on_goal, _) = plan(&win, w, &passable, agent, &[agent], 3, None, &spec);
+        assert!(on_goal.replan && on_goal.at_goal, "{on_goal:?}");
+        let open = vec![true; w * h];
+        let (open, _) = plan(&win, w, &open, agent, &[20 * w + 35], 0, None, &spec);
+        assert!(!open.replan && !open.at_goal, "{open:?}");
     }
 
     #[test]

@@ -45,6 +45,9 @@ pub const LOCK_FILE: &str = "run.lock";
 /// Tries at taking a lock whose file keeps being replaced before giving up.
 const MAX_ATTEMPTS: usize = 100;
 
+/// How long a refused process waits for the holder to write its line, in milliseconds.
+const HOLDER_WAIT_MS: u64 = 1000;
+
 /// The folders this process holds (canonical paths).
 static HELD: Mutex<BTreeSet<PathBuf>> = Mutex::new(BTreeSet::new());
 
@@ -197,12 +200,18 @@ fn take(path: &Path) -> Result<File> {
 }
 
 /// The holder of the lock file `path` as its file names it (or why it cannot be told).
+///
+/// The holder writes its line right after it takes the lock, so a refusal that finds the file
+/// empty (or half written) reads it again for up to [`HOLDER_WAIT_MS`] before saying so.
 fn holder_text(path: &Path) -> String {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
-    match serde_json::from_str::<Holder>(text.trim()) {
-        Ok(h) => h.to_string(),
-        Err(_) => "another process (it has not written its pid and host yet)".into(),
+    for _ in 0..HOLDER_WAIT_MS / 5 {
+        let text = std::fs::read_to_string(path).unwrap_or_default();
+        if let Ok(h) = serde_json::from_str::<Holder>(text.trim()) {
+            return h.to_string();
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
     }
+    "another process (it has not written its pid and host yet)".into()
 }
 
 /// The holder a lock file names, if it names one (a refusal's details, for tests and tools).

@@ -389,11 +389,14 @@ pub(super) fn find_candidate(cfg: &IeveConfig, ep: &mut Episode, s: &mut StepSta
 }
 
 /// d of the candidate and of the temporary goal on `grid` (map `size`, the agent at map cell
-/// `agent_cell`): the FMM from the agent read near each object's cells ([`Reach`]), in metres;
-/// `None` inside when unreachable or implausible (not under twice the straight-line distance).
-/// With `keep_temp` the candidate's d is the temporary goal's. The field is marched (once, on
-/// first use) only up to twice the farthest object cell's straight-line distance plus twice
-/// the reach.
+/// `agent_cell`): the FMM from the agent read on the cells a plan to the object starts from
+/// ([`planner::object_sources`] with `reach`'s dilation, through the grid's obstacles), in
+/// metres; `None` inside when unreachable or implausible (not under twice the straight-line
+/// distance). So d is finite exactly when [`plan`]'s `plan_to_object` finds the agent: the
+/// switch never keeps verifying an object the planner cannot reach. With `keep_temp` the
+/// candidate's d is the temporary goal's. The field is marched (once, on first use) only up
+/// to twice the farthest object cell's straight-line distance plus twice the most a source
+/// can lie from its object.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn distances(
     grid: &LocalGrid,
@@ -406,9 +409,7 @@ pub(super) fn distances(
     cell_m: f32,
 ) -> (Option<Option<f32>>, Option<Option<f32>>) {
     let win = &grid.win;
-    let reach_cells = match reach {
-        Reach::Hop(r) | Reach::Disk(r) => r,
-    };
+    let reach_cells = reach.dilation_cells() + planner::MAX_GOAL_GROWTH_CELLS;
     let mut from_agent: Option<GridMarch> = None;
     let far_cells = [candidate, temp_goal]
         .into_iter()
@@ -425,8 +426,17 @@ pub(super) fn distances(
             let max = 2.0 * far_cells + 2.0 * reach_cells as f32;
             march_grid_within(win.w, win.h, &grid.passable, &[(grid.agent_l, 0.0)], max)
         });
-        let (geo, euclid) =
-            planner::distance_to_cells(f, win, size, agent_cell, cells, reach, cell_m);
+        let (geo, euclid) = planner::distance_to_cells(
+            f,
+            win,
+            size,
+            &grid.passable,
+            agent_cell,
+            cells,
+            reach,
+            Some(&grid.obstacles),
+            cell_m,
+        );
         geo.filter(|&g| g < 2.0 * euclid.max(cell_m))
     };
     let temp_d = temp_goal.map(&mut distance);
@@ -440,8 +450,8 @@ pub(super) fn distances(
 
 /// Stage 5. The planning window (the map's touched box grown to hold the agent, the objects
 /// in play and the recovery, random or learned explorer's goal), its obstacles and traversible cells; then d
-/// ([`distances`]). A candidate often stands on or behind furniture: d reads the field up to
-/// the exploit goal's dilation away from its cells.
+/// ([`distances`]). A candidate often stands on or behind furniture: d reads the field where
+/// the plan to it starts, up to the exploit goal's dilation away from its cells.
 pub(super) fn measure_distance(cfg: &IeveConfig, ep: &Episode, s: &mut StepState) {
     let spec = &cfg.planner;
     let (size, cell_m, agent_cell) = (ep.map.size, ep.map.spec.cell_m, s.agent_cell);
@@ -470,9 +480,8 @@ pub(super) fn measure_distance(cfg: &IeveConfig, ep: &Episode, s: &mut StepState
         passable,
         agent_l,
     };
-    let reach = spec
-        .exploit_goal_dilation_cells
-        .max(spec.obstacle_dilation_cells + 2);
+    // The dilation `plan` plans to the object with.
+    let reach = spec.exploit_goal_dilation_cells;
     let reach = if cfg.deviations.distance_to_object {
         Reach::Hop(reach)
     } else {
@@ -1438,11 +1447,14 @@ mod tests {
         y * N + x
     }
 
-    /// An open N×N map seen whole, the agent at (5, 15), with walls on column 12 at `wall` rows.
+    /// An open N×N map seen whole, the agent at (5, 15), with walls on column 12 at `wall` rows
+    /// (obstacles, not passable).
     fn grid(wall: impl Iterator<Item = usize>) -> LocalGrid {
         let mut passable = vec![true; N * N];
+        let mut obstacles = vec![false; N * N];
         for y in wall {
             passable[at(12, y)] = false;
+            obstacles[at(12, y)] = true;
         }
         LocalGrid {
             win: Window {
@@ -1451,7 +1463,7 @@ mod tests {
                 w: N,
                 h: N,
             },
-            obstacles: Vec::new(),
+            obstacles,
             passable,
             agent_l: at(5, 15),
         }
@@ -1498,6 +1510,107 @@ mod tests {
         // Closed: unreachable.
         let closed = grid(0..N);
         assert_eq!(d_of(&closed, &target, Reach::Disk(2)), Some(None));
+    }
+
+    /// The defect behind `eve-val1000`'s verify/recover loop (val-000, episode 0): an object
+    /// against a wall, seen from the wall's other side. d read the field from the agent on the
+    /// object's dilated disk, which leaks through the wall, and called it reachable; the plan
+    /// starts only from dilated cells in sight of the object, all behind the wall, and found
+    /// no way. So the agent kept verifying, turned in place three times, was stuck, recovered,
+    /// and verified again: 161 times in one episode. Now d is measured to the plan's own
+    /// sources, and the two agree.
+    #[test]
+    fn an_object_behind_a_wall_is_unreachable_to_the_switch_as_to_the_plan() {
+        let spec = planner::PlannerSpec::default();
+        let dilation = spec.exploit_goal_dilation_cells;
+        let target = [at(13, 15) as u32];
+        let goal = [at(13, 15)];
+        let plan_d = |g: &LocalGrid| {
+            planner::plan(
+                &g.win,
+                N,
+                &g.passable,
+                at(5, 15),
+                &goal,
+                dilation,
+                Some(&g.obstacles),
+                &spec,
+            )
+            .0
+            .distance_at_agent_cells
+        };
+        // A wall along the whole column: the disk of radius 10 reaches the agent's side, 6
+        // cells away, but nothing of it there is in sight of the object.
+        let closed = grid(0..N);
+        for reach in [Reach::Disk(dilation), Reach::Hop(dilation)] {
+            assert_eq!(d_of(&closed, &target, reach), Some(None), "{reach:?}");
+        }
+        assert_eq!(plan_d(&closed), None);
+        // A door at rows 0..3: both reach the object, around the wall (the detour is
+        // implausible for the switch, over twice the 8 cells straight, but not unreachable).
+        let door = grid(3..N);
+        let (geo, _) = planner::distance_to_cells(
+            &march_grid(N, N, &door.passable, &[(door.agent_l, 0.0)], None),
+            &door.win,
+            N,
+            &door.passable,
+            at(5, 15),
+            &target,
+            Reach::Disk(dilation),
+            Some(&door.obstacles),
+            CELL_M,
+        );
+        let (geo, plan) = (geo.unwrap() / CELL_M, plan_d(&door).unwrap());
+        assert!(
+            (geo - plan).abs() < 0.1 * plan,
+            "d {geo} cells, plan {plan} cells"
+        );
+        assert_eq!(d_of(&door, &target, Reach::Disk(dilation)), Some(None));
+    }
+
+    /// Over walls with a door at every height or none, and objects on either side and in the
+    /// wall's shadow, d is finite exactly when the plan to the object reaches the agent.
+    #[test]
+    fn d_is_reachable_exactly_when_the_plan_is() {
+        let spec = planner::PlannerSpec::default();
+        let dilation = spec.exploit_goal_dilation_cells;
+        let mut checked = 0;
+        for door in (0..N).step_by(4).chain([N]) {
+            let g = grid((0..N).filter(|&y| !(door..door + 2).contains(&y)));
+            for (x, y) in [(13, 15), (14, 2), (20, 27), (11, 15), (25, 15), (13, 28)] {
+                let field = march_grid(N, N, &g.passable, &[(g.agent_l, 0.0)], None);
+                for reach in [Reach::Disk(dilation), Reach::Hop(dilation)] {
+                    let (geo, _) = planner::distance_to_cells(
+                        &field,
+                        &g.win,
+                        N,
+                        &g.passable,
+                        at(5, 15),
+                        &[at(x, y) as u32],
+                        reach,
+                        Some(&g.obstacles),
+                        CELL_M,
+                    );
+                    let (p, _) = planner::plan(
+                        &g.win,
+                        N,
+                        &g.passable,
+                        at(5, 15),
+                        &[at(x, y)],
+                        dilation,
+                        Some(&g.obstacles),
+                        &spec,
+                    );
+                    assert_eq!(
+                        geo.is_some(),
+                        p.distance_at_agent_cells.is_some(),
+                        "door at {door}, object at ({x}, {y}), {reach:?}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert_eq!(checked, 9 * 6 * 2);
     }
 
     #[test]
