@@ -94,7 +94,10 @@ pub fn run(a: BenchRunArgs) -> Result<()> {
 
 /// `ieve run`: one agent over episodes, a one-variant plan of the same runner written straight
 /// into `out` (records, `summary.json`, IEVE's traces); prints the summaries.
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the flags of `ieve run`, each its own argument"
+)]
 pub fn run_single(
     agent: AgentSpec,
     env: ieve_sim::env::EnvSpec,
@@ -133,7 +136,7 @@ pub fn run_single(
     );
     let agent_summary = out.join("agent_summary.json");
     if let Ok(bytes) = std::fs::read(&agent_summary) {
-        let mut v: serde_json::Value = serde_json::from_slice(&bytes)?;
+        let mut v: serde_json::Value = ieve_io::json::parse(&bytes, &agent_summary)?;
         if let Some(o) = v.as_object_mut() {
             o.remove("config");
         }

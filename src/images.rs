@@ -11,14 +11,12 @@ use ieve_sim::render::{CameraSpec, Frame};
 use ieve_io::write_atomic;
 
 fn png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> Result<()> {
-    let img = image::RgbImage::from_raw(w, h, rgb).context("frame buffer size")?;
-    let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )
-    .with_context(|| format!("encoding {}", path.display()))?;
-    Ok(write_atomic(path, &bytes)?)
+    Ok(ieve_io::png::write(
+        path,
+        w,
+        h,
+        ieve_io::png::Pixels::Rgb8(&rgb),
+    )?)
 }
 
 /// A float32 array of shape (h, w) in NumPy's `.npy` format (version 1.0, little endian).

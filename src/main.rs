@@ -387,8 +387,9 @@ fn mod_iin_choice(a: &RunArgs) -> Result<AgentSpec> {
                     p.display()
                 );
             }
-            serde_json::from_slice::<ieve_agent::mod_iin::ModIinConfig>(&bytes)
-                .with_context(|| format!("{}: not a Mod-IIN configuration", p.display()))?
+            // Errors name the field's path (`matcher.threads`), line and column.
+            ieve_io::json::parse::<ieve_agent::mod_iin::ModIinConfig>(&bytes, p)
+                .context("--config (a Mod-IIN configuration)")?
         }
         None => ieve_agent::mod_iin::ModIinConfig::default(),
     };

@@ -243,9 +243,9 @@ pub fn run_match(args: MatchArgs) -> Result<()> {
     let m = matcher.match_features(&fa, &fb)?;
     let match_ms = ms(t);
     if let Some(out) = &args.out {
-        draw(&a, &b, &fa, &fb, &m)
-            .save(out)
-            .with_context(|| format!("writing {}", out.display()))?;
+        let img = draw(&a, &b, &fa, &fb, &m);
+        let pixels = ieve_io::png::Pixels::Rgb8(img.as_raw());
+        ieve_io::png::write(out, img.width(), img.height(), pixels)?;
     }
     let json = serde_json::json!({
         "matcher": spec.kind.name(),
@@ -339,11 +339,13 @@ pub fn perf_match(args: PerfMatchArgs) -> Result<()> {
     let goal = load_rgb(&fixtures.join("a.png"))?;
     let pos = load_rgb(&fixtures.join("b.png"))?;
     let neg = load_rgb(&fixtures.join("c.png"))?;
-    let reference: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(fixtures.join("reference.json"))
-            .context("reading reference.json")?,
-    )?;
-    let h: [[f64; 3]; 3] = serde_json::from_value(reference["homography_a_to_b"].clone())?;
+    /// The one field of the fixtures' `reference.json` this benchmark reads.
+    #[derive(serde::Deserialize)]
+    struct Reference {
+        homography_a_to_b: [[f64; 3]; 3],
+    }
+    let reference: Reference = ieve_io::json::read(&fixtures.join("reference.json"))?;
+    let h = reference.homography_a_to_b;
     let repeats = args.repeats.max(1);
     let mut rows = Vec::new();
     let mut lines = Vec::new();
@@ -444,15 +446,7 @@ fn write_json(out: &Path, value: &serde_json::Value) -> Result<()> {
 /// median, 10th and 90th percentile, and the layers LightGlue ran.
 fn perf_views(args: &PerfMatchArgs, data: &Path) -> Result<()> {
     let index = data.join("index.jsonl");
-    let text =
-        std::fs::read_to_string(&index).with_context(|| format!("reading {}", index.display()))?;
-    let entries: Vec<serde_json::Value> = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| {
-            serde_json::from_str(l).with_context(|| format!("{} line {}", index.display(), i + 1))
-        })
-        .collect::<Result<_>>()?;
+    let entries: Vec<serde_json::Value> = ieve_io::jsonl::read_strict(&index)?;
     let step = (entries.len() / args.max_views.max(1)).max(1);
     let picked: Vec<(String, PathBuf)> = entries
         .iter()

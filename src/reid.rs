@@ -206,6 +206,10 @@ fn default_houses(split: Split) -> u32 {
     }
 }
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "one match over the `ieve reid` subcommands, each arm parsing its flags and calling the library"
+)]
 pub fn run(command: ReidCommand) -> Result<()> {
     match command {
         ReidCommand::Generate {
@@ -233,11 +237,7 @@ pub fn run(command: ReidCommand) -> Result<()> {
                     .then_some(d)
             });
             let mut spec = match spec {
-                Some(p) => serde_json::from_str::<ReidSpec>(
-                    &std::fs::read_to_string(&p)
-                        .with_context(|| format!("reading {}", p.display()))?,
-                )
-                .with_context(|| format!("{}: not a ReidSpec", p.display()))?,
+                Some(p) => ieve_io::json::read::<ReidSpec>(&p).context("--spec (a ReidSpec)")?,
                 None => ReidSpec::default(),
             };
             spec.seed = seed;

@@ -88,6 +88,10 @@ fn render(
 }
 
 /// Draws the sheet; returns the number of instance rows.
+#[expect(
+    clippy::too_many_lines,
+    reason = "the contact sheet drawn row by row, here until it moves into a library (issue 36, item 6)"
+)]
 pub fn sheet(req: &SheetRequest) -> Result<usize> {
     let mut renderer = Renderer::new(&RendererOptions::default())?;
     let scene = load_scene(&req.scene)?;
@@ -202,24 +206,24 @@ pub fn sheet(req: &SheetRequest) -> Result<usize> {
     Ok(rows.len())
 }
 
-/// Writes the image atomically (a temporary file renamed into place), as PNG unless the path
-/// ends in `.jpg` / `.jpeg` (JPEG at quality 88: a tenth of the size).
+/// Writes the image atomically (a temporary file renamed into place, the folder created), as
+/// PNG ([`ieve_io::png::write`]) unless the path ends in `.jpg` / `.jpeg` (JPEG at quality 88:
+/// a tenth of the size).
 fn write_image(path: &Path, img: &RgbImage) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
     let jpeg = path
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg"));
-    let mut bytes = Vec::new();
-    if jpeg {
-        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 88).encode_image(img)?;
-    } else {
-        img.write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )?;
+    if !jpeg {
+        let pixels = ieve_io::png::Pixels::Rgb8(img.as_raw());
+        return Ok(ieve_io::png::write(
+            path,
+            img.width(),
+            img.height(),
+            pixels,
+        )?);
     }
-    ieve_io::write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
+    let mut bytes = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 88).encode_image(img)?;
+    Ok(ieve_io::write_atomic(path, &bytes)?)
 }

@@ -2,6 +2,11 @@
 //! progress comes as plain lines, never carriage-return redraws, and log records are collected
 //! under `RUST_LOG` (the renderer's adapter line at `info`).
 
+#![expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 

@@ -1,6 +1,11 @@
 //! The committed smoke episodes: what the generator makes, valid against the scenes, solved by
 //! the shortest-path follower through `ieve run`, and a resumed run equals an uninterrupted one.
 
+#![expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

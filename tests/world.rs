@@ -3,6 +3,11 @@
 //! and the category image with the annotation; the committed smoke houses must be what the
 //! generator makes; `ieve render` must write its five files and `ieve scenes sheet` its sheet.
 
+#![expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

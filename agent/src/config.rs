@@ -385,6 +385,10 @@ impl ExplorePolicy {
 }
 
 #[cfg(test)]
+#[expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
 mod tests {
     use super::*;
 

@@ -61,7 +61,10 @@ impl Observer for NoObserver {}
 /// The agent is granted the privileges it asks for: `spec.ground_truth_instances` is turned on
 /// for agents that need it, the goal image's ids are cleared for those that do not, the
 /// geodesic oracle is handed in only when asked for.
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the world, renderer, episode, agent and observer of one episode, each borrowed separately"
+)]
 pub fn run_episode(
     world: &Arc<World>,
     gpu: &Arc<GpuScene>,

@@ -343,7 +343,10 @@ impl SemanticMap {
     /// `camera`; `seg` its segmentation (same size), if any. Returns, per segment, the cells its
     /// sampled points fell on, as far as `reach` says (the map's layers stop at the vision
     /// range either way).
-    #[allow(clippy::too_many_arguments)]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the camera, its pose and the frame's depth and segmentation, each its own argument (eq. 1)"
+    )]
     pub fn update(
         &mut self,
         camera: &CameraSpec,

@@ -341,6 +341,10 @@ impl ModIinAgent {
         self.ep.as_ref().and_then(|e| e.goal_mask_origin)
     }
 
+    #[expect(
+        clippy::too_many_lines,
+        reason = "Mod-IIN's step follows the release's in its order (collision map, mapping, matching, plan, action), each part quoting the release line it follows"
+    )]
     fn step(&mut self, obs: &Observations) -> Result<VelocityAction, AgentError> {
         let cfg = &self.config;
         let ep = self
@@ -629,6 +633,10 @@ impl Agent for ModIinAgent {
 }
 
 #[cfg(test)]
+#[expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
 mod tests {
     use super::*;
     use ieve_sim::render::CameraSpec;

@@ -607,7 +607,10 @@ struct FlushToZero {
 }
 
 impl FlushToZero {
-    #[allow(deprecated)] // _mm_getcsr/_mm_setcsr: the documented way to reach MXCSR
+    #[expect(
+        deprecated,
+        reason = "_mm_getcsr/_mm_setcsr: the documented way to reach MXCSR"
+    )]
     fn set() -> FlushToZero {
         #[cfg(target_arch = "x86_64")]
         {
@@ -625,7 +628,7 @@ impl FlushToZero {
 }
 
 impl Drop for FlushToZero {
-    #[allow(deprecated)]
+    #[expect(deprecated, reason = "_mm_setcsr: the documented way to reach MXCSR")]
     fn drop(&mut self) {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: restores the flags read in `set`.

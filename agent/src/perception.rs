@@ -235,6 +235,10 @@ impl Perception {
     /// Segments one frame: from `instance` (the ground-truth backends) or `rgb` (`onnx`);
     /// `key` makes the noise of distinct frames independent (the step number, or `u64::MAX`
     /// for the goal image).
+    #[expect(
+        clippy::too_many_lines,
+        reason = "one frame's passes (per-id areas and boxes, the segments with the noise model's draws, its false positive) share the accumulators, and the draws keep this order"
+    )]
     pub fn segment(
         &self,
         width: u32,

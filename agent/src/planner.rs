@@ -417,7 +417,10 @@ pub fn object_sources(
 /// Also returns the distance field it marched (settled up to the agent's distance, so it also
 /// serves the cells the agent walks down to, see [`follow`]; `None` when the agent is off the
 /// window).
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the window, passability, agent, goals and spec a plan reads, each its own argument"
+)]
 pub fn plan(
     win: &Window,
     size: usize,
@@ -589,7 +592,10 @@ impl Reach {
 /// unreachable), and the straight-line distance: the field from the agent read on the cells a
 /// [`plan`] to them with the same dilation and `blockers` starts from (see [`Reach`]), so the
 /// distance is finite exactly when that plan reaches the agent.
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the field marched from the agent, and the window, cells and reach rule of the plan it mirrors"
+)]
 pub fn distance_to_cells(
     from_agent: &GridMarch,
     win: &Window,

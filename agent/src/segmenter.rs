@@ -213,9 +213,9 @@ fn read_class_map(path: &Path) -> Result<BTreeMap<i64, Category>, OnnxError> {
         path: path.display().to_string(),
         message,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| bad(format!("class map: {e}")))?;
+    // Errors name the field's path (`classes.3`), line and column.
     let file: ClassMapFile =
-        serde_json::from_str(&text).map_err(|e| bad(format!("class map: {e}")))?;
+        ieve_io::json::read(path).map_err(|e| bad(format!("class map: {}", e.kind)))?;
     if file.format != CLASS_MAP_FORMAT {
         return Err(bad(format!(
             "field format: {:?}, expected {CLASS_MAP_FORMAT:?}",

@@ -31,9 +31,8 @@ pub struct OmegaDistributions {
 impl OmegaDistributions {
     pub fn read(path: &Path) -> Result<OmegaDistributions, String> {
         let name = path.display();
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{name}: {e}"))?;
-        let d: OmegaDistributions =
-            serde_json::from_str(&text).map_err(|e| format!("{name}: {e}"))?;
+        // Errors name the file, the field's path (`positives[1][4]`), line and column.
+        let d: OmegaDistributions = ieve_io::json::read(path).map_err(|e| e.to_string())?;
         d.validate().map_err(|m| format!("{name}: {m}"))?;
         Ok(d)
     }

@@ -247,6 +247,10 @@ fn fmm_matches_analytic_distances_around_a_wall() {
 // f_switch
 
 #[test]
+#[expect(
+    clippy::too_many_lines,
+    reason = "one table test over every branch of f_switch (CONTRIBUTING.md)"
+)]
 fn f_switch_takes_every_branch() {
     let t = SwitchThresholds::default(); // 100 / 60 matches, 1.5 m / 1.0 m
     let eve = SwitchPolicy::Eve {

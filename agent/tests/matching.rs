@@ -1,6 +1,11 @@
 //! The ONNX matcher against the PyTorch reference (fixtures made by
 //! scripts/models/make_fixtures.py from a render of our world and a known homography).
 
+#![expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
+
 use std::collections::HashSet;
 use std::path::Path;
 

@@ -3,6 +3,11 @@
 //! `scores = [0.9]` — segmentation of a frame, the class map, the error messages, and the agent
 //! end to end on smoke episodes without ground-truth instances.
 
+#![expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
+
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 

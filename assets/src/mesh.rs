@@ -528,7 +528,10 @@ impl Mesh {
 
     /// A vertical frustum (cylinder when `r_bottom == r_top`, cone when `r_top == 0`) standing on
     /// `base_center`, with optional caps. `z_scale` makes the cross section elliptic.
-    #[allow(clippy::too_many_arguments)]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "a frustum's dimensions, each its own argument, like the other primitives'"
+    )]
     pub fn add_frustum(
         &mut self,
         base_center: Vec3,

@@ -12,6 +12,10 @@ use crate::runner::{episodes_file, variant_dir, write_summaries};
 use crate::shard::Shard;
 
 /// Merges `shards` (folders written by `bench run --shard I/N`, all N of them) into `out`.
+#[expect(
+    clippy::too_many_lines,
+    reason = "every check of the shards (each given once, one plan, every episode's records there) passes before the first write, read in one place"
+)]
 pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<RunPlan> {
     if shards.is_empty() {
         bail!("bench merge: no shard folders given");

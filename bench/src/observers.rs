@@ -101,20 +101,17 @@ impl Observer for FrameWriter {
     }
 
     fn step(&mut self, s: &StepReport) -> Result<(), String> {
-        let failed = |e: &dyn std::fmt::Display| format!("writing frames: {e}");
         let path = self.dir.join(format!("{:04}.png", s.step));
         let Some(rgb) = &s.obs.rgb else {
             return Ok(());
         };
-        let img = image::RgbImage::from_raw(s.obs.width, s.obs.height, rgb.clone())
-            .ok_or_else(|| failed(&"colour frame of the wrong size"))?;
-        let mut bytes = Vec::new();
-        img.write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
+        ieve_io::png::write(
+            &path,
+            s.obs.width,
+            s.obs.height,
+            ieve_io::png::Pixels::Rgb8(rgb),
         )
-        .map_err(|e| failed(&e))?;
-        ieve_io::write_atomic(&path, &bytes).map_err(|e| failed(&format!("{e:#}")))
+        .map_err(|e| format!("writing frames: {e}"))
     }
 }
 

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use ieve_agent::{EpisodeReport, IeveAgent, IeveConfig};
 use ieve_sim::episode::Episode;
 
@@ -78,12 +78,12 @@ pub fn write_ieve_outputs(
     if let (Some(path), Some(map)) = (viz, agent.map()) {
         let (confirmed, rejected) = agent.goal_cells();
         let img = ieve_agent::viz::render_map(map, report, confirmed, rejected, Some(goal_xy_m), 2);
-        let mut bytes = Vec::new();
-        img.write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
+        ieve_io::png::write(
+            &path,
+            img.width(),
+            img.height(),
+            ieve_io::png::Pixels::Rgb8(img.as_raw()),
         )?;
-        write_atomic(&path, &bytes)?;
     }
     Ok(())
 }
@@ -114,8 +114,7 @@ pub fn ieve_summary(
         let Ok(bytes) = std::fs::read(&path) else {
             continue;
         };
-        let r: EpisodeReport = serde_json::from_slice(&bytes)
-            .with_context(|| format!("reading {}", path.display()))?;
+        let r: EpisodeReport = ieve_io::json::parse(&bytes, &path)?;
         s.episodes += 1;
         s.classification_failures += r.classification_failed as usize;
         s.steps += r.steps as u64;

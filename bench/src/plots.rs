@@ -226,6 +226,10 @@ pub struct TrajectoryMap<'a> {
 
 /// A top-down map (+x to the right, +z down the page): rooms, instances (the goal filled red,
 /// its look-alikes outlined orange), the goal's view points, the path (start ○, end ×).
+#[expect(
+    clippy::too_many_lines,
+    reason = "one SVG drawn layer by layer (rooms, instances, view points, path), each a few lines"
+)]
 pub fn trajectory_map(annotation: Option<&Annotation>, m: &TrajectoryMap) -> String {
     // Bounds over everything drawn.
     let mut pts: Vec<Vec2> = m

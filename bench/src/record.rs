@@ -142,8 +142,7 @@ impl RunPlan {
 
     pub fn read(path: &Path) -> Result<RunPlan> {
         let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-        let plan: RunPlan = serde_json::from_slice(&bytes)
-            .with_context(|| format!("{}: not a bench plan", path.display()))?;
+        let plan: RunPlan = ieve_io::json::parse(&bytes, path).context("not a bench plan")?;
         if plan.format != PLAN_FORMAT {
             bail!(
                 "{}: format = {:?}, expected {PLAN_FORMAT:?}",
@@ -328,7 +327,6 @@ impl EpisodeRecord {
     }
 
     /// The record without its wall-clock fields (what must be equal between runs).
-    #[cfg_attr(not(test), allow(dead_code))]
     pub fn without_wall_clock(&self) -> EpisodeRecord {
         let mut r = self.clone();
         r.cost = Cost::default();

@@ -202,6 +202,10 @@ pub fn run(opts: &RunOptions, progress: &(dyn Fn(&Progress) + Sync)) -> Result<R
 
 /// [`run`], with `external` making the agents of [`crate::agents::AgentSpec::External`]
 /// variants (`ieve.evaluate`'s Python policy).
+#[expect(
+    clippy::too_many_lines,
+    reason = "the runner's one entry, from the plan, lock and resume log through the thread pool to the summaries; its stages share the run's state"
+)]
 pub fn run_with(
     opts: &RunOptions,
     external: Option<&ExternalAgents>,
@@ -551,7 +555,14 @@ fn truth(world: &World, goal: &Goal) -> Truth {
 
 /// Runs one (variant, episode); every failure, panics included, becomes an errored record
 /// (without its fingerprint: the caller sets it). `dir`: the variant's folder (for `outputs`).
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the run's shared state and one (variant, episode), each borrowed separately"
+)]
+#[expect(
+    clippy::too_many_lines,
+    reason = "one episode's every failure path (preparation, world, agent, panic) ends in a record here, side by side"
+)]
 fn run_one(
     loaded: &LoadedWorld,
     spec: &EnvSpec,

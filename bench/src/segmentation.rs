@@ -426,6 +426,10 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
 /// Evaluates `segmenter` (its spec's score threshold is the operating point; AP ranks every
 /// detection down to 0.05, for which `ap_segmenter` is the same model with that threshold)
 /// on the dataset `data`, at most `limit` frames.
+#[expect(
+    clippy::too_many_lines,
+    reason = "the evaluation's steps (mask overlaps and timings per frame, AP, the noise fit's observations, the goal images' classification) read in order"
+)]
 pub fn evaluate(
     data: &Path,
     segmenter: Arc<Segmenter>,

@@ -347,6 +347,10 @@ pub fn ln_gamma(x: f64) -> f64 {
 }
 
 #[cfg(test)]
+#[expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
 mod tests {
     /// Issue 39: an empty variant's estimates read as none, not as a measured 0.
     #[test]

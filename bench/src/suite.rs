@@ -271,7 +271,7 @@ impl Suite {
 /// a variant's `agent` is an internally tagged enum, whose buffered content loses the path
 /// below it (serde reports `variants[3].agent`), so each config is read again on its own.
 fn agent_config_error(text: &str) -> Option<String> {
-    let v: serde_json::Value = serde_json::from_str(text).ok()?;
+    let v: serde_json::Value = ieve_io::json::parse(text, Path::new("suite")).ok()?;
     let origin = Path::new("config");
     for (i, variant) in v.get("variants")?.as_array()?.iter().enumerate() {
         let Some(config) = variant.pointer("/agent/config") else {

@@ -403,6 +403,10 @@ mod tests {
     }
 
     #[test]
+    #[expect(
+        clippy::too_many_lines,
+        reason = "one table test over the hand-made traces of every decisive event"
+    )]
     fn hand_made_traces_get_their_decisive_event() {
         use Decision::*;
         let fail = result(0.0, 0.0, true);

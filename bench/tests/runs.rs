@@ -4,6 +4,11 @@
 //! checks use the smoke suite's variants without a matcher on 4 episodes of at most 150 steps,
 //! to stay fast.
 
+#![expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

@@ -2,6 +2,11 @@
 //! folder, resumed by more episodes of the same agent, refusing another agent, and IEVE's own
 //! files (traces, the agent summary, frames) beside the records.
 
+#![expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
+
 use std::path::{Path, PathBuf};
 
 use ieve_agent::IeveConfig;

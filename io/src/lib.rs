@@ -9,12 +9,18 @@
 //!   torn-line rule: a last line without its newline (an interrupted write) is ignored on read
 //!   and cut off before the next append; any other line that does not parse is an error naming
 //!   the file and the line.
+//! - [`png`]: PNG files, encoded and written atomically ([`png::write`]: RGB8 or 16-bit grey).
 //! - [`lock`]: a folder owned by one process at a time ([`lock::FolderLock`], `flock` on a file
 //!   naming its holder's pid and host; what it guarantees on NFS is in the module's docs).
 //! - [`fnv1a64`]: the stable 64-bit hash of seeds and fingerprints.
 //!
 //! Every error is an [`Error`]: the path, then what went wrong there (an I/O error prints its
 //! cause once, as part of the message, not again as a source).
+
+#![allow(
+    clippy::disallowed_methods,
+    reason = "ieve-io is where JSON is parsed: the other crates read it through `json` and `jsonl`"
+)]
 
 use std::fs::File;
 use std::io::Write;
@@ -24,6 +30,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 pub mod json;
 pub mod jsonl;
 pub mod lock;
+pub mod png;
 
 /// An I/O or format error about one file.
 #[derive(Debug, thiserror::Error)]
@@ -53,6 +60,9 @@ pub enum ErrorKind {
     /// A value that cannot be written as JSON.
     #[error("cannot encode as JSON: {0}")]
     Encode(String),
+    /// Pixels that cannot be written as PNG (a slice of the wrong size, an encoder error).
+    #[error("cannot encode as PNG: {0}")]
+    Png(String),
     /// A line longer than the bound of JSON-lines files.
     #[error("line {line} is longer than {max} bytes")]
     LineTooLong { line: usize, max: u64 },

@@ -149,7 +149,10 @@ impl Sim {
     }
 
     /// One step: (observation, reward, terminated, truncated, info).
-    #[allow(clippy::type_complexity)]
+    #[expect(
+        clippy::type_complexity,
+        reason = "gymnasium's step tuple, spelled out for pyo3"
+    )]
     fn step<'py>(
         &self,
         py: Python<'py>,
@@ -252,7 +255,10 @@ impl VecSim {
     /// given (its action ignored), else applies `actions[i]`. Returns (stacked observations,
     /// goal images of the environments that reset (None for the others), rewards, terminated,
     /// truncated, infos (one dict per environment)).
-    #[allow(clippy::type_complexity)]
+    #[expect(
+        clippy::type_complexity,
+        reason = "gymnasium's step tuple, spelled out for pyo3"
+    )]
     fn step<'py>(
         &self,
         py: Python<'py>,

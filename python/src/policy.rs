@@ -160,7 +160,10 @@ fn slug(name: &str) -> String {
 /// `report.md`); returns the summary's JSON. See `ieve.evaluate`.
 #[pyfunction]
 #[pyo3(signature = (make, name, episodes, out, scenes=None, limit=None, threads=None, privileged=false, rgb=true, env_spec=None, progress=false))]
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the keyword arguments of `ieve.evaluate`, one parameter each (pyo3)"
+)]
 pub fn evaluate(
     py: Python<'_>,
     make: Py<PyAny>,

@@ -284,7 +284,10 @@ pub fn fit(
 type Best = Option<((usize, i64, u64), Vec<u32>)>;
 
 /// Enumerates non-decreasing thresholds band by band (nearest band first); scores leaves.
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the state of one recursive search step, each its own argument"
+)]
 fn search(
     maxima: &[Vec<Option<u32>>],
     labels: &[Label],

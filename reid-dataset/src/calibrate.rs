@@ -436,6 +436,10 @@ pub fn disjoint_houses(train: &PairSet, val: &PairSet) -> Result<(), ReidError> 
 }
 
 /// Fits the thresholds on `train`, scores `val`, and returns the report (nothing written).
+#[expect(
+    clippy::too_many_lines,
+    reason = "the fit's steps (the upper threshold per level, the lower one, then rates, decisions and AUC on val and train) share the pair sets and read in order"
+)]
 pub fn fit(
     train: &PairSet,
     val: &PairSet,
@@ -618,6 +622,10 @@ pub fn curve_table(set: &PairSet, omega: Omega, thresholds: &[u32]) -> String {
 }
 
 /// The report as markdown.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one markdown report written section by section"
+)]
 pub fn report_markdown(r: &CalibrationReport, train: &PairSet, val: &PairSet) -> String {
     let mut s = String::new();
     s += "# Re-ID calibration of f_switch\n\n";

@@ -455,6 +455,10 @@ pub fn read_eval(dir: &Path) -> Result<(EvalInfo, Vec<PairScore>), ReidError> {
 }
 
 #[cfg(test)]
+#[expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
 mod tests {
     use super::*;
 

@@ -586,6 +586,10 @@ impl AnchorGen<'_> {
         Ok(None)
     }
 
+    #[expect(
+        clippy::too_many_lines,
+        reason = "one anchor: its goal render, then its views band by band, in the dataset's order"
+    )]
     fn anchor(&mut self, plan: &AnchorPlan, hash: u64) -> Result<AnchorRecord, ReidError> {
         let started = Instant::now();
         let target = self.instance(plan.goal.object_id)?.clone();
@@ -881,7 +885,10 @@ impl AnchorGen<'_> {
             .collect()
     }
 
-    #[allow(clippy::too_many_arguments)]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "one view's anchor, target, level, label and render, each its own argument"
+    )]
     fn write_view(
         &self,
         info: &AnchorInfo,

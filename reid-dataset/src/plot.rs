@@ -2,7 +2,10 @@
 //! panel per level, with the released thresholds (60, 100; dashed) and the fitted one (solid).
 
 // Each SVG element is written as one line ending in a newline.
-#![allow(clippy::write_with_newline)]
+#![expect(
+    clippy::write_with_newline,
+    reason = "SVG elements written one a line, each `write!` ending in its own newline"
+)]
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -15,6 +18,7 @@ const PANEL_H: f32 = 220.0;
 const MARGIN: f32 = 46.0;
 
 /// An SVG with one panel per band's level; `fitted` marks a threshold per level.
+#[expect(clippy::too_many_lines, reason = "one SVG drawn panel by panel")]
 pub fn fig6_svg(
     title: &str,
     samples: &BTreeMap<Option<Level>, Samples>,

@@ -1,5 +1,5 @@
 //! What a dataset folder holds, as serde types, and the small I/O helpers every stage shares
-//! (PNG encoding and decoding; the file rules themselves are `ieve_io`'s: atomic writes, JSON
+//! (PNG decoding; the file rules themselves are `ieve_io`'s: atomic writes, PNG encoding, JSON
 //! errors naming the field, JSON lines).
 //!
 //! ```text
@@ -193,21 +193,14 @@ pub fn read_jsonl<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>, ReidError>
     Ok(ieve_io::jsonl::read_strict(path)?)
 }
 
-/// Encodes RGB8 rows as PNG (fast compression) and writes them atomically.
+/// Encodes RGB8 rows as PNG and writes them atomically ([`ieve_io::png::write`]).
 pub fn write_rgb_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<(), ReidError> {
-    use image::ImageEncoder;
-    let mut bytes = Vec::new();
-    image::codecs::png::PngEncoder::new_with_quality(
-        &mut bytes,
-        image::codecs::png::CompressionType::Fast,
-        image::codecs::png::FilterType::Adaptive,
-    )
-    .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
-    .map_err(|e| ReidError::Image {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-    write_atomic(path, &bytes)
+    Ok(ieve_io::png::write(
+        path,
+        width,
+        height,
+        ieve_io::png::Pixels::Rgb8(rgb),
+    )?)
 }
 
 /// Writes instance ids as a 16-bit grayscale PNG; an id above 65535 is an error.
@@ -219,21 +212,12 @@ pub fn write_mask_png(path: &Path, width: u32, height: u32, ids: &[u32]) -> Resu
             message: format!("instance id {id} does not fit a 16-bit mask"),
         })?);
     }
-    let img = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(width, height, data)
-        .ok_or_else(|| ReidError::Image {
-            path: path.to_path_buf(),
-            message: format!("{} ids for {width}×{height}", ids.len()),
-        })?;
-    let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )
-    .map_err(|e| ReidError::Image {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-    write_atomic(path, &bytes)
+    Ok(ieve_io::png::write(
+        path,
+        width,
+        height,
+        ieve_io::png::Pixels::Gray16(&data),
+    )?)
 }
 
 /// An RGB image read back: `(width, height, rgb8 rows)`.

@@ -596,6 +596,10 @@ fn monotone_fit_never_confirms_on_fewer_matches_farther_out_and_lookalikes_can_b
 }
 
 #[test]
+#[expect(
+    clippy::too_many_lines,
+    reason = "one end-to-end test of the calibration's outputs, file by file"
+)]
 fn calibrate_writes_the_agent_thresholds_file() {
     let dir = tmp("calib");
     let table = [

@@ -107,6 +107,10 @@ pub fn draw_text(img: &mut RgbImage, at_px: (i32, i32), s: &str, scale: u32, col
 
 /// Draws the floor plan of an annotated scene (rooms need polygons; foreign scenes without rooms
 /// show only their instances).
+#[expect(
+    clippy::too_many_lines,
+    reason = "one image drawn layer by layer (rugs first, then rooms and instances)"
+)]
 pub fn floor_plan(a: &Annotation) -> RgbImage {
     let mut lo = Vec2::splat(f32::MAX);
     let mut hi = Vec2::splat(f32::MIN);

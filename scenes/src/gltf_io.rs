@@ -680,6 +680,10 @@ pub(crate) fn visit_once(
     ))
 }
 
+#[expect(
+    clippy::disallowed_methods,
+    reason = "a node's optional extras inside a .glb, not a file a user edits: one that does not parse is ignored"
+)]
 fn extra_u32(node: &gltf::Node, key: &str) -> Option<u32> {
     let raw = node.extras().as_ref()?;
     let v: Value = serde_json::from_str(raw.get()).ok()?;

@@ -91,6 +91,10 @@ fn sample_key(t: &Texture, uv: Vec2) -> u32 {
 }
 
 /// Loads an HM3D `.semantic.glb` and the `.semantic.txt` beside it.
+#[expect(
+    clippy::too_many_lines,
+    reason = "the loader's steps (the .semantic.txt, the node walk, vertex colours to instances) read in order"
+)]
 pub fn load_hm3d(glb: &Path) -> Result<Scene> {
     let name = glb
         .file_name()

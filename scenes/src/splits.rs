@@ -106,11 +106,13 @@ pub fn write_house(dir: &Path, name: &str, seed: u64, spec: &HouseSpec) -> Resul
     let plan_path = dir.join(format!("{name}.floorplan.png"));
     write_atomic(&glb_path, &glb)?;
     write_atomic(&ann_path, &annotation)?;
-    let mut png = Vec::new();
-    crate::floorplan::floor_plan(&house.annotation)
-        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-        .map_err(|e| SceneError::invalid(&plan_path, format!("PNG encoding: {e}")))?;
-    write_atomic(&plan_path, &png)?;
+    let plan = crate::floorplan::floor_plan(&house.annotation);
+    ieve_io::png::write(
+        &plan_path,
+        plan.width(),
+        plan.height(),
+        ieve_io::png::Pixels::Rgb8(plan.as_raw()),
+    )?;
     let triangles = house
         .rooms
         .iter()

@@ -1,6 +1,11 @@
 //! Integration tests of the scenes crate: generator determinism and sanity, glTF round trip,
 //! the HM3D-Semantics path, and errors that name their file.
 
+#![expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 

@@ -404,6 +404,10 @@ pub fn wrap_angle(a: f32) -> f32 {
 }
 
 #[cfg(test)]
+#[expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
 mod preset_tests {
     use super::*;
 

@@ -424,6 +424,10 @@ pub struct SceneRequest {
 
 /// Samples goals for every goal-category instance of the scene and `request.episodes` episodes
 /// over them (round-robin by instance id).
+#[expect(
+    clippy::too_many_lines,
+    reason = "one scene's sampling: goals, then episodes round-robin over them, from one RNG whose draw order fixes the episodes"
+)]
 pub fn sample_scene(
     scene: &Scene,
     nav: &NavGrid,

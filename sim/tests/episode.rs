@@ -1,6 +1,11 @@
 //! Episode datasets: habitat's exact file shape parses, write → read round-trips, every
 //! validation error names the file and the episode or goal and field.
 
+#![expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
+
 use std::f32::consts::{FRAC_PI_2, PI};
 use std::fs;
 use std::io::{Read, Write};

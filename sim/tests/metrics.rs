@@ -1,5 +1,10 @@
 //! IIN measures: success (strict and Success@1m), SPL, SoftSPL, counts, edge cases, summaries.
 
+#![expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
+
 use glam::Vec3;
 use ieve_sim::episode::{AgentState, Goal, ViewPoint};
 use ieve_sim::metrics::{

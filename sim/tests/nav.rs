@@ -2,6 +2,11 @@
 //! hand (open room, a wall with a doorway, an L-shaped corridor, gaps, islands), and the
 //! generated houses (every room reachable from every other).
 
+#![expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
+
 mod support;
 
 use std::path::PathBuf;

@@ -397,7 +397,10 @@ pub(super) fn find_candidate(cfg: &IeveConfig, ep: &mut Episode, s: &mut StepSta
 /// candidate's d is the temporary goal's. The field is marched (once, on first use) only up
 /// to twice the farthest object cell's straight-line distance plus twice the most a source
 /// can lie from its object.
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the window, the cells and the reach rule the distance reads, each its own argument"
+)]
 pub(super) fn distances(
     grid: &LocalGrid,
     size: usize,
@@ -761,6 +764,10 @@ fn apply_decision(cfg: &IeveConfig, ep: &mut Episode, s: &StepState, decision: D
 /// frontier's) or a random reachable cell (renewed when stale, an RNG draw; the frontier
 /// exhausted: a cell away from the visited ones). Ends the recovery once reached, unplannable
 /// or overdue; marks a reached random goal stale.
+#[expect(
+    clippy::too_many_lines,
+    reason = "stage 8: each mode's goal map and plan in turn, in one place until the goal-mapping policy gets its own file (issue 36, item 6)"
+)]
 pub(super) fn plan(parts: Parts, ep: &mut Episode, s: &mut StepState) -> Result<(), AgentError> {
     let cfg = parts.cfg;
     let spec = &cfg.planner;

@@ -288,6 +288,10 @@ impl Matches {
 }
 
 #[cfg(test)]
+#[expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
 mod tests {
     use super::*;
 

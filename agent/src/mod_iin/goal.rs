@@ -188,7 +188,6 @@ pub fn goal_pixels(
 /// The release stacks `kp_loc` as one more semantic channel of the frame and lets the map
 /// module project it with the rest (`du_scale: 4` point sampling, any positive value counts
 /// once `np.ceil` binarises the goal map); this is that projection on our map's sampling.
-#[allow(clippy::too_many_arguments)]
 pub fn project_goal_pixels(
     pixels: &PixelMask,
     downscale: u32,

@@ -1,7 +1,10 @@
 //! Tiny ONNX models built by hand-encoding their protobuf, for the `onnx` perception's tests
 //! (included by `agent/tests/perception_onnx.rs` and `bench/tests/segmentation.rs`).
 
-#![allow(dead_code)]
+#![allow(
+    dead_code,
+    reason = "shared by several test binaries, each using a part"
+)]
 
 // A minimal protobuf writer and the ONNX messages the models need (field numbers from onnx.proto).
 

@@ -64,6 +64,10 @@ fn seat_ring(m: &mut Mesh, c: Vec3, ri: f32, ro: f32, t: f32, zs: f32) {
 }
 
 /// A toilet: close-coupled, one-piece, high-tank, wall-hung.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 pub(super) fn toilet(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let china = b.material("ceramic", ceramic(rng));
     let seat_mat = match rng.random_range(0..5) {
@@ -258,6 +262,10 @@ fn faucet(m: &mut Mesh, at: Vec3, height: f32, reach: f32) {
 }
 
 /// A bathroom sink: vanity with a vessel basin, pedestal sink, or wall-hung basin.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 pub(super) fn sink(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let china = b.material("ceramic", ceramic(rng));
     let hw = b.material(

@@ -146,6 +146,10 @@ fn pot_material(rng: &mut ChaCha8Rng, style: &str) -> TextureSpec {
 }
 
 /// A potted plant: several pot shapes and foliage types.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 pub(super) fn plant(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let foliage = match rng.random_range(0..20) {
         0..=5 => Foliage::Bushy,
@@ -579,6 +583,10 @@ fn shade(m: &mut Mesh, at: Vec3, r_bottom: f32, r_top: f32, h: f32) {
 }
 
 /// A lamp: floor lamp, arc lamp, tripod lamp, table lamp.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 pub(super) fn lamp(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let shade_colour = pick(
         rng,
@@ -745,6 +753,10 @@ pub(super) fn lamp(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
 // -------------------------------------------------------------------------------------------
 
 /// A framed print, a matted print or a stretched canvas (wall-mounted).
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 pub(super) fn picture(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let portrait = chance(rng, 0.35);
     let mut w = uni(rng, 0.3, 1.2);

@@ -37,6 +37,10 @@ pub(super) fn chair(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     (v, Mount::Floor)
 }
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 fn dining_chair(b: &mut Builder, rng: &mut ChaCha8Rng, arms: bool) -> String {
     let frame = b.material("frame", case_finish(rng));
     let padded = chance(rng, 0.55);
@@ -218,6 +222,10 @@ fn dining_chair(b: &mut Builder, rng: &mut ChaCha8Rng, arms: bool) -> String {
     }
 }
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 fn office_chair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
     let seat_mat = b.material("upholstery", upholstery(rng));
     let base_mat = if chance(rng, 0.6) {
@@ -325,6 +333,10 @@ fn office_chair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
     }
 }
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 fn armchair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
     let up = b.material("upholstery", upholstery(rng));
     let leg_mat = b.material(
@@ -466,6 +478,10 @@ fn armchair(b: &mut Builder, rng: &mut ChaCha8Rng) -> String {
 }
 
 /// A couch: 2–4 seats, optional chaise, several arm styles, separate cushions.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 pub(super) fn couch(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let up = b.material("upholstery", upholstery(rng));
     let cushion_mat = if chance(rng, 0.25) {

@@ -12,6 +12,10 @@ use crate::Mesh;
 use crate::mesh::BoxFaces;
 
 /// A bed: single / double / queen / king, several headboards, mattress, duvet, pillows.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 pub(super) fn bed(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let (size, w, l) = match rng.random_range(0..10) {
         0..=2 => ("single", uni(rng, 0.9, 1.0), uni(rng, 1.9, 2.0)),

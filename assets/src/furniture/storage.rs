@@ -53,7 +53,10 @@ fn top_finish(rng: &mut ChaCha8Rng) -> TextureSpec {
 }
 
 /// Four legs at the corners of `[x0, x1] × [z0, z1]` inset by `inset`.
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "four legs' box and dimensions, each its own argument"
+)]
 fn four_legs(
     m: &mut Mesh,
     x0: f32,
@@ -80,6 +83,10 @@ fn four_legs(
 }
 
 /// A table: dining (rectangular / round), coffee, side.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 pub(super) fn table(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let top = b.material("top", top_finish(rng));
     let base = if chance(rng, 0.7) {
@@ -213,7 +220,10 @@ pub(super) fn table(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
 }
 
 /// Drawers in a grid on the front `z` over `[x0, x1] × [y0, y1]`.
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the builder's parts and the grid's rectangle and shape, each its own argument"
+)]
 fn drawer_grid(
     b: &mut Builder,
     fronts: usize,
@@ -246,7 +256,6 @@ fn drawer_grid(
 }
 
 /// Doors side by side on the front `z` over `[x0, x1] × [y0, y1]`.
-#[allow(clippy::too_many_arguments)]
 fn door_row(
     b: &mut Builder,
     fronts: usize,
@@ -288,6 +297,10 @@ fn door_row(
 }
 
 /// A cabinet: dresser, TV console or sideboard.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 pub(super) fn cabinet(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let body = b.material("body", case_finish(rng));
     let fronts = if chance(rng, 0.35) {
@@ -437,7 +450,10 @@ pub(super) fn cabinet(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) 
 }
 
 /// Book blocks standing on a shelf at height `y`, spanning `[x0, x1]`, front at `zf`.
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the builder's parts and the shelf's span, each its own argument"
+)]
 fn books(
     b: &mut Builder,
     rng: &mut ChaCha8Rng,
@@ -474,6 +490,10 @@ fn books(
 }
 
 /// A shelf: bookshelf, cube storage, or a wall shelf with books.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 pub(super) fn shelf(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let body = b.material("body", case_finish(rng));
     let spines = b.material("books", TextureSpec::random(Family::Spines, rng));
@@ -717,6 +737,10 @@ pub(super) fn desk(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
 }
 
 /// A kitchen counter run: base cabinets, worktop, toe kick, maybe a sink and a hob.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one piece of furniture modelled part by part from one seeded RNG, whose draw order fixes the generated houses: split, the parts would pass a dozen shared dimensions around"
+)]
 pub(super) fn counter(b: &mut Builder, rng: &mut ChaCha8Rng) -> (String, Mount) {
     let fronts = b.material("fronts", case_finish(rng));
     let top = b.material("worktop", top_finish(rng));

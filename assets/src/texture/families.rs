@@ -14,6 +14,10 @@ use super::paint::{
 use super::{Family, Motif, PictureStyle, RugPattern, TextureSpec, TileLayout, Weave};
 
 /// Renders a repeating (tileable) spec; decals are forwarded to the decal renderer.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one match over the repeating texture families, each arm a call with the spec's fields"
+)]
 pub(super) fn render_repeating(spec: &TextureSpec, n: usize) -> Canvas {
     match spec {
         TextureSpec::Wood {
@@ -205,7 +209,10 @@ fn tile_grid(grid: [u32; 2], layout: TileLayout) -> (i32, i32) {
     (nxc, ny)
 }
 
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the fields of the texture family's spec, passed as they are"
+)]
 fn wood(
     n: usize,
     light: Vec3,
@@ -299,7 +306,10 @@ fn wood(
 // Fabric and leather
 // -------------------------------------------------------------------------------------------
 
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the fields of the texture family's spec, passed as they are"
+)]
 fn fabric(
     n: usize,
     weave: Weave,
@@ -390,6 +400,10 @@ fn leather(n: usize, color: Vec3, grain: u32, creases: f32, seed: u64) -> Canvas
 // Prints
 // -------------------------------------------------------------------------------------------
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "one texture painted layer by layer from one seed, whose draw order fixes the generated textures: split, the layers would pass their shared parameters around"
+)]
 fn print(
     n: usize,
     ground: Vec3,
@@ -714,6 +728,10 @@ fn plastic(n: usize, color: Vec3, stipple: f32, seed: u64) -> Canvas {
 }
 
 /// Rows of book spines: strips of random width filling the repeat exactly.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one texture painted layer by layer from one seed, whose draw order fixes the generated textures: split, the layers would pass their shared parameters around"
+)]
 fn spines(n: usize, palette: &[Rgb], tile_m: f32, seed: u64) -> Canvas {
     let s = |k: u32| sub_seed(seed, k);
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xb00c_5b00);
@@ -920,6 +938,10 @@ const PLASTER_COLOURS: [Rgb; 10] = [
 ];
 
 /// A random spec of `family`.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one match over the texture families, each arm drawing its spec's parameters from the RNG in a fixed order (the generated textures depend on it)"
+)]
 pub(super) fn random_spec(family: Family, rng: &mut impl Rng) -> TextureSpec {
     let seed = rng.random::<u64>();
     match family {

@@ -64,6 +64,10 @@ struct Blob {
     color: Vec3,
 }
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "one texture painted layer by layer from one seed, whose draw order fixes the generated textures: split, the layers would pass their shared parameters around"
+)]
 fn carpet(n: usize, cols: [Vec3; 4], pattern: RugPattern, size_m: [f32; 2], seed: u64) -> Canvas {
     let [field, border, accent, ink] = cols;
     let s = |k: u32| sub_seed(seed, k);
@@ -312,6 +316,10 @@ fn picture(n: usize, style: PictureStyle, palette: &[Rgb], size_m: [f32; 2], see
     cv
 }
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "one texture painted layer by layer from one seed, whose draw order fixes the generated textures: split, the layers would pass their shared parameters around"
+)]
 fn landscape(n: usize, aspect: f32, rng: &mut ChaCha8Rng) -> Canvas {
     let seed = rng.random::<u32>();
     let horizon = rng.random_range(0.42..0.62);

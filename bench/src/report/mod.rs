@@ -31,7 +31,6 @@ pub const COST_HEADING: &str = "## Cost (wall clock)";
 
 /// The report without its wall-clock section (what must be identical between a sharded +
 /// merged, a resumed and an uninterrupted run).
-#[cfg_attr(not(test), allow(dead_code))]
 pub fn without_cost(report_md: &str) -> &str {
     match report_md.find(COST_HEADING) {
         Some(i) => &report_md[..i],

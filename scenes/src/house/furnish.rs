@@ -750,6 +750,10 @@ fn quiet_wall(st: &RoomState) -> usize {
 }
 
 /// Places one slot; false when it did not fit.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one match over the slot kinds, each placing its pieces with the RNG draws whose order fixes the generated houses"
+)]
 fn place(
     f: &mut Furnisher,
     st: &mut RoomState,

@@ -145,6 +145,10 @@ fn material(
 }
 
 /// Builds room `r`'s structure, adding its materials.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one room's floor, ceiling, walls, door gaps and windows built in order from one RNG, whose draw order fixes the generated houses"
+)]
 pub fn room_structure(
     plan: &Plan,
     r: usize,

@@ -375,6 +375,10 @@ fn json_error(
 
 /// Fills in the episode id and finds the failing field, by re-reading the file as untyped
 /// JSON (possible for type errors, not for syntax errors).
+#[expect(
+    clippy::disallowed_methods,
+    reason = "an untyped re-read whose error is dropped: the typed read's error is the one reported"
+)]
 fn attribute(text: &str, location: Location) -> (Option<Location>, Option<String>) {
     let root: Option<Value> = serde_json::from_str(text).ok();
     match location {

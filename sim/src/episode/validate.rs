@@ -182,6 +182,10 @@ impl At<'_> {
 }
 
 /// Checks one goal of `path`'s `goals` map.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one goal's checks, field by field, each naming its field in its error"
+)]
 pub(crate) fn check_goal(
     path: &Path,
     key: &str,

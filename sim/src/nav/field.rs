@@ -198,6 +198,10 @@ impl Solver<'_> {
 impl DistanceField {
     /// Runs the fast marching method; with `stop_at`, stops once the cells `distance(stop_at)`
     /// reads are settled (the rest of the field is then incomplete: internal use only).
+    #[expect(
+        clippy::too_many_lines,
+        reason = "the fast marching method: goals snapped to seeds, the stop rule's cells, then the one heap loop, over the solver's shared state"
+    )]
     pub(crate) fn solve(grid: &NavGrid, goals: &[Vec3], stop_at: Option<Vec3>) -> DistanceField {
         let f = grid.frame();
         let mut s = Solver {

@@ -249,6 +249,10 @@ impl NavGrid {
     ///
     /// Errors on an invalid spec, an empty scene, a scene without floor, or a grid larger than
     /// [`MAX_CELLS`].
+    #[expect(
+        clippy::too_many_lines,
+        reason = "the grid's passes (floor heights, obstacles, clearance, islands) share the cell arrays"
+    )]
     pub fn build(scene: &Scene, spec: &NavSpec) -> Result<NavGrid, NavError> {
         spec.validate()?;
         let tris = prepare(scene);

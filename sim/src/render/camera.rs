@@ -258,6 +258,10 @@ pub struct CameraView {
 }
 
 #[cfg(test)]
+#[expect(
+    clippy::disallowed_methods,
+    reason = "tests: JSON typed here or written by our own code, not a user's file"
+)]
 mod tests {
     use super::*;
     use crate::preset::Preset;

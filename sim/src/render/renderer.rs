@@ -332,6 +332,10 @@ fn pick_adapter(
 
 impl Renderer {
     /// Opens a headless device and builds the pipelines.
+    #[expect(
+        clippy::too_many_lines,
+        reason = "wgpu's set-up: the device, then each pipeline's descriptors written out in full"
+    )]
     pub fn new(options: &RendererOptions) -> Result<Renderer, RenderError> {
         let instance_of = |backends: Option<wgpu::Backends>| {
             let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
@@ -603,6 +607,10 @@ impl Renderer {
     }
 
     /// Uploads a scene once: vertex/index buffers and the material texture array.
+    #[expect(
+        clippy::too_many_lines,
+        reason = "wgpu's upload: each buffer and the texture array's descriptors written out in full"
+    )]
     pub fn upload(&self, scene: &Scene) -> Result<GpuScene, RenderError> {
         let invalid = |why: String| RenderError::InvalidScene(format!("{}: {why}", scene.name));
         let vertex_count = scene.vertices.len();
@@ -889,6 +897,10 @@ impl Renderer {
         self.render_views(scene, views, want_rgb, frames)
     }
 
+    #[expect(
+        clippy::too_many_lines,
+        reason = "one render pass per view, its descriptors and the readback written out in full"
+    )]
     fn render_views(
         &mut self,
         scene: &GpuScene,

@@ -1,7 +1,10 @@
 //! Test scenes built from boxes, cylinders and spheres: a single wall, and a six-room house with
 //! doorway portals, furniture instances and procedural textures.
 
-#![allow(dead_code)]
+#![allow(
+    dead_code,
+    reason = "shared by several test binaries, each using a part"
+)]
 
 use glam::{Mat4, Vec2, Vec3};
 use ieve_scenes::{Aabb, Annotation, Portal, Scene, SceneBuilder, Texture, Vertex};
@@ -268,6 +271,10 @@ fn door_offset(a: u32, b: u32) -> f32 {
 /// on its own apart from door gaps), its floor, ceiling and furniture. Rooms are cells with
 /// interiors; doors are portals spanning the whole wall. Instance ids: 10·room + k + 1. A lamp
 /// in room 5 is its own cell without interior (only frustum-culled).
+#[expect(
+    clippy::too_many_lines,
+    reason = "the six-room test house, room by room"
+)]
 pub fn house() -> Scene {
     let mut b = SceneBuilder::new();
     let wall_tex = b.add_texture(texture(2, [225, 215, 195], [205, 195, 180], 128));
