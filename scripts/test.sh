@@ -13,8 +13,14 @@ fail() { printf '[test] %s\n' "$*" >&2; exit 1; }
 command -v cargo >/dev/null 2>&1 ||
   fail "cargo not found: install the Rust toolchain (https://rustup.rs) and rerun"
 for tool in fmt clippy; do
-  cargo "$tool" --version >/dev/null 2>&1 ||
-    fail "cargo $tool not found: rustup component add rustfmt clippy"
+  if ! cargo "$tool" --version >/dev/null 2>&1; then
+    # A toolchain installed with rustup's minimal profile lacks them: add them where rustup is.
+    if command -v rustup >/dev/null 2>&1; then
+      rustup component add rustfmt clippy >&2 || true
+    fi
+    cargo "$tool" --version >/dev/null 2>&1 ||
+      fail "cargo $tool not found: rustup component add rustfmt clippy"
+  fi
 done
 cargo fmt --all --check ||
   fail "not formatted as rustfmt formats it (the diff above): run \`cargo fmt --all\`"
